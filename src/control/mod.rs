@@ -1,0 +1,93 @@
+//! Force and moment generation (paper section 3.1): the controllers behind one trait.
+//!
+//! Input: a [`ControlInput`] (errors in the world frame, heading wrapped, and the bounds of
+//! Eq. 6 at this tick). Output: a [`ControlOutput`] with the world-frame wrench `tau`;
+//! the simulation loop rotates it to the body frame (Eq. 2) for allocation.
+//! Controllers never see the plant, the allocator or rapier.
+
+pub mod asmc;
+pub mod blf;
+pub mod bounds;
+
+use crate::msg::{ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3};
+
+/// A force-and-moment law. `update` is called once per control tick, in time order.
+pub trait Controller: Send {
+    /// Short name used on the command line and in logs (`blf`, `asmc`).
+    fn name(&self) -> &'static str;
+    /// Back to the initial adaptive gains, as before the first tick.
+    fn reset(&mut self);
+    /// One control tick: the command for the next control period, and one step of the
+    /// adaptive laws.
+    fn update(&mut self, input: &ControlInput) -> ControlOutput;
+}
+
+/// `sat(s, eps)` of the paper's notation: `s/||s||` when `||s|| >= eps`, else `s/eps`.
+pub fn sat(s: &Vec3, eps: f64) -> Vec3 {
+    let n = s.norm();
+    if n >= eps { s / n } else { s / eps }
+}
+
+/// Wraps an angle to (-pi, pi].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let w = a.rem_euclid(2.0 * PI); // [0, 2pi)
+    if w > PI { w - 2.0 * PI } else { w }
+}
+
+/// `e = q - q_des`, `de = dq - dq_des`, world frame, heading error wrapped to (-pi, pi].
+pub fn tracking_error(m: &Measurement, r: &Reference) -> TrackingError {
+    let mut e = m.pose_in_world - r.pose_in_world;
+    e.z = wrap_angle(e.z);
+    TrackingError { e, ed: m.vel_in_world - r.vel_in_world }
+}
+
+/// The controllers a scenario can choose.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    Blf,
+    Asmc,
+}
+
+impl ControllerKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Blf => "blf",
+            ControllerKind::Asmc => "asmc",
+        }
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "blf" => Ok(ControllerKind::Blf),
+            "asmc" => Ok(ControllerKind::Asmc),
+            other => Err(format!("unknown controller `{other}` (expected blf or asmc)")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn wrap_angle_range() {
+        assert_eq!(wrap_angle(PI), PI);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
+        assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
+        assert!((wrap_angle(0.1 + 4.0 * PI) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sat_inside_and_outside_eps() {
+        let s = Vec3::new(0.03, 0.04, 0.0); // norm 0.05
+        assert_eq!(sat(&s, 0.1), Vec3::new(0.3, 0.4, 0.0));
+        let u = sat(&s, 0.01);
+        assert!((u - Vec3::new(0.6, 0.8, 0.0)).norm() < 1e-15);
+    }
+}
