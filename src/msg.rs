@@ -111,8 +111,9 @@ pub struct ControlOutput {
     /// Adaptive gains used for this command (before this tick's adaptation step);
     /// `None` where the controller has fewer gains.
     pub gains: [Option<f64>; N_GAINS],
-    /// Per state `[e_x, e_y, e_theta, ed_x, ed_y, ed_theta]`: true where the error was at or
-    /// beyond its bound, so the barrier term was evaluated at the clamped error instead.
+    /// Per state `[e_x, e_y, e_theta, ed_x, ed_y, ed_theta]`: true where the true error was
+    /// at or beyond its bound (|e| >= b). The BLF evaluates its barrier terms at an error
+    /// clamped to `(1 - barrier_margin) b` from that margin on, so they stay finite.
     pub barrier_clamped: [bool; 6],
 }
 

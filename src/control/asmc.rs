@@ -1,10 +1,41 @@
-//! The ASMC baseline of PLATFORM.md (Sankaranarayanan et al. 2020 form).
-//! TO BE IMPLEMENTED (helper).
+//! The ASMC baseline the paper compares against ("of the form of Sankaranarayanan et al.
+//! 2020"; the paper only cites it, PLATFORM.md writes it out):
+//!
+//! - `s = ed + Phi e`, `xi = [e; ed]` (6-vector, Euclidean norm);
+//! - `rho = K1 + K2 ||xi|| + K3 ||xi||^2`;
+//! - `tau = -Lambda s - rho sat(s, eps)` (world frame);
+//! - `dK_n/dt = ||s|| ||xi||^(n-1) - alpha_n K_n`, `K_n(0) = 0.1`, n = 1..3.
+//!
+//! Same discretisation as the BLF controller ([`super::blf`]): the command uses the gains
+//! before this tick's update (and `ControlOutput::gains` reports those, as
+//! `[Some(K1), Some(K2), Some(K3), None, None, None]`), then the adaptive law is stepped
+//! over `dt = input.dt_s` with the exact zero-order-hold solution
+//! ([`zoh_leaky_step`]), which keeps `K_n > 0` for any `dt`.
+//!
+//! The ASMC has no barrier: the bounds only feed `barrier_clamped`, which reports where
+//! `|e| >= b` or `|ed| >= b_d` (so runs can count its violations), nothing is clamped.
+//!
+//! Numerical guards, as in the BLF: the errors are first clamped to `+-`[`ERROR_CAP`]
+//! (`1e50`), every product is clamped to `+-TERM_CAP` (`1e100`), so that `tau` is finite
+//! and opposes `s` for every finite input; the gains stay in
+//! `[f64::MIN_POSITIVE, GAIN_CAP = 1e12]`; a non-finite `e`, `ed` or `dt`, or `dt < 0`,
+//! gives a zero wrench with the gains untouched, and is counted
+//! ([`Asmc::invalid_input_count`]).
+//!
+//! Limits: `s` adds metres (radians) and metres per second (radians per second), so
+//! `||s||`, `||xi||`, `eps` and the gains are in mixed units, and the largest error of any
+//! axis drives `rho` on all three.
 
 use serde::Deserialize;
 
 use super::Controller;
-use crate::msg::{ControlInput, ControlOutput};
+use super::blf::{GAIN_CAP, TERM_CAP, bound_violations, cap, cap_mul, zoh_leaky_step};
+use super::sat;
+use crate::msg::{ControlInput, ControlOutput, TrackingError, Vec3};
+
+/// Errors are clamped to `+-ERROR_CAP` (m, m/s, rad, rad/s) before use: far beyond
+/// anything physical, small enough that `ed + Phi e` neither overflows nor loses its sign.
+pub const ERROR_CAP: f64 = 1e50;
 
 /// Gains of the ASMC baseline.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -22,15 +53,121 @@ pub struct AsmcConfig {
     pub eps: f64,
 }
 
+/// What is wrong with an [`AsmcConfig`].
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum AsmcConfigError {
+    /// `key` names the field and index, e.g. `asmc.alpha[0]`.
+    #[error("`{key}` = {value} must be {what}")]
+    Invalid {
+        key: String,
+        value: String,
+        what: String,
+    },
+}
+
+impl AsmcConfig {
+    /// Checks every number: all finite; `phi`, `lambda`, `alpha`, `eps` > 0;
+    /// `0 < k0 <= GAIN_CAP`.
+    pub fn validate(&self) -> Result<(), AsmcConfigError> {
+        let bad = |key: String, v: f64, what: &str| {
+            Err(AsmcConfigError::Invalid {
+                key,
+                value: v.to_string(),
+                what: what.into(),
+            })
+        };
+        const POSITIVE: &str = "a finite number greater than zero";
+        for (name, values) in [
+            ("phi", &self.phi),
+            ("lambda", &self.lambda),
+            ("alpha", &self.alpha),
+        ] {
+            for (i, &v) in values.iter().enumerate() {
+                if !(v.is_finite() && v > 0.0) {
+                    return bad(format!("asmc.{name}[{i}]"), v, POSITIVE);
+                }
+            }
+        }
+        for (n, &v) in self.k0.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0 && v <= GAIN_CAP) {
+                return bad(format!("asmc.k0[{n}]"), v, "a finite number in (0, 1e12]");
+            }
+        }
+        if !(self.eps.is_finite() && self.eps > 0.0) {
+            return bad("asmc.eps".into(), self.eps, POSITIVE);
+        }
+        Ok(())
+    }
+}
+
+/// The intermediate quantities of one evaluation of the ASMC law. All finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AsmcTerms {
+    /// `s = ed + Phi e` (mixed units).
+    pub s: Vec3,
+    /// `||xi||`, `xi = [e; ed]`.
+    pub xi_norm: f64,
+}
+
+/// `s` and `||xi||`, or `None` when an error is not finite.
+pub fn asmc_terms(cfg: &AsmcConfig, error: &TrackingError) -> Option<AsmcTerms> {
+    if !(error.e.iter().chain(error.ed.iter()).all(|v| v.is_finite())) {
+        return None;
+    }
+    // Clamping the errors first (not the terms of s) keeps the sign of s right for any
+    // finite error: ed + Phi e cannot saturate both of its terms in opposite directions.
+    let e = error.e.map(|v| v.clamp(-ERROR_CAP, ERROR_CAP));
+    let ed = error.ed.map(|v| v.clamp(-ERROR_CAP, ERROR_CAP));
+    let s = Vec3::from_fn(|i, _| cap(ed[i] + cap_mul(cfg.phi[i], e[i])));
+    let xi_norm = (e.norm_squared() + ed.norm_squared()).sqrt().min(TERM_CAP);
+    Some(AsmcTerms { s, xi_norm })
+}
+
+/// `rho = K1 + K2 ||xi|| + K3 ||xi||^2`.
+pub fn asmc_rho(k: &[f64; 3], xi_norm: f64) -> f64 {
+    k[0] + cap_mul(k[1], xi_norm) + cap_mul(k[2], cap_mul(xi_norm, xi_norm))
+}
+
+/// `tau = -Lambda s - rho sat(s, eps)`, world frame (finite for finite `k`).
+pub fn asmc_tau(cfg: &AsmcConfig, k: &[f64; 3], terms: &AsmcTerms) -> Vec3 {
+    let rho = asmc_rho(k, terms.xi_norm);
+    let dir = sat(&terms.s, cfg.eps).map(cap);
+    Vec3::from_fn(|i, _| cap(-cap_mul(cfg.lambda[i], terms.s[i]) - cap_mul(rho, dir[i])))
+}
+
+/// The ASMC baseline: configuration and the three adaptive gains.
 pub struct Asmc {
     cfg: AsmcConfig,
     k: [f64; 3],
+    invalid_inputs: u64,
 }
 
 impl Asmc {
+    /// A controller with gains `cfg.k0`. Does not validate `cfg`; see [`Asmc::try_new`].
     pub fn new(cfg: AsmcConfig) -> Self {
         let k = cfg.k0;
-        Asmc { cfg, k }
+        Asmc {
+            cfg,
+            k,
+            invalid_inputs: 0,
+        }
+    }
+    /// [`Asmc::new`] after [`AsmcConfig::validate`].
+    pub fn try_new(cfg: AsmcConfig) -> Result<Self, AsmcConfigError> {
+        cfg.validate()?;
+        Ok(Asmc::new(cfg))
+    }
+    /// The current adaptive gains `K_1..K_3` (those the next tick will use).
+    pub fn gains(&self) -> [f64; 3] {
+        self.k
+    }
+    pub fn config(&self) -> &AsmcConfig {
+        &self.cfg
+    }
+    /// Ticks whose input was not usable (non-finite error or `dt`, `dt < 0`) since the
+    /// last reset; each got a zero wrench.
+    pub fn invalid_input_count(&self) -> u64 {
+        self.invalid_inputs
     }
 }
 
@@ -40,8 +177,35 @@ impl Controller for Asmc {
     }
     fn reset(&mut self) {
         self.k = self.cfg.k0;
+        self.invalid_inputs = 0;
     }
-    fn update(&mut self, _input: &ControlInput) -> ControlOutput {
-        todo!("ASMC law")
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let [k1, k2, k3] = self.k;
+        let gains = [Some(k1), Some(k2), Some(k3), None, None, None];
+        let barrier_clamped = bound_violations(&input.error, &input.bounds);
+        let dt = input.dt_s;
+        let terms = match asmc_terms(&self.cfg, &input.error) {
+            Some(t) if dt.is_finite() && dt >= 0.0 => t,
+            _ => {
+                self.invalid_inputs += 1;
+                return ControlOutput {
+                    tau_in_world: Vec3::zeros(),
+                    gains,
+                    barrier_clamped,
+                };
+            }
+        };
+        let tau_in_world = asmc_tau(&self.cfg, &self.k, &terms);
+        let s_norm = terms.s.norm();
+        // ||xi||^(n-1), n = 1..3.
+        let regressor = [1.0, terms.xi_norm, cap_mul(terms.xi_norm, terms.xi_norm)];
+        for ((k, reg), alpha) in self.k.iter_mut().zip(regressor).zip(self.cfg.alpha) {
+            *k = zoh_leaky_step(*k, cap_mul(s_norm, reg), alpha, dt);
+        }
+        ControlOutput {
+            tau_in_world,
+            gains,
+            barrier_clamped,
+        }
     }
 }

@@ -86,7 +86,7 @@ mod tests {
     #[test]
     fn sat_inside_and_outside_eps() {
         let s = Vec3::new(0.03, 0.04, 0.0); // norm 0.05
-        assert_eq!(sat(&s, 0.1), Vec3::new(0.3, 0.4, 0.0));
+        assert!((sat(&s, 0.1) - Vec3::new(0.3, 0.4, 0.0)).norm() < 1e-15);
         let u = sat(&s, 0.01);
         assert!((u - Vec3::new(0.6, 0.8, 0.0)).norm() < 1e-15);
     }
