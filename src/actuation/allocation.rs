@@ -1,9 +1,140 @@
-//! Thrust allocation, Eqs. (17)-(19). TO BE IMPLEMENTED (helper).
+//! Thrust allocation, paper section 3.2, Eqs. (17)-(20): from the body wrench the
+//! controller wants to eight continuous thrusts.
+//!
+//! # What it does
+//!
+//! Input: the commanded body wrench `w = [f_x N, f_y N, tau_z N m]` (the controller's
+//! world-frame `tau` rotated into the body frame, Eq. 2). Output: a [`ThrustCmd`], eight
+//! thrusts `0 <= T_l <= T_max` (N), the wrench `W T` they produce, whether the command was
+//! saturated, which solver answered and how many solver answers were not "solved".
+//!
+//! `W` (3 x 8) is [`Platform::allocation_matrix`]: Eq. (20) with its torque row corrected to
+//! `r_x sin(beta) - r_y cos(beta)` (PLATFORM.md errata), counter-clockwise positive.
+//!
+//! # The two problems
+//!
+//! 1. **Feasible command** (Eqs. 17-19), `R = diag(thrust_weights)`:
+//!    `min T^T R T  s.t.  W T = w,  0 <= T_l <= T_max`. `saturated = false`.
+//! 2. **Saturated command**: when the equality cannot hold inside the box (the command is
+//!    outside the zonotope `W [0, T_max]^8`), the best achievable wrench is returned:
+//!    `min (W T - w)^T Q (W T - w) + mu T^T R T  s.t.  0 <= T_l <= T_max`, with
+//!    `Q = diag(wrench_weights)` and `mu = SOFT_EFFORT_WEIGHT_REL * tr(W^T Q W) / tr(R)`
+//!    (about `1e-6` for the LTU Slider with unit weights). The small `mu` makes the answer
+//!    unique and makes it pick the least effort among the (many) thrust vectors that give
+//!    the same best wrench; the residual it adds is of order `mu`. `saturated = true`.
+//!
+//! # Pre-conditioning (absurd commands)
+//!
+//! * Any non-finite component: nothing is solved, all thrusters are off, the command is
+//!   counted as one failure (`solver_failures = 1`, `path = FallbackAllOff`).
+//! * If some component exceeds [`MAX_COMMAND_OVER_CAPACITY`] (100) times what the
+//!   thrusters can give on that axis ([`Allocator::wrench_capacity_in_body`]: the largest
+//!   `|(W T)_i|` over the box), the whole wrench is scaled down uniformly, keeping its
+//!   direction, until the largest such ratio is exactly 100. The result is the best
+//!   achievable wrench for the scaled command (such a command is saturated anyway; the
+//!   scaling only keeps the solvers' numbers well conditioned).
+//!
+//! # Solvers
+//!
+//! * [`SolverChoice::Clarabel`] ([`ClarabelAllocator`]): the reference. Both problems are
+//!   built once as clarabel QPs (presolve off, structural zeros kept, so only `b` of the
+//!   equality problem and `q` of the soft problem are updated in place; tolerances
+//!   tightened to `1e-12`). The equality QP is tried first; `PrimalInfeasible` is the
+//!   expected sign of saturation (not counted) and leads to the soft QP. An interior-point
+//!   answer approaches a bound with zero (or tiny, order `mu`) multiplier only as the
+//!   square root of its barrier parameter, so raw clarabel thrusts can be off by up to
+//!   ~1e-3 N along directions the cost barely sees (same cost to 1e-10). The reference
+//!   therefore *polishes* its answers (as OSQP does): the active set is read off
+//!   clarabel's primal-dual solution (a bound is active where its dual exceeds its
+//!   slack), the problem on that set is solved in closed form (`Core::polish`), and the
+//!   polished answer replaces the raw one only if it passes the KKT check below;
+//!   [`ClarabelAllocator::set_polish`] turns this off.
+//! * [`SolverChoice::ActiveSet`] (default): first the command is tested against the
+//!   zonotope's facets (normals = cross products of pairs of columns of `W`, supports
+//!   precomputed): beyond a facet by more than `1e-9 c` (`c` = largest axis capacity) it
+//!   is certainly saturated and goes straight to the soft problem. Otherwise an exact dual
+//!   active-set method (Goldfarb and Idnani 1983, Givens-updated `J = L^-T Q` and `R`
+//!   factors, all on the stack, no heap) solves the equality problem: it starts at the
+//!   unconstrained minimum, adds the three equality rows, then adds the most violated
+//!   bound and drops bounds whose multipliers would turn negative until no bound is
+//!   violated, or proves that a violated bound cannot be met (then `y = -r_E`, its dual
+//!   direction on the equality rows, is a Farkas certificate and the soft problem is
+//!   solved, by the same method). At most [`ACTIVE_SET_MAX_STEPS`] add/drop steps per
+//!   problem. The final active set is re-solved in closed form (push-through identity,
+//!   one 3 x 3 Cholesky), which removes the round-off of the updates (the soft Hessian's
+//!   condition number is about `1 / mu`).
+//!
+//!   An answer is accepted only after a check of its KKT conditions
+//!   (`tol` = [`KKT_TOL_REL`] = 1e-9): for the equality problem `|W T - w|_inf <= 0.1 tol c`,
+//!   `T` in the box and `|T_l - clamp(w_l^T lambda / R_l, 0, T_max)| <= tol T_max`
+//!   (stationarity, dual sign and complementarity at once, because `R` is diagonal); for
+//!   the soft problem the projected-gradient conditions (`g_l = 0` on free thrusters,
+//!   `g_l >= 0` at 0, `g_l <= 0` at `T_max`, to `tol` of the gradient scale), and
+//!   infeasibility of the equality problem shown by a Farkas direction `y` (a facet
+//!   normal, the dual direction above, or the residual `Q (w - W T)`): the command must
+//!   lie beyond the supporting plane `y^T x = T_max sum_l max(0, w_l^T y)` of the zonotope,
+//!   or within `tol c` short of it (then it is on the edge, where both problems give the
+//!   same answer to `O(mu)`). A rejected answer, a numerical degeneracy or an exhausted
+//!   step budget falls back to the reference clarabel path (`path = Clarabel`, counted in
+//!   [`AllocStats::active_set_rejected`], not in `solver_failures`). Results equal the
+//!   reference's (thrusts to 1e-6, cost to 1e-8, seeded tests), at about 1-2 us a solve
+//!   instead of 40-100 us.
+//!
+//! # Failures
+//!
+//! `allocate` never fails and never panics. Every clarabel status other than `Solved`
+//! (except the expected `PrimalInfeasible` of the equality problem) is counted in
+//! `solver_failures`. `AlmostSolved` answers are used (clamped into the box) but counted.
+//! When no solver gives a usable answer, all thrusters are off
+//! (`path = FallbackAllOff`, achieved wrench zero).
+//!
+//! # Limits
+//!
+//! * `R` and `Q` are diagonal (as in the paper, where `R_T` is the unit matrix).
+//! * The fast path assumes `W` has rank 3 (the LTU layout does); otherwise every solve
+//!   goes to clarabel.
+//! * The soft problem's effort term biases a saturated answer by `O(mu)`: just beyond the
+//!   edge the residual is a few `1e-7 N` (up to ~`3e-6 N m` in torque, whose weight per
+//!   newton is `0.14^2`) instead of the distance to the edge. A command that crosses the
+//!   edge sees that small jump.
+//! * Thrusts are continuous: the on/off quantisation is the PWM stage's job
+//!   ([`crate::actuation::pwm`]).
 
+// Dense 8 x 8 / 3 x 8 linear algebra reads as the textbook does with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use nalgebra::SMatrix;
 use serde::Deserialize;
 
-use crate::msg::{N_THRUSTERS, ThrustCmd, Vec3};
-use crate::platform::Platform;
+use crate::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
+use crate::platform::{AllocationMatrix, Platform};
+
+const N: usize = N_THRUSTERS;
+/// Number of equality rows (wrench components).
+const M_EQ: usize = 3;
+/// Number of constraints the active-set solver knows: 3 equalities, 8 lower, 8 upper bounds.
+const N_CON: usize = M_EQ + 2 * N;
+
+/// `mu = SOFT_EFFORT_WEIGHT_REL * tr(W^T Q W) / tr(R)`: weight of the effort term in the
+/// saturated (best-achievable) problem, relative to the residual term.
+pub const SOFT_EFFORT_WEIGHT_REL: f64 = 1e-6;
+
+/// Commands larger than this many times the per-axis capacity are scaled down uniformly.
+pub const MAX_COMMAND_OVER_CAPACITY: f64 = 100.0;
+
+/// Step budget (constraint additions plus deletions) of the active-set solver per problem.
+pub const ACTIVE_SET_MAX_STEPS: usize = 64;
+
+/// Rounds of active-set corrections when polishing an answer (see [`ClarabelAllocator`]).
+pub const POLISH_MAX_ROUNDS: usize = 8;
+
+/// Relative tolerance of the KKT check of the active-set answer (stationarity, bounds and
+/// the infeasibility certificate); the equality residual is held to a tenth of it.
+pub const KKT_TOL_REL: f64 = 1e-9;
 
 /// Which solver answers allocation requests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -30,22 +161,1306 @@ pub struct AllocationConfig {
     pub solver: SolverChoice,
 }
 
+impl Default for AllocationConfig {
+    /// Unit weights (the paper's `R_T = I`), `Q = I`, active-set solver.
+    fn default() -> Self {
+        Self {
+            thrust_weights: [1.0; N],
+            wrench_weights: [1.0; 3],
+            solver: SolverChoice::default(),
+        }
+    }
+}
+
 /// Errors building an allocator (never returned by `allocate`).
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum AllocError {
     #[error("allocation: `{key}` = {value} must be {what}")]
-    Invalid { key: String, value: String, what: String },
+    Invalid {
+        key: String,
+        value: String,
+        what: String,
+    },
+    /// clarabel refused to set up the problem (a bug: the dimensions are fixed).
+    #[error("allocation: clarabel setup failed: {reason}")]
+    SolverSetup { reason: String },
 }
 
-pub struct Allocator {}
+/// Counters over the life of an allocator (since `new` or `reset`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct AllocStats {
+    /// Calls to `allocate`.
+    pub solves: u64,
+    /// Answers returned with `saturated = true`.
+    pub saturated: u64,
+    /// Answers from the active-set solver.
+    pub active_set: u64,
+    /// Answers from clarabel (by choice or as fallback).
+    pub clarabel: u64,
+    /// All-off fallbacks.
+    pub fallback_all_off: u64,
+    /// Active-set answers rejected (KKT check, certificate, degeneracy or step budget),
+    /// then answered by clarabel.
+    pub active_set_rejected: u64,
+    /// clarabel answers replaced by their exact polished form (see
+    /// [`ClarabelAllocator::set_polish`]).
+    pub polished: u64,
+    /// Commands scaled down by the pre-conditioning.
+    pub preconditioned: u64,
+    /// Sum of `solver_failures` of the returned commands.
+    pub solver_failures: u64,
+}
 
-impl Allocator {
-    pub fn new(_platform: &Platform, _cfg: &AllocationConfig) -> Result<Self, AllocError> {
-        todo!()
+impl AllocStats {
+    fn record(&mut self, cmd: &ThrustCmd) {
+        self.solves += 1;
+        self.saturated += u64::from(cmd.saturated);
+        match cmd.path {
+            AllocPath::ActiveSet => self.active_set += 1,
+            AllocPath::Clarabel => self.clarabel += 1,
+            AllocPath::FallbackAllOff => self.fallback_all_off += 1,
+        }
+        self.solver_failures += u64::from(cmd.solver_failures);
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Problem data shared by both solvers
+// ---------------------------------------------------------------------------------------
+
+/// Validated geometry and weights, and the derived data of the soft problem.
+#[derive(Debug, Clone)]
+struct Core {
+    w: AllocationMatrix,
+    /// `W` by rows, for dot products.
+    rows: [[f64; N]; M_EQ],
+    r: [f64; N],
+    q: [f64; M_EQ],
+    tmax: f64,
+    mu: f64,
+    /// Per axis: the largest `|(W T)_i|` over the box.
+    capacity: [f64; M_EQ],
+    /// Largest capacity: the scale of wrench tolerances.
+    cap_scale: f64,
+    /// Soft Hessian `G = W^T Q W + mu R` (objective `1/2 T^T G T + a^T T`, `a = -W^T Q w`).
+    g_soft: SMatrix<f64, N, N>,
+}
+
+impl Core {
+    fn new(platform: &Platform, cfg: &AllocationConfig) -> Result<Self, AllocError> {
+        let invalid = |key: String, v: f64| AllocError::Invalid {
+            key,
+            value: v.to_string(),
+            what: "a finite number greater than zero".into(),
+        };
+        for (l, &v) in cfg.thrust_weights.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(format!("allocation.thrust_weights[{l}]"), v));
+            }
+        }
+        for (i, &v) in cfg.wrench_weights.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(format!("allocation.wrench_weights[{i}]"), v));
+            }
+        }
+        let tmax = platform.thrust_max_n;
+        if !(tmax.is_finite() && tmax > 0.0) {
+            return Err(invalid("platform.thrust_max_n".into(), tmax));
+        }
+        let w = platform.allocation_matrix();
+        if w.iter().any(|v| !v.is_finite()) {
+            return Err(AllocError::Invalid {
+                key: "platform.thrusters".into(),
+                value: "a non-finite allocation matrix".into(),
+                what: "finite".into(),
+            });
+        }
+        let mut rows = [[0.0; N]; M_EQ];
+        let mut capacity = [0.0; M_EQ];
+        for i in 0..M_EQ {
+            let (mut pos, mut neg) = (0.0, 0.0);
+            for l in 0..N {
+                rows[i][l] = w[(i, l)];
+                pos += w[(i, l)].max(0.0);
+                neg += (-w[(i, l)]).max(0.0);
+            }
+            capacity[i] = tmax * f64::max(pos, neg);
+        }
+        let cap_scale = capacity.iter().fold(0.0_f64, |a, &b| a.max(b));
+        if cap_scale <= 0.0 {
+            return Err(AllocError::Invalid {
+                key: "platform.thrusters".into(),
+                value: "an all-zero allocation matrix".into(),
+                what: "able to produce some wrench".into(),
+            });
+        }
+        let qm = SMatrix::<f64, M_EQ, M_EQ>::from_diagonal(&cfg.wrench_weights.into());
+        let rm = SMatrix::<f64, N, N>::from_diagonal(&cfg.thrust_weights.into());
+        let wtqw = w.transpose() * qm * w;
+        let mu = SOFT_EFFORT_WEIGHT_REL * wtqw.trace() / rm.trace();
+        let g_soft = wtqw + rm * mu;
+        Ok(Self {
+            w,
+            rows,
+            r: cfg.thrust_weights,
+            q: cfg.wrench_weights,
+            tmax,
+            mu,
+            capacity,
+            cap_scale,
+            g_soft,
+        })
+    }
+
+    /// `W T`.
+    fn wrench(&self, t: &[f64; N]) -> [f64; M_EQ] {
+        let mut out = [0.0; M_EQ];
+        for (o, row) in out.iter_mut().zip(&self.rows) {
+            *o = dot(row, t);
+        }
+        out
+    }
+
+    /// Non-finite command: `None`. Absurd command: scaled down uniformly (and `true`).
+    fn precondition(&self, w: &Vec3) -> Option<([f64; M_EQ], bool)> {
+        let w = [w[0], w[1], w[2]];
+        if w.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let mut ratio = 0.0_f64;
+        for i in 0..M_EQ {
+            if self.capacity[i] > 0.0 {
+                ratio = ratio.max(w[i].abs() / (MAX_COMMAND_OVER_CAPACITY * self.capacity[i]));
+            }
+        }
+        if ratio > 1.0 {
+            Some((w.map(|v| v / ratio), true))
+        } else {
+            Some((w, false))
+        }
+    }
+
+    fn command(
+        &self,
+        thrust_n: [f64; N],
+        saturated: bool,
+        path: AllocPath,
+        failures: u32,
+    ) -> ThrustCmd {
+        let achieved = self.wrench(&thrust_n);
+        ThrustCmd {
+            thrust_n,
+            wrench_achieved_in_body: Vec3::new(achieved[0], achieved[1], achieved[2]),
+            saturated,
+            path,
+            solver_failures: failures,
+        }
+    }
+
+    fn all_off(&self, failures: u32) -> ThrustCmd {
+        self.command([0.0; N], false, AllocPath::FallbackAllOff, failures)
+    }
+
+    /// Clamp into the box; `None` if any entry is not finite.
+    fn clamp_box(&self, x: &[f64]) -> Option<[f64; N]> {
+        if x.len() != N || x.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let mut t = [0.0; N];
+        for (tl, &xl) in t.iter_mut().zip(x) {
+            *tl = xl.clamp(0.0, self.tmax);
+        }
+        Some(t)
+    }
+
+    /// The problem restricted to an active set (`lo`: at 0, `hi`: at `T_max`, the rest
+    /// free), solved in closed form by the push-through identity (a 3 x 3 solve):
+    /// `T_F = R_F^-1 W_F^T lambda`, `(W_F R_F^-1 W_F^T + c Q^-1) lambda = w - T_max W_U 1`,
+    /// `c = 0` for the equality problem, `c = mu` for the soft one. The free thrusts are
+    /// returned unclamped. `None` when the 3 x 3 matrix is not positive definite.
+    fn solve_on_set(
+        &self,
+        lo: &[bool; N],
+        hi: &[bool; N],
+        c: f64,
+        w: &[f64; M_EQ],
+    ) -> Option<([f64; N], [f64; M_EQ])> {
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        let mut rhs = nalgebra::Vector3::new(w[0], w[1], w[2]);
+        for l in 0..N {
+            let wl = nalgebra::Vector3::new(self.rows[0][l], self.rows[1][l], self.rows[2][l]);
+            if hi[l] {
+                rhs -= wl * self.tmax;
+            } else if !lo[l] {
+                m += wl * wl.transpose() / self.r[l];
+            }
+        }
+        for i in 0..M_EQ {
+            m[(i, i)] += c / self.q[i];
+        }
+        let lambda = m.cholesky()?.solve(&rhs);
+        let lambda = [lambda[0], lambda[1], lambda[2]];
+        let mut t = [0.0; N];
+        for l in 0..N {
+            t[l] = if hi[l] {
+                self.tmax
+            } else if lo[l] {
+                0.0
+            } else {
+                self.col_dot(l, &lambda) / self.r[l]
+            };
+        }
+        Some((t, lambda))
+    }
+
+    /// `w_l^T y` for column `l` of `W`.
+    fn col_dot(&self, l: usize, y: &[f64; M_EQ]) -> f64 {
+        self.rows[0][l] * y[0] + self.rows[1][l] * y[1] + self.rows[2][l] * y[2]
+    }
+
+    /// Gradient of the soft objective `1/2 T^T G T + a^T T`, `a = -W^T Q w`, and its scale
+    /// `|a|_inf + |G|_max T_max` for tolerances.
+    fn soft_gradient(&self, t: &[f64; N], w: &[f64; M_EQ]) -> ([f64; N], f64) {
+        let qw = [0, 1, 2].map(|i| self.q[i] * w[i]);
+        let mut g = [0.0; N];
+        let mut a_max = 0.0_f64;
+        for l in 0..N {
+            let a = -self.col_dot(l, &qw);
+            a_max = a_max.max(a.abs());
+            g[l] = a + (0..N).map(|k| self.g_soft[(l, k)] * t[k]).sum::<f64>();
+        }
+        (g, a_max + self.g_soft.abs().max() * self.tmax)
+    }
+
+    /// KKT conditions of the equality problem at `(T, lambda)`, `T` in the box:
+    /// `|W T - w|_inf <= 0.1 tol c` and `|T_l - clamp(w_l^T lambda / R_l, 0, T_max)| <= tol T_max`
+    /// (stationarity, dual sign and complementarity at once, `R` diagonal), `tol = KKT_TOL_REL`.
+    fn kkt_hard(&self, t: &[f64; N], lambda: &[f64; M_EQ], w: &[f64; M_EQ]) -> bool {
+        let tol = KKT_TOL_REL;
+        self.residual_inf(t, w) <= 0.1 * tol * self.cap_scale
+            && (0..N).all(|l| {
+                let s = (self.col_dot(l, lambda) / self.r[l]).clamp(0.0, self.tmax);
+                (0.0..=self.tmax).contains(&t[l]) && (t[l] - s).abs() <= tol * self.tmax
+            })
+    }
+
+    /// KKT conditions of the soft problem, `T` in the box: with `g` its gradient,
+    /// `|g_l| <= tol s` where `0 < T_l < T_max`, `g_l >= -tol s` at 0, `g_l <= tol s` at `T_max`.
+    fn kkt_soft(&self, t: &[f64; N], w: &[f64; M_EQ]) -> bool {
+        let (g, scale) = self.soft_gradient(t, w);
+        let tol = KKT_TOL_REL * scale;
+        (0..N).all(|l| {
+            if t[l] == 0.0 {
+                g[l] >= -tol
+            } else if t[l] == self.tmax {
+                g[l] <= tol
+            } else {
+                (0.0..self.tmax).contains(&t[l]) && g[l].abs() <= tol
+            }
+        })
+    }
+
+    /// Signed distance (in wrench units, along `y / |y|`) by which the command lies beyond
+    /// the supporting plane of the zonotope `W [0, T_max]^8` with outer normal `y`:
+    /// `(y^T w - T_max sum_l max(0, w_l^T y)) / |y|`. Positive: a Farkas certificate that
+    /// `W T = w` has no solution in the box. Greater than `-d`: the command is outside or
+    /// within `d` of the zonotope's boundary (the plane supports the zonotope).
+    fn infeasibility_margin(&self, y: &[f64; M_EQ], w: &[f64; M_EQ]) -> f64 {
+        let y_norm = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
+        let support: f64 = (0..N)
+            .map(|l| self.tmax * self.col_dot(l, y).max(0.0))
+            .sum();
+        let margin = (y[0] * w[0] + y[1] * w[1] + y[2] * w[2] - support) / y_norm;
+        if margin.is_finite() {
+            margin
+        } else {
+            f64::NEG_INFINITY
+        }
+    }
+
+    /// The residual direction `y = Q (w - W T)` of a best-achievable answer `T`.
+    fn residual_direction(&self, t: &[f64; N], w: &[f64; M_EQ]) -> [f64; M_EQ] {
+        let achieved = self.wrench(t);
+        [0, 1, 2].map(|i| self.q[i] * (w[i] - achieved[i]))
+    }
+
+    /// Exact answer from a guess of the active set (`lo`, `hi`): closed-form solves on the
+    /// set, with at most [`POLISH_MAX_ROUNDS`] primal-dual corrections (free thrusts outside
+    /// the box join their bound; bound thrusts whose multiplier has the wrong sign are
+    /// freed). Returns only an answer that passes the KKT check.
+    fn polish(
+        &self,
+        mut lo: [bool; N],
+        mut hi: [bool; N],
+        soft: bool,
+        w: &[f64; M_EQ],
+    ) -> Option<[f64; N]> {
+        let tmax = self.tmax;
+        let tol_b = 1e-12 * tmax;
+        let c = if soft { self.mu } else { 0.0 };
+        for _ in 0..POLISH_MAX_ROUNDS {
+            let (raw, lambda) = self.solve_on_set(&lo, &hi, c, w)?;
+            let mut changed = false;
+            for l in 0..N {
+                if !lo[l] && !hi[l] {
+                    if raw[l] < -tol_b {
+                        lo[l] = true;
+                        changed = true;
+                    } else if raw[l] > tmax + tol_b {
+                        hi[l] = true;
+                        changed = true;
+                    }
+                }
+            }
+            if changed {
+                continue;
+            }
+            let t = raw.map(|v| v.clamp(0.0, tmax));
+            if soft {
+                let (g, scale) = self.soft_gradient(&t, w);
+                let tol = KKT_TOL_REL * scale;
+                for l in 0..N {
+                    if (lo[l] && g[l] < -tol) || (hi[l] && g[l] > tol) {
+                        (lo[l], hi[l], changed) = (false, false, true);
+                    }
+                }
+            } else {
+                let tol = KKT_TOL_REL * tmax;
+                for l in 0..N {
+                    let s = self.col_dot(l, &lambda) / self.r[l];
+                    if (lo[l] && s > tol) || (hi[l] && s < tmax - tol) {
+                        (lo[l], hi[l], changed) = (false, false, true);
+                    }
+                }
+            }
+            if changed {
+                continue;
+            }
+            let ok = if soft {
+                self.kkt_soft(&t, w)
+            } else {
+                self.kkt_hard(&t, &lambda, w)
+            };
+            return ok.then_some(t);
+        }
+        None
+    }
+
+    /// `max_i |(W T)_i - w_i|`.
+    fn residual_inf(&self, t: &[f64; N], w: &[f64; M_EQ]) -> f64 {
+        let a = self.wrench(t);
+        (0..M_EQ).fold(0.0_f64, |m, i| m.max((a[i] - w[i]).abs()))
+    }
+}
+
+#[inline]
+fn dot(a: &[f64; N], b: &[f64; N]) -> f64 {
+    let mut s = 0.0;
+    for l in 0..N {
+        s += a[l] * b[l];
+    }
+    s
+}
+
+// ---------------------------------------------------------------------------------------
+// Reference: clarabel
+// ---------------------------------------------------------------------------------------
+
+/// The reference allocator: clarabel 0.11 for every solve (the equality QP, then on
+/// `PrimalInfeasible` the soft QP). Same interface as [`Allocator`]; about 60 us a solve.
+pub struct ClarabelAllocator {
+    core: Core,
+    hard: DefaultSolver<f64>,
+    soft: DefaultSolver<f64>,
+    /// `b` of the equality problem: `[w; T_max x 8; 0 x 8]`.
+    b_hard: Vec<f64>,
+    /// `q` of the soft problem: `-W^T Q w`.
+    q_soft: Vec<f64>,
+    stats: AllocStats,
+    polish: bool,
+}
+
+/// Dense to CSC, keeping the entries `keep(row, col)` accepts (zeros included, so that
+/// clarabel never sees a structure that depends on the values).
+fn csc(
+    m: usize,
+    n: usize,
+    value: impl Fn(usize, usize) -> f64,
+    keep: impl Fn(usize, usize) -> bool,
+) -> CscMatrix<f64> {
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for c in 0..n {
+        for r in 0..m {
+            if keep(r, c) {
+                rowval.push(r);
+                nzval.push(value(r, c));
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+fn clarabel_settings() -> DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .max_iter(100)
+        // Tighter than the defaults (1e-8): the soft problem's effort term is ~1e-6 of
+        // its residual term, and the reference is compared to the exact solver.
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .tol_ktratio(1e-9)
+        .build()
+        .expect("clarabel settings are valid")
+}
+
+impl ClarabelAllocator {
+    /// Validates `cfg` (every weight finite and > 0) and builds both clarabel problems.
+    pub fn new(platform: &Platform, cfg: &AllocationConfig) -> Result<Self, AllocError> {
+        Self::from_core(Core::new(platform, cfg)?)
+    }
+
+    fn from_core(core: Core) -> Result<Self, AllocError> {
+        let setup = |e: clarabel::solver::SolverError| AllocError::SolverSetup {
+            reason: e.to_string(),
+        };
+        // Equality problem: min 1/2 T^T R T, [W; I; -I] T + s = [w; Tmax; 0], s in {0}^3 x R+^16.
+        let p_hard = csc(N, N, |r, _| core.r[r], |r, c| r == c);
+        let a_hard = csc(
+            N_CON,
+            N,
+            |r, c| {
+                if r < M_EQ {
+                    core.rows[r][c]
+                } else if r < M_EQ + N {
+                    1.0
+                } else {
+                    -1.0
+                }
+            },
+            |r, c| r < M_EQ || r == M_EQ + c || r == M_EQ + N + c,
+        );
+        let mut b_hard = vec![0.0; N_CON];
+        b_hard[M_EQ..M_EQ + N].fill(core.tmax);
+        let cones_hard = [
+            SupportedConeT::ZeroConeT(M_EQ),
+            SupportedConeT::NonnegativeConeT(2 * N),
+        ];
+        let hard = DefaultSolver::new(
+            &p_hard,
+            &[0.0; N],
+            &a_hard,
+            &b_hard,
+            &cones_hard,
+            clarabel_settings(),
+        )
+        .map_err(setup)?;
+        // Soft problem: min 1/2 T^T G T - (W^T Q w)^T T, [I; -I] T + s = [Tmax; 0], s >= 0.
+        let p_soft = csc(N, N, |r, c| core.g_soft[(r, c)], |r, c| r <= c);
+        let a_soft = csc(
+            2 * N,
+            N,
+            |r, _| if r < N { 1.0 } else { -1.0 },
+            |r, c| r == c || r == N + c,
+        );
+        let mut b_soft = [0.0; 2 * N];
+        b_soft[..N].fill(core.tmax);
+        let cones_soft = [SupportedConeT::NonnegativeConeT(2 * N)];
+        let soft = DefaultSolver::new(
+            &p_soft,
+            &[0.0; N],
+            &a_soft,
+            &b_soft,
+            &cones_soft,
+            clarabel_settings(),
+        )
+        .map_err(setup)?;
+        if !hard.is_data_update_allowed() || !soft.is_data_update_allowed() {
+            return Err(AllocError::SolverSetup {
+                reason: "in-place data updates refused".into(),
+            });
+        }
+        Ok(Self {
+            core,
+            hard,
+            soft,
+            b_hard,
+            q_soft: vec![0.0; N],
+            stats: AllocStats::default(),
+            polish: true,
+        })
+    }
+
     /// Never fails: infeasible commands give the best achievable wrench; solver failures
     /// are counted in the returned command and give all thrusters off.
-    pub fn allocate(&mut self, _wrench_in_body: &Vec3) -> ThrustCmd {
-        todo!()
+    pub fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
+        let cmd = match self.core.precondition(wrench_in_body) {
+            None => self.core.all_off(1),
+            Some((w, scaled)) => {
+                self.stats.preconditioned += u64::from(scaled);
+                self.solve(&w)
+            }
+        };
+        self.stats.record(&cmd);
+        cmd
+    }
+
+    /// Counters since `new` or `reset`.
+    pub fn stats(&self) -> AllocStats {
+        self.stats
+    }
+
+    /// Clears the counters (the allocator has no other state between solves).
+    pub fn reset(&mut self) {
+        self.stats = AllocStats::default();
+    }
+
+    /// Turns polishing of clarabel's answers on (the default) or off (raw interior-point
+    /// answers, for comparisons).
+    pub fn set_polish(&mut self, on: bool) {
+        self.polish = on;
+    }
+
+    /// clarabel's (clamped) answer `t`, polished when that is on and succeeds: the active
+    /// set is read off clarabel's solution (a bound is active where its dual exceeds its
+    /// slack) and `Core::polish` re-solves it exactly, accepting only a KKT-checked answer.
+    fn polished(&mut self, t: [f64; N], soft: bool, w: &[f64; M_EQ]) -> [f64; N] {
+        if !self.polish {
+            return t;
+        }
+        // Cone rows: hard [eq 3, upper 8, lower 8], soft [upper 8, lower 8].
+        let (sol, hi0) = if soft {
+            (&self.soft.solution, 0)
+        } else {
+            (&self.hard.solution, M_EQ)
+        };
+        let lo0 = hi0 + N;
+        let mut lo = [false; N];
+        let mut hi = [false; N];
+        for l in 0..N {
+            hi[l] = sol.z[hi0 + l] > sol.s[hi0 + l] && t[l] > 0.5 * self.core.tmax;
+            lo[l] = sol.z[lo0 + l] > sol.s[lo0 + l] && t[l] <= 0.5 * self.core.tmax;
+        }
+        match self.core.polish(lo, hi, soft, w) {
+            Some(p) => {
+                self.stats.polished += 1;
+                p
+            }
+            None => t,
+        }
+    }
+
+    /// Both phases on an already pre-conditioned (finite) wrench.
+    fn solve(&mut self, w: &[f64; M_EQ]) -> ThrustCmd {
+        let core = &self.core;
+        let mut failures = 0_u32;
+        self.b_hard[..M_EQ].copy_from_slice(w);
+        let hard_status = match self.hard.update_b(&self.b_hard) {
+            Ok(()) => {
+                self.hard.solve();
+                self.hard.solution.status
+            }
+            Err(_) => SolverStatus::NumericalError,
+        };
+        match hard_status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                if hard_status != SolverStatus::Solved {
+                    failures += 1;
+                }
+                if let Some(t) = core.clamp_box(&self.hard.solution.x) {
+                    let t = self.polished(t, false, w);
+                    return self.core.command(t, false, AllocPath::Clarabel, failures);
+                }
+                failures += u32::from(hard_status == SolverStatus::Solved);
+            }
+            // The expected sign of saturation: not a failure.
+            SolverStatus::PrimalInfeasible => {}
+            _ => failures += 1,
+        }
+        let hard_infeasible = matches!(
+            hard_status,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+        );
+        for l in 0..N {
+            self.q_soft[l] = -(0..M_EQ)
+                .map(|i| core.rows[i][l] * core.q[i] * w[i])
+                .sum::<f64>();
+        }
+        let soft_status = match self.soft.update_q(&self.q_soft) {
+            Ok(()) => {
+                self.soft.solve();
+                self.soft.solution.status
+            }
+            Err(_) => SolverStatus::NumericalError,
+        };
+        match soft_status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                failures += u32::from(soft_status != SolverStatus::Solved);
+                match core.clamp_box(&self.soft.solution.x) {
+                    Some(t) => {
+                        let t = self.polished(t, true, w);
+                        let core = &self.core;
+                        // After a failed (not infeasible) equality solve, call it saturated
+                        // only if the best achievable wrench really misses the command.
+                        let saturated =
+                            hard_infeasible || core.residual_inf(&t, w) > 1e-6 * core.cap_scale;
+                        core.command(t, saturated, AllocPath::Clarabel, failures)
+                    }
+                    None => core.all_off(failures + 1),
+                }
+            }
+            _ => core.all_off(failures + 1),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Fast path: dual active-set (Goldfarb-Idnani) on the stack
+// ---------------------------------------------------------------------------------------
+
+/// How a Goldfarb-Idnani run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum GiOutcome {
+    /// No bound violated: optimal.
+    Optimal,
+    /// A violated bound can be met neither by a primal step nor by dropping a bound.
+    Infeasible,
+    /// A (nearly) dependent constraint normal: let the reference decide.
+    Degenerate,
+    /// Step budget exhausted.
+    StepCap,
+}
+
+/// `min 1/2 x^T G x + a^T x  s.t.  rows x = rhs (first n_eq rows), 0 <= x <= tmax`, for a
+/// fixed positive definite `G` (given by `j0 = L^-T`, `G = L L^T`).
+#[derive(Debug, Clone)]
+struct GiProblem {
+    j0: [[f64; N]; N],
+    n_eq: usize,
+    rows: [[f64; N]; M_EQ],
+    tmax: f64,
+}
+
+/// Working state of one run (all fixed-size, on the stack).
+struct Gi {
+    x: [f64; N],
+    /// `J = L^-T Q`, `j[i][k]` row `i`, column `k`.
+    j: [[f64; N]; N],
+    /// Upper-triangular `R` (`r[row][col]`), `q x q` in use.
+    r: [[f64; N]; N],
+    /// Active constraint ids, equalities first.
+    act: [usize; N],
+    /// Multipliers of the active constraints.
+    u: [f64; N],
+    q: usize,
+    active: [bool; N_CON],
+    steps: usize,
+    /// On `Infeasible`: the dual direction of the equality rows, a Farkas certificate.
+    farkas: [f64; M_EQ],
+}
+
+/// Constraint ids: `0..3` equality rows, `3 + l` is `T_l >= 0`, `3 + 8 + l` is `-T_l >= -T_max`.
+const LO: usize = M_EQ;
+const HI: usize = M_EQ + N;
+
+/// Squared-norm ratio below which a constraint normal counts as dependent on the active ones.
+const DEPENDENT_RATIO: f64 = 1e-24;
+
+impl Gi {
+    fn new(p: &GiProblem, x0: &[f64; N]) -> Self {
+        Self {
+            x: *x0,
+            j: p.j0,
+            r: [[0.0; N]; N],
+            act: [0; N],
+            u: [0.0; N],
+            q: 0,
+            active: [false; N_CON],
+            steps: 0,
+            farkas: [0.0; M_EQ],
+        }
+    }
+
+    /// `d = J^T n_c`.
+    fn d_of(&self, p: &GiProblem, c: usize) -> [f64; N] {
+        let mut d = [0.0; N];
+        if c < LO {
+            let n = &p.rows[c];
+            for (i, ni) in n.iter().enumerate() {
+                if *ni != 0.0 {
+                    for k in 0..N {
+                        d[k] += self.j[i][k] * ni;
+                    }
+                }
+            }
+        } else if c < HI {
+            d = self.j[c - LO];
+        } else {
+            let row = &self.j[c - HI];
+            for k in 0..N {
+                d[k] = -row[k];
+            }
+        }
+        d
+    }
+
+    /// `n_c^T x - b_c`.
+    fn slack(&self, p: &GiProblem, c: usize, rhs: &[f64; M_EQ]) -> f64 {
+        if c < LO {
+            dot(&p.rows[c], &self.x) - rhs[c]
+        } else if c < HI {
+            self.x[c - LO]
+        } else {
+            p.tmax - self.x[c - HI]
+        }
+    }
+
+    /// Primal direction `z = J2 d2`, dual direction `r = R^-1 d1`, and `|d2|^2`, `|d|^2`.
+    fn directions(&self, d: &[f64; N]) -> ([f64; N], [f64; N], f64, f64) {
+        let q = self.q;
+        let mut z = [0.0; N];
+        let mut d2 = 0.0;
+        let mut dd = 0.0;
+        for k in 0..N {
+            dd += d[k] * d[k];
+            if k >= q {
+                d2 += d[k] * d[k];
+                for i in 0..N {
+                    z[i] += self.j[i][k] * d[k];
+                }
+            }
+        }
+        let mut r = [0.0; N];
+        for k in (0..q).rev() {
+            let mut s = d[k];
+            for m in k + 1..q {
+                s -= self.r[k][m] * r[m];
+            }
+            r[k] = s / self.r[k][k];
+        }
+        (z, r, d2, dd)
+    }
+
+    /// Adds constraint `c` with `d = J^T n_c` (Givens rotations zero `d[q+1..]`).
+    fn add(&mut self, c: usize, mut d: [f64; N], u_new: f64) {
+        let q = self.q;
+        for jj in (q + 1..N).rev() {
+            let (a, b) = (d[jj - 1], d[jj]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = (a * a + b * b).sqrt();
+            let (cs, sn) = (a / h, b / h);
+            d[jj - 1] = h;
+            d[jj] = 0.0;
+            for row in self.j.iter_mut() {
+                let (x1, x2) = (row[jj - 1], row[jj]);
+                row[jj - 1] = cs * x1 + sn * x2;
+                row[jj] = -sn * x1 + cs * x2;
+            }
+        }
+        for i in 0..=q {
+            self.r[i][q] = d[i];
+        }
+        self.act[q] = c;
+        self.u[q] = u_new;
+        self.active[c] = true;
+        self.q += 1;
+    }
+
+    /// Removes the active constraint at position `k` and restores `R` to triangular form.
+    fn drop_at(&mut self, k: usize) {
+        let q_old = self.q;
+        self.active[self.act[k]] = false;
+        for col in k..q_old - 1 {
+            for row in 0..q_old {
+                self.r[row][col] = self.r[row][col + 1];
+            }
+            self.act[col] = self.act[col + 1];
+            self.u[col] = self.u[col + 1];
+        }
+        for row in 0..q_old {
+            self.r[row][q_old - 1] = 0.0;
+        }
+        self.u[q_old - 1] = 0.0;
+        self.q -= 1;
+        let q = self.q;
+        for jj in k..q {
+            let (a, b) = (self.r[jj][jj], self.r[jj + 1][jj]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = (a * a + b * b).sqrt();
+            let (cs, sn) = (a / h, b / h);
+            self.r[jj][jj] = h;
+            self.r[jj + 1][jj] = 0.0;
+            for col in jj + 1..q {
+                let (x1, x2) = (self.r[jj][col], self.r[jj + 1][col]);
+                self.r[jj][col] = cs * x1 + sn * x2;
+                self.r[jj + 1][col] = -sn * x1 + cs * x2;
+            }
+            for row in self.j.iter_mut() {
+                let (x1, x2) = (row[jj], row[jj + 1]);
+                row[jj] = cs * x1 + sn * x2;
+                row[jj + 1] = -sn * x1 + cs * x2;
+            }
+        }
+    }
+
+    /// Runs the method from the unconstrained minimum `x0` (already in `self.x`).
+    fn run(&mut self, p: &GiProblem, rhs: &[f64; M_EQ]) -> GiOutcome {
+        // Equalities: full steps, multipliers unrestricted.
+        for c in 0..p.n_eq {
+            let d = self.d_of(p, c);
+            let (z, r, d2, dd) = self.directions(&d);
+            if d2 <= DEPENDENT_RATIO * dd || d2.is_nan() {
+                return GiOutcome::Degenerate;
+            }
+            let t = -self.slack(p, c, rhs) / d2;
+            for i in 0..N {
+                self.x[i] += t * z[i];
+            }
+            for k in 0..self.q {
+                self.u[k] -= t * r[k];
+            }
+            self.add(c, d, t);
+        }
+        let tol_viol = 1e-12 * p.tmax;
+        loop {
+            // Most violated bound (ties: lowest id, so the run is deterministic).
+            let mut worst = -tol_viol;
+            let mut cp = usize::MAX;
+            for c in LO..N_CON {
+                if !self.active[c] {
+                    let s = self.slack(p, c, rhs);
+                    if s < worst {
+                        worst = s;
+                        cp = c;
+                    }
+                }
+            }
+            if cp == usize::MAX {
+                return GiOutcome::Optimal;
+            }
+            let mut s_p = worst;
+            let mut u_plus = 0.0;
+            loop {
+                self.steps += 1;
+                if self.steps > ACTIVE_SET_MAX_STEPS {
+                    return GiOutcome::StepCap;
+                }
+                let d = self.d_of(p, cp);
+                let (z, r, d2, dd) = self.directions(&d);
+                // Partial (dual) step: the first active bound whose multiplier reaches zero.
+                let mut t1 = f64::INFINITY;
+                let mut kdrop = usize::MAX;
+                for k in p.n_eq..self.q {
+                    if r[k] > 0.0 {
+                        let tk = self.u[k] / r[k];
+                        if tk < t1 {
+                            t1 = tk;
+                            kdrop = k;
+                        }
+                    }
+                }
+                // Full (primal) step: makes the violated bound active.
+                let t2 = if d2 > DEPENDENT_RATIO * dd {
+                    -s_p / d2
+                } else {
+                    f64::INFINITY
+                };
+                let t = t1.min(t2);
+                if t == f64::INFINITY {
+                    // n_p = N_A r with r <= 0 on the active bounds: y = -r_E is a Farkas
+                    // direction for the equality rows (see `Core::certifies_infeasible`).
+                    for i in 0..p.n_eq {
+                        self.farkas[i] = -r[i];
+                    }
+                    return GiOutcome::Infeasible;
+                }
+                if !t.is_finite() {
+                    return GiOutcome::Degenerate;
+                }
+                for k in 0..self.q {
+                    self.u[k] -= t * r[k];
+                }
+                u_plus += t;
+                if t2.is_finite() {
+                    for i in 0..N {
+                        self.x[i] += t * z[i];
+                    }
+                }
+                if t2 <= t1 {
+                    self.add(cp, d, u_plus);
+                    break;
+                }
+                self.u[kdrop] = 0.0;
+                self.drop_at(kdrop);
+                s_p = self.slack(p, cp, rhs);
+            }
+        }
+    }
+
+    /// `x` with the active bounds snapped exactly onto their bound and the rest clamped.
+    fn thrusts(&self, tmax: f64) -> [f64; N] {
+        let mut t = [0.0; N];
+        for l in 0..N {
+            t[l] = if self.active[LO + l] {
+                0.0
+            } else if self.active[HI + l] {
+                tmax
+            } else {
+                self.x[l].clamp(0.0, tmax)
+            };
+        }
+        t
+    }
+
+    /// The bounds the run ended with: `(at 0, at T_max)` per thruster.
+    fn bound_sets(&self) -> ([bool; N], [bool; N]) {
+        let mut lo = [false; N];
+        let mut hi = [false; N];
+        lo.copy_from_slice(&self.active[LO..HI]);
+        hi.copy_from_slice(&self.active[HI..N_CON]);
+        (lo, hi)
+    }
+
+    /// Largest distance of `x` outside the box.
+    fn box_violation(&self, tmax: f64) -> f64 {
+        self.x.iter().fold(0.0_f64, |m, &v| m.max(-v).max(v - tmax))
+    }
+}
+
+/// The precomputed data of both active-set problems.
+#[derive(Debug, Clone)]
+struct FastSolver {
+    hard: GiProblem,
+    soft: GiProblem,
+    /// Unconstrained soft minimiser per unit wrench: `x0 = M w`, `M = G^-1 W^T Q`.
+    soft_x0_per_w: SMatrix<f64, N, M_EQ>,
+    /// Unit outer normals of the zonotope's facets (cross products of pairs of columns
+    /// of `W`, both signs, parallel ones once), and how many are in use.
+    facets: [[f64; M_EQ]; MAX_FACETS],
+    /// Support `h(n) = T_max sum_l max(0, w_l^T n)` of each facet normal.
+    facet_support: [f64; MAX_FACETS],
+    n_facets: usize,
+}
+
+/// Facet normals of a 3-D zonotope with 8 generators: at most 2 x C(8, 2).
+const MAX_FACETS: usize = N * (N - 1);
+
+impl FastSolver {
+    /// `None` when the soft Hessian cannot be factorised (it is positive definite for any
+    /// valid configuration, so this would be a bug) or `W` has rank below 3.
+    fn new(core: &Core) -> Option<Self> {
+        let mut j_hard = [[0.0; N]; N];
+        for l in 0..N {
+            j_hard[l][l] = 1.0 / core.r[l].sqrt();
+        }
+        let chol = core.g_soft.cholesky()?;
+        let lt_inv = chol.l().transpose().try_inverse()?;
+        let mut j_soft = [[0.0; N]; N];
+        for i in 0..N {
+            for k in 0..N {
+                j_soft[i][k] = lt_inv[(i, k)];
+            }
+        }
+        let qm = SMatrix::<f64, M_EQ, M_EQ>::from_diagonal(&core.q.into());
+        let soft_x0_per_w = chol.solve(&(core.w.transpose() * qm));
+        let wrw = core.w
+            * SMatrix::<f64, N, N>::from_diagonal(&core.r.map(|v| 1.0 / v).into())
+            * core.w.transpose();
+        if wrw.determinant().abs() <= 1e-12 * wrw.norm().powi(3) {
+            return None;
+        }
+        let mut facets = [[0.0; M_EQ]; MAX_FACETS];
+        let mut n_facets = 0;
+        for a in 0..N {
+            for b in a + 1..N {
+                let ca = nalgebra::Vector3::new(core.rows[0][a], core.rows[1][a], core.rows[2][a]);
+                let cb = nalgebra::Vector3::new(core.rows[0][b], core.rows[1][b], core.rows[2][b]);
+                let n = ca.cross(&cb);
+                if n.norm() <= 1e-9 * ca.norm() * cb.norm() {
+                    continue;
+                }
+                let n = n.normalize();
+                let known = facets[..n_facets]
+                    .iter()
+                    .any(|m| (m[0] * n[0] + m[1] * n[1] + m[2] * n[2]).abs() >= 1.0 - 1e-12);
+                if !known {
+                    facets[n_facets] = [n[0], n[1], n[2]];
+                    facets[n_facets + 1] = [-n[0], -n[1], -n[2]];
+                    n_facets += 2;
+                }
+            }
+        }
+        let mut facet_support = [0.0; MAX_FACETS];
+        for (h, n) in facet_support.iter_mut().zip(&facets[..n_facets]) {
+            *h = (0..N)
+                .map(|l| core.tmax * core.col_dot(l, n).max(0.0))
+                .sum();
+        }
+        Some(Self {
+            hard: GiProblem {
+                j0: j_hard,
+                n_eq: M_EQ,
+                rows: core.rows,
+                tmax: core.tmax,
+            },
+            soft: GiProblem {
+                j0: j_soft,
+                n_eq: 0,
+                rows: core.rows,
+                tmax: core.tmax,
+            },
+            soft_x0_per_w,
+            facets,
+            facet_support,
+            n_facets,
+        })
+    }
+
+    /// The checked active-set answer, or `None` to hand over to clarabel.
+    fn solve(&self, core: &Core, w: &[f64; M_EQ]) -> Option<ThrustCmd> {
+        let tmax = core.tmax;
+        // Clearly outside the zonotope (beyond one of its facets by more than the
+        // tolerance): the equality problem is infeasible, that facet's normal proves it.
+        let mut best = (f64::NEG_INFINITY, 0);
+        for k in 0..self.n_facets {
+            let n = &self.facets[k];
+            let m = n[0] * w[0] + n[1] * w[1] + n[2] * w[2] - self.facet_support[k];
+            if m > best.0 {
+                best = (m, k);
+            }
+        }
+        if best.0 > KKT_TOL_REL * core.cap_scale {
+            return self.solve_soft(core, w, &self.facets[best.1]);
+        }
+        let mut gi = Gi::new(&self.hard, &[0.0; N]);
+        match gi.run(&self.hard, w) {
+            GiOutcome::Optimal => {
+                if gi.box_violation(tmax) > KKT_TOL_REL * tmax {
+                    return None;
+                }
+                let (lo, hi) = gi.bound_sets();
+                let t = match core.polish(lo, hi, false, w) {
+                    Some(t) => t,
+                    None => {
+                        let t = gi.thrusts(tmax);
+                        if !core.kkt_hard(&t, &[gi.u[0], gi.u[1], gi.u[2]], w) {
+                            return None;
+                        }
+                        t
+                    }
+                };
+                Some(core.command(t, false, AllocPath::ActiveSet, 0))
+            }
+            GiOutcome::Infeasible => self.solve_soft(core, w, &gi.farkas),
+            GiOutcome::Degenerate | GiOutcome::StepCap => None,
+        }
+    }
+
+    /// The soft problem, once the equality problem was found infeasible (`farkas`: the
+    /// certificate the equality run ended with).
+    fn solve_soft(&self, core: &Core, w: &[f64; M_EQ], farkas: &[f64; M_EQ]) -> Option<ThrustCmd> {
+        let tmax = core.tmax;
+        let x0v = self.soft_x0_per_w * nalgebra::Vector3::new(w[0], w[1], w[2]);
+        let mut x0 = [0.0; N];
+        for l in 0..N {
+            x0[l] = x0v[l];
+        }
+        let mut gi = Gi::new(&self.soft, &x0);
+        if gi.run(&self.soft, w) != GiOutcome::Optimal
+            || gi.box_violation(tmax) > KKT_TOL_REL * tmax
+        {
+            return None;
+        }
+        let (lo, hi) = gi.bound_sets();
+        let t = match core.polish(lo, hi, true, w) {
+            Some(t) => t,
+            None => {
+                let t = gi.thrusts(tmax);
+                if !core.kkt_soft(&t, w) {
+                    return None;
+                }
+                t
+            }
+        };
+        // Accept only a command proven to be outside, or within KKT_TOL_REL c of the edge,
+        // by the equality run's dual direction or by the answer's own residual direction.
+        let margin = core
+            .infeasibility_margin(farkas, w)
+            .max(core.infeasibility_margin(&core.residual_direction(&t, w), w));
+        if margin <= -KKT_TOL_REL * core.cap_scale {
+            return None;
+        }
+        Some(core.command(t, true, AllocPath::ActiveSet, 0))
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The allocator the pipeline uses
+// ---------------------------------------------------------------------------------------
+
+/// The allocation stage: the configured solver, with clarabel always at hand.
+pub struct Allocator {
+    /// `None` with `SolverChoice::Clarabel` (or a layout the fast path cannot take).
+    fast: Option<FastSolver>,
+    reference: ClarabelAllocator,
+    stats: AllocStats,
+}
+
+impl Allocator {
+    /// Validates `cfg` (every weight finite and > 0; errors name the key, e.g.
+    /// `allocation.thrust_weights[3]`, and the value) and prepares the solvers.
+    pub fn new(platform: &Platform, cfg: &AllocationConfig) -> Result<Self, AllocError> {
+        let core = Core::new(platform, cfg)?;
+        let fast = match cfg.solver {
+            SolverChoice::ActiveSet => FastSolver::new(&core),
+            SolverChoice::Clarabel => None,
+        };
+        let reference = ClarabelAllocator::from_core(core)?;
+        Ok(Self {
+            fast,
+            reference,
+            stats: AllocStats::default(),
+        })
+    }
+
+    /// Never fails: infeasible commands give the best achievable wrench; solver failures
+    /// are counted in the returned command and give all thrusters off.
+    pub fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
+        let cmd = match self.reference.core.precondition(wrench_in_body) {
+            None => self.reference.core.all_off(1),
+            Some((w, scaled)) => {
+                self.stats.preconditioned += u64::from(scaled);
+                let fast = self
+                    .fast
+                    .as_ref()
+                    .and_then(|f| f.solve(&self.reference.core, &w));
+                match fast {
+                    Some(cmd) => cmd,
+                    None => {
+                        self.stats.active_set_rejected += u64::from(self.fast.is_some());
+                        self.reference.solve(&w)
+                    }
+                }
+            }
+        };
+        self.stats.record(&cmd);
+        cmd
+    }
+
+    /// Counters since `new` or `reset`.
+    pub fn stats(&self) -> AllocStats {
+        self.stats
+    }
+
+    /// Clears the counters (the allocator has no other state between solves).
+    pub fn reset(&mut self) {
+        self.stats = AllocStats::default();
+    }
+
+    /// `mu` of the soft problem (see the module doc), `[1/N^2 per 1/N^2]`.
+    pub fn soft_effort_weight(&self) -> f64 {
+        self.reference.core.mu
+    }
+
+    /// Per axis, the largest `|f_x|`, `|f_y|`, `|tau_z|` the thrusters can give alone
+    /// (`[N, N, N m]`); the pre-conditioning scale.
+    pub fn wrench_capacity_in_body(&self) -> Vec3 {
+        let c = self.reference.core.capacity;
+        Vec3::new(c[0], c[1], c[2])
+    }
+
+    /// Whether the fast active-set path is in use.
+    pub fn uses_active_set(&self) -> bool {
+        self.fast.is_some()
+    }
+}
+
+impl ClarabelAllocator {
+    /// `mu` of the soft problem (see the module doc).
+    pub fn soft_effort_weight(&self) -> f64 {
+        self.core.mu
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ltu() -> (Platform, AllocationConfig) {
+        (Platform::ltu_slider(), AllocationConfig::default())
+    }
+
+    #[test]
+    fn pure_fx_uses_the_two_rear_thrusters() {
+        let (p, cfg) = ltu();
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        let cmd = a.allocate(&Vec3::new(0.7, 0.0, 0.0));
+        assert_eq!(cmd.path, AllocPath::ActiveSet);
+        assert!(!cmd.saturated);
+        for (l, &t) in cmd.thrust_n.iter().enumerate() {
+            let want = if l == 2 || l == 4 { 0.35 } else { 0.0 };
+            assert!((t - want).abs() < 1e-12, "T{} = {t}", l + 1);
+        }
+    }
+
+    #[test]
+    fn givens_updates_keep_the_factorisation() {
+        // After adds and drops, N_A = L Q1 R must hold: J1 R = G^-1 N_A ... checked through
+        // J^T n_c = [R col; 0] for every active constraint.
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        let mut gi = Gi::new(&fast.soft, &[0.1; N]);
+        for c in [LO + 2, HI + 5, LO + 7, HI] {
+            let d = gi.d_of(&fast.soft, c);
+            gi.add(c, d, 0.0);
+        }
+        gi.drop_at(1);
+        gi.drop_at(0);
+        for k in 0..gi.q {
+            let d = gi.d_of(&fast.soft, gi.act[k]);
+            for i in 0..N {
+                let want = if i <= k { gi.r[i][k] } else { 0.0 };
+                assert!(
+                    (d[i] - want).abs() < 1e-12,
+                    "k {k} i {i}: {} vs {want}",
+                    d[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn infeasible_equality_run_leaves_a_farkas_certificate() {
+        // f_x = 2 N > 1.4 N: the command is 0.6 N beyond the plane f_x = 1.4.
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        let w = [2.0, 0.0, 0.0];
+        let mut gi = Gi::new(&fast.hard, &[0.0; N]);
+        assert_eq!(gi.run(&fast.hard, &w), GiOutcome::Infeasible);
+        let m = core.infeasibility_margin(&gi.farkas, &w);
+        assert!(m > 0.0 && m <= 0.6 + 1e-12, "margin {m}");
+        // A feasible command has no positive margin along any direction.
+        assert!(core.infeasibility_margin(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]) < 0.0);
+    }
+
+    #[test]
+    fn non_finite_is_all_off_and_counted() {
+        let (p, cfg) = ltu();
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        let cmd = a.allocate(&Vec3::new(f64::NAN, 0.0, 0.0));
+        assert_eq!(cmd.path, AllocPath::FallbackAllOff);
+        assert_eq!(cmd.solver_failures, 1);
+        assert_eq!(cmd.thrust_n, [0.0; N]);
     }
 }
