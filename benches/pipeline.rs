@@ -1,1 +1,124 @@
-fn main(){}
+//! Speed of the pipeline (criterion): a whole 180 s tracking run headless, one allocation
+//! solve (fast path and clarabel), one controller update, and bare rapier stepping of the
+//! same body for the same simulated time (the floor the pipeline is compared against).
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use slider_twin::actuation::allocation::{Allocator, ClarabelAllocator};
+use slider_twin::control::Controller;
+use slider_twin::control::asmc::Asmc;
+use slider_twin::control::blf::Blf;
+use slider_twin::msg::{ControlInput, Measurement, Vec3};
+use slider_twin::plant::Plant;
+use slider_twin::scenario::Scenario;
+use slider_twin::sim::Sim;
+
+fn tracking() -> Scenario {
+    Scenario::load(Path::new("assets/scenarios/tracking.toml")).unwrap()
+}
+
+fn bench_run(c: &mut Criterion) {
+    let s = tracking();
+    let mut g = c.benchmark_group("tracking_180s");
+    g.sample_size(20);
+    g.bench_function("pipeline_blf", |b| {
+        b.iter(|| {
+            let mut sim = Sim::new(&s).unwrap();
+            black_box(sim.run(|_, _| {}).rows.len())
+        })
+    });
+    let steps = s.n_ticks() * s.steps_per_tick();
+    g.bench_function("bare_rapier_steps", |b| {
+        b.iter(|| {
+            let f = &s.file;
+            let mut plant =
+                Plant::new(&s.platform, &f.payloads, &f.initial, f.timing.physics_dt_s).unwrap();
+            for _ in 0..steps {
+                plant.step_free();
+            }
+            black_box(plant.state())
+        })
+    });
+    g.finish();
+}
+
+fn wrenches() -> Vec<Vec3> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    (0..256)
+        .map(|k| {
+            // half inside the achievable set, half beyond it
+            let scale = if k % 2 == 0 { 1.0 } else { 4.0 };
+            Vec3::new(
+                scale * rng.random_range(-1.0..1.0),
+                scale * rng.random_range(-1.0..1.0),
+                scale * rng.random_range(-0.25..0.25),
+            )
+        })
+        .collect()
+}
+
+fn bench_allocation(c: &mut Criterion) {
+    let s = tracking();
+    let ws = wrenches();
+    let mut g = c.benchmark_group("allocation");
+    let mut fast = Allocator::new(&s.platform, &s.file.allocation).unwrap();
+    let mut k = 0;
+    g.bench_function("active_set_solve", |b| {
+        b.iter(|| {
+            k = (k + 1) % ws.len();
+            black_box(fast.allocate(&ws[k]))
+        })
+    });
+    let mut reference = ClarabelAllocator::new(&s.platform, &s.file.allocation).unwrap();
+    g.bench_function("clarabel_solve", |b| {
+        b.iter(|| {
+            k = (k + 1) % ws.len();
+            black_box(reference.allocate(&ws[k]))
+        })
+    });
+    g.finish();
+}
+
+fn bench_controllers(c: &mut Criterion) {
+    let s = tracking();
+    let f = &s.file;
+    let t_s = 20.0;
+    let reference = f.reference.at(t_s);
+    let measurement = Measurement {
+        t_s,
+        pose_in_world: reference.pose_in_world + Vec3::new(0.02, -0.01, 0.05),
+        vel_in_world: reference.vel_in_world + Vec3::new(0.01, 0.0, -0.02),
+    };
+    let input = ControlInput {
+        t_s,
+        dt_s: f.timing.control_period_s,
+        measurement,
+        reference,
+        error: slider_twin::control::tracking_error(&measurement, &reference),
+        bounds: f.bounds.at(t_s),
+    };
+    let mut g = c.benchmark_group("controller_update");
+    let mut blf = Blf::new(f.blf.clone());
+    g.bench_function("blf", |b| {
+        b.iter(|| {
+            blf.reset();
+            black_box(blf.update(black_box(&input)))
+        })
+    });
+    let mut asmc = Asmc::new(f.asmc.clone());
+    g.bench_function("asmc", |b| {
+        b.iter(|| {
+            asmc.reset();
+            black_box(asmc.update(black_box(&input)))
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_run, bench_allocation, bench_controllers);
+criterion_main!(benches);

@@ -52,7 +52,11 @@ pub enum PlatformError {
     #[error("platform file {path}: {reason}")]
     Parse { path: String, reason: String },
     #[error("platform: `{key}` = {value} must be {what}")]
-    Invalid { key: String, value: String, what: String },
+    Invalid {
+        key: String,
+        value: String,
+        what: String,
+    },
 }
 
 impl Platform {
@@ -83,7 +87,11 @@ impl Platform {
     /// positions and directions, exactly eight thrusters.
     pub fn validate(&self) -> Result<(), PlatformError> {
         let bad = |key: &str, value: String, what: &str| {
-            Err(PlatformError::Invalid { key: key.into(), value, what: what.into() })
+            Err(PlatformError::Invalid {
+                key: key.into(),
+                value,
+                what: what.into(),
+            })
         };
         for (key, v) in [
             ("mass_kg", self.mass_kg),
@@ -97,7 +105,11 @@ impl Platform {
             }
         }
         if self.thrusters.len() != N_THRUSTERS {
-            return bad("thrusters", format!("{} entries", self.thrusters.len()), "exactly 8 entries");
+            return bad(
+                "thrusters",
+                format!("{} entries", self.thrusters.len()),
+                "exactly 8 entries",
+            );
         }
         for (l, t) in self.thrusters.iter().enumerate() {
             for (k, v) in [

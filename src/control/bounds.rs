@@ -27,7 +27,12 @@ pub struct BoundsConfig {
 impl BoundsConfig {
     /// The bounds and their derivatives at time `t_s` since the start of the run.
     pub fn at(&self, t_s: f64) -> BoundsNow {
-        let mut out = BoundsNow { b: Vec3::zeros(), b_dot: Vec3::zeros(), bd: Vec3::zeros(), bd_dot: Vec3::zeros() };
+        let mut out = BoundsNow {
+            b: Vec3::zeros(),
+            b_dot: Vec3::zeros(),
+            bd: Vec3::zeros(),
+            bd_dot: Vec3::zeros(),
+        };
         for i in 0..3 {
             let ea = (-self.alpha[i] * t_s).exp();
             out.b[i] = (self.rho0[i] - self.rho_ss[i]) * ea + self.rho_ss[i];

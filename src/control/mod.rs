@@ -39,7 +39,10 @@ pub fn wrap_angle(a: f64) -> f64 {
 pub fn tracking_error(m: &Measurement, r: &Reference) -> TrackingError {
     let mut e = m.pose_in_world - r.pose_in_world;
     e.z = wrap_angle(e.z);
-    TrackingError { e, ed: m.vel_in_world - r.vel_in_world }
+    TrackingError {
+        e,
+        ed: m.vel_in_world - r.vel_in_world,
+    }
 }
 
 /// The controllers a scenario can choose.
@@ -65,7 +68,9 @@ impl std::str::FromStr for ControllerKind {
         match s {
             "blf" => Ok(ControllerKind::Blf),
             "asmc" => Ok(ControllerKind::Asmc),
-            other => Err(format!("unknown controller `{other}` (expected blf or asmc)")),
+            other => Err(format!(
+                "unknown controller `{other}` (expected blf or asmc)"
+            )),
         }
     }
 }

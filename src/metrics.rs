@@ -1,0 +1,430 @@
+//! The paper's metrics (section 5) computed from a run's rows: RMS of every error over the
+//! whole run, peak absolute error after `peak_after_s` (15 s in the paper), total delta-V,
+//! bound violations, settling times, allocation saturation and solver failures.
+//!
+//! Delta-V is the fuel measure: the sum over thrusters of delivered impulse divided by the
+//! current mass, `sum_ticks sum_l T_l dt / m` (m/s); it counts opposing thrusters both,
+//! as fuel does.
+
+use serde::Serialize;
+
+use crate::log::LogRow;
+
+/// One number per state, in the paper's order: x, y, theta and their rates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct PerState {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub omega: f64,
+}
+
+impl PerState {
+    pub fn from_array(a: [f64; 6]) -> Self {
+        PerState {
+            x: a[0],
+            y: a[1],
+            theta: a[2],
+            vx: a[3],
+            vy: a[4],
+            omega: a[5],
+        }
+    }
+    pub fn to_array(&self) -> [f64; 6] {
+        [self.x, self.y, self.theta, self.vx, self.vy, self.omega]
+    }
+}
+
+/// Violation count of one state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct StateViolations {
+    pub ticks: usize,
+    pub time_fraction: f64,
+}
+
+/// Ticks where an error was at or beyond its bound (|e| >= b).
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Violations {
+    /// Ticks where any of the six errors was at or beyond its bound.
+    pub ticks: usize,
+    pub time_fraction: f64,
+    pub x: StateViolations,
+    pub y: StateViolations,
+    pub theta: StateViolations,
+    pub vx: StateViolations,
+    pub vy: StateViolations,
+    pub omega: StateViolations,
+}
+
+/// Allocation health over the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct AllocationStats {
+    /// Ticks whose command was beyond what the thrusters can give.
+    pub saturated_ticks: usize,
+    /// Solver answers other than "solved" (each fell back safely).
+    pub solver_failures: u64,
+}
+
+/// First time after which each position/heading error stays inside its steady-state
+/// bound `rho_ss` until the end (None: never settled).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct SettleTimes {
+    pub x: Option<f64>,
+    pub y: Option<f64>,
+    pub theta: Option<f64>,
+}
+
+/// Everything `metrics.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    pub scenario: String,
+    pub controller: String,
+    pub duration_s: f64,
+    pub ticks: usize,
+    pub peak_after_s: f64,
+    pub rms: PerState,
+    pub peak: PerState,
+    pub delta_v_mps: f64,
+    pub violations: Violations,
+    pub allocation: AllocationStats,
+    pub settle_time_s: SettleTimes,
+    /// Largest value each adaptive gain reached (None where the controller has fewer).
+    pub gains_max: Vec<Option<f64>>,
+    /// Gains at the last tick.
+    pub gains_final: Vec<Option<f64>>,
+}
+
+fn errors_of(r: &LogRow) -> [f64; 6] {
+    let e = &r.error;
+    [e.e.x, e.e.y, e.e.z, e.ed.x, e.ed.y, e.ed.z]
+}
+
+fn bounds_of(r: &LogRow) -> [f64; 6] {
+    let b = &r.bounds;
+    [b.b.x, b.b.y, b.b.z, b.bd.x, b.bd.y, b.bd.z]
+}
+
+/// Computes the metrics of a run. `tick_s` is the control period, `rho_ss` the
+/// steady-state bounds `[m, m, rad]`.
+pub fn compute(
+    scenario: &str,
+    controller: &str,
+    rows: &[LogRow],
+    tick_s: f64,
+    peak_after_s: f64,
+    rho_ss: [f64; 3],
+) -> Metrics {
+    let n = rows.len();
+    let mut sum_sq = [0.0f64; 6];
+    let mut peak = [0.0f64; 6];
+    let mut viol = [0usize; 6];
+    let mut viol_any = 0usize;
+    let mut delta_v = 0.0;
+    let mut alloc = AllocationStats::default();
+    let mut gains_max: Vec<Option<f64>> = vec![None; crate::msg::N_GAINS];
+    for r in rows {
+        let e = errors_of(r);
+        let b = bounds_of(r);
+        let mut any = false;
+        for i in 0..6 {
+            sum_sq[i] += e[i] * e[i];
+            if r.t_s >= peak_after_s - 1e-9 {
+                peak[i] = peak[i].max(e[i].abs());
+            }
+            if e[i].abs() >= b[i] {
+                viol[i] += 1;
+                any = true;
+            }
+        }
+        viol_any += any as usize;
+        delta_v += r.delivered.thrust_n.iter().sum::<f64>() * tick_s / r.state.mass_kg;
+        alloc.saturated_ticks += r.cmd.saturated as usize;
+        alloc.solver_failures += r.cmd.solver_failures as u64;
+        for (m, g) in gains_max.iter_mut().zip(r.control.gains) {
+            if let Some(g) = g {
+                *m = Some(m.map_or(g, |m: f64| m.max(g)));
+            }
+        }
+    }
+    let frac = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
+    let rms = sum_sq.map(|s| if n == 0 { 0.0 } else { (s / n as f64).sqrt() });
+    let sv = |i: usize| StateViolations {
+        ticks: viol[i],
+        time_fraction: frac(viol[i]),
+    };
+    let settle = |i: usize| -> Option<f64> {
+        // last tick outside the steady-state bound; settled from the next tick on
+        match rows.iter().rposition(|r| errors_of(r)[i].abs() > rho_ss[i]) {
+            None => rows.first().map(|r| r.t_s),
+            Some(k) if k + 1 < n => Some(rows[k + 1].t_s),
+            Some(_) => None,
+        }
+    };
+    Metrics {
+        scenario: scenario.to_string(),
+        controller: controller.to_string(),
+        duration_s: n as f64 * tick_s,
+        ticks: n,
+        peak_after_s,
+        rms: PerState::from_array(rms),
+        peak: PerState::from_array(peak),
+        delta_v_mps: delta_v,
+        violations: Violations {
+            ticks: viol_any,
+            time_fraction: frac(viol_any),
+            x: sv(0),
+            y: sv(1),
+            theta: sv(2),
+            vx: sv(3),
+            vy: sv(4),
+            omega: sv(5),
+        },
+        allocation: alloc,
+        settle_time_s: SettleTimes {
+            x: settle(0),
+            y: settle(1),
+            theta: settle(2),
+        },
+        gains_max,
+        gains_final: rows
+            .last()
+            .map(|r| r.control.gains.to_vec())
+            .unwrap_or_default(),
+    }
+}
+
+impl Metrics {
+    /// `metrics.json` text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("metrics serialise") + "\n"
+    }
+
+    /// A plain-text table for the terminal.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        s += &format!(
+            "{} / {}  ({:.1} s, {} ticks)\n",
+            self.scenario, self.controller, self.duration_s, self.ticks
+        );
+        s += &format!(
+            "{:<22}{:>9}{:>9}{:>10}{:>10}{:>10}{:>12}\n",
+            "", "x (m)", "y (m)", "th (rad)", "vx (m/s)", "vy (m/s)", "om (rad/s)"
+        );
+        let row = |name: &str, p: &PerState| {
+            let a = p.to_array();
+            format!(
+                "{:<22}{:>9.4}{:>9.4}{:>10.4}{:>10.4}{:>10.4}{:>12.4}\n",
+                name, a[0], a[1], a[2], a[3], a[4], a[5]
+            )
+        };
+        s += &row("RMS", &self.rms);
+        s += &row(&format!("peak after {} s", self.peak_after_s), &self.peak);
+        let v = &self.violations;
+        s += &format!(
+            "{:<22}{:>9}{:>9}{:>10}{:>10}{:>10}{:>12}\n",
+            "violation ticks",
+            v.x.ticks,
+            v.y.ticks,
+            v.theta.ticks,
+            v.vx.ticks,
+            v.vy.ticks,
+            v.omega.ticks
+        );
+        let st = |o: Option<f64>| {
+            o.map(|t| format!("{t:.1} s"))
+                .unwrap_or_else(|| "never".into())
+        };
+        s += &format!(
+            "delta-V {:.3} m/s | ticks with any violation {} ({:.1}%) | allocation saturated {} ticks, solver failures {}\n",
+            self.delta_v_mps,
+            v.ticks,
+            100.0 * v.time_fraction,
+            self.allocation.saturated_ticks,
+            self.allocation.solver_failures
+        );
+        s += &format!(
+            "inside steady-state bounds from: x {}, y {}, theta {}\n",
+            st(self.settle_time_s.x),
+            st(self.settle_time_s.y),
+            st(self.settle_time_s.theta)
+        );
+        let gm: Vec<String> = self
+            .gains_max
+            .iter()
+            .flatten()
+            .map(|g| format!("{g:.3e}"))
+            .collect();
+        s += &format!("largest adaptive gains: [{}]\n", gm.join(", "));
+        s
+    }
+}
+
+/// The paper's Table 3 layout for two runs: RMS and peaks side by side with the
+/// percentage improvement of `a` over `b` (`100 (b - a) / b`).
+pub fn compare_table(a: &Metrics, b: &Metrics) -> String {
+    let mut s = String::new();
+    let hdr = format!(
+        "{:<16}{:>9}{:>9}{:>10}{:>10}{:>10}{:>12}\n",
+        "", "x (m)", "y (m)", "th (rad)", "vx (m/s)", "vy (m/s)", "om (rad/s)"
+    );
+    let line = |name: &str, v: [f64; 6]| {
+        format!(
+            "{:<16}{:>9.3}{:>9.3}{:>10.3}{:>10.3}{:>10.3}{:>12.3}\n",
+            name, v[0], v[1], v[2], v[3], v[4], v[5]
+        )
+    };
+    let imp = |x: [f64; 6], y: [f64; 6]| {
+        let mut o = [0.0; 6];
+        for i in 0..6 {
+            o[i] = if y[i] > 0.0 {
+                100.0 * (y[i] - x[i]) / y[i]
+            } else {
+                0.0
+            };
+        }
+        o
+    };
+    s += &format!(
+        "Root mean squared error ({} over the whole run)\n",
+        a.scenario
+    );
+    s += &hdr;
+    s += &line(&a.controller, a.rms.to_array());
+    s += &line(&b.controller, b.rms.to_array());
+    s += &line("% improvement", imp(a.rms.to_array(), b.rms.to_array()));
+    s += &format!("Peak absolute error (after {} s)\n", a.peak_after_s);
+    s += &hdr;
+    s += &line(&a.controller, a.peak.to_array());
+    s += &line(&b.controller, b.peak.to_array());
+    s += &line("% improvement", imp(a.peak.to_array(), b.peak.to_array()));
+    for m in [a, b] {
+        s += &format!(
+            "{:<6} delta-V {:.3} m/s, ticks with a violation {} ({:.1}% of the run), saturated ticks {}, solver failures {}\n",
+            m.controller,
+            m.delta_v_mps,
+            m.violations.ticks,
+            100.0 * m.violations.time_fraction,
+            m.allocation.saturated_ticks,
+            m.allocation.solver_failures
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::*;
+
+    fn row(
+        t_s: f64,
+        e: [f64; 6],
+        b: [f64; 6],
+        thrust: [f64; 8],
+        mass_kg: f64,
+        gain1: f64,
+    ) -> LogRow {
+        let z = Vec3::zeros();
+        LogRow {
+            t_s,
+            state: PlantState {
+                t_s,
+                pose_in_world: z,
+                vel_in_world: z,
+                mass_kg,
+                izz_com_kgm2: 0.1,
+                com_in_body_m: [0.0; 2],
+            },
+            reference: Reference {
+                t_s,
+                pose_in_world: z,
+                vel_in_world: z,
+                acc_in_world: z,
+            },
+            error: TrackingError {
+                e: Vec3::new(e[0], e[1], e[2]),
+                ed: Vec3::new(e[3], e[4], e[5]),
+            },
+            bounds: BoundsNow {
+                b: Vec3::new(b[0], b[1], b[2]),
+                b_dot: z,
+                bd: Vec3::new(b[3], b[4], b[5]),
+                bd_dot: z,
+            },
+            control: ControlOutput {
+                tau_in_world: z,
+                gains: [Some(gain1), Some(0.1), Some(0.1), None, None, None],
+                barrier_clamped: [false; 6],
+            },
+            cmd: ThrustCmd {
+                thrust_n: thrust,
+                wrench_achieved_in_body: z,
+                saturated: gain1 > 1.0,
+                path: AllocPath::ActiveSet,
+                solver_failures: 0,
+            },
+            delivered: Delivered {
+                thrust_n: thrust,
+                wrench_in_body: z,
+            },
+            payloads: "none".into(),
+        }
+    }
+
+    #[test]
+    fn metrics_by_hand() {
+        let b = [0.1, 0.1, 0.5, 0.2, 0.2, 0.3];
+        let rows = vec![
+            row(
+                0.0,
+                [0.3, 0.0, 0.0, 0.0, 0.0, 0.0],
+                b,
+                [0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                5.0,
+                0.1,
+            ),
+            row(
+                1.0,
+                [-0.04, 0.0, 0.6, 0.0, 0.0, 0.0],
+                b,
+                [0.7, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                5.0,
+                2.0,
+            ),
+            row(
+                2.0,
+                [0.03, 0.0, 0.0, 0.0, 0.0, -0.1],
+                b,
+                [0.0; 8],
+                10.0,
+                0.5,
+            ),
+        ];
+        let m = compute("t", "blf", &rows, 1.0, 1.0, [0.05, 0.05, 0.4]);
+        // RMS x = sqrt((0.09 + 0.0016 + 0.0009) / 3)
+        assert!((m.rms.x - ((0.09f64 + 0.0016 + 0.0009) / 3.0).sqrt()).abs() < 1e-15);
+        assert!((m.rms.theta - (0.36f64 / 3.0).sqrt()).abs() < 1e-15);
+        // peaks from t >= 1 s only: |x| max(0.04, 0.03)
+        assert_eq!(m.peak.x, 0.04);
+        assert_eq!(m.peak.omega, 0.1);
+        // delta-V = (0.7 * 1 / 5) + (1.4 * 1 / 5) + 0 = 0.42 m/s
+        assert!((m.delta_v_mps - 0.42).abs() < 1e-15);
+        // violations: tick 0 (x 0.3 >= 0.1), tick 1 (theta 0.6 >= 0.5)
+        assert_eq!(m.violations.ticks, 2);
+        assert_eq!(m.violations.x.ticks, 1);
+        assert_eq!(m.violations.theta.ticks, 1);
+        assert!((m.violations.time_fraction - 2.0 / 3.0).abs() < 1e-15);
+        // settle: x is inside 0.05 from tick 1 on; theta from tick 2 on
+        assert_eq!(m.settle_time_s.x, Some(1.0));
+        assert_eq!(m.settle_time_s.theta, Some(2.0));
+        assert_eq!(m.settle_time_s.y, Some(0.0));
+        assert_eq!(m.gains_max[0], Some(2.0));
+        assert_eq!(m.gains_max[3], None);
+        assert_eq!(m.allocation.saturated_ticks, 1);
+        let json: serde_json::Value = serde_json::from_str(&m.to_json()).unwrap();
+        assert_eq!(json["violations"]["theta"]["ticks"], 1);
+        assert_eq!(json["peak"]["x"], 0.04);
+    }
+}

@@ -1,0 +1,94 @@
+//! A whole run from a scenario to a run directory: `log.csv`, `metrics.json` and the
+//! resolved `scenario.toml` (self-contained, so the directory can be replayed alone).
+
+use std::path::{Path, PathBuf};
+
+use crate::control::ControllerKind;
+use crate::log::{LogRow, write_log};
+use crate::metrics::{Metrics, compute};
+use crate::scenario::Scenario;
+use crate::sim::{Sim, SimError};
+
+/// A finished run.
+pub struct RunResult {
+    pub rows: Vec<LogRow>,
+    pub metrics: Metrics,
+}
+
+/// Why a run did not complete.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{0}")]
+    Sim(#[from] SimError),
+    #[error("{0}")]
+    Io(String),
+}
+
+/// The scenario with another controller.
+pub fn with_controller(s: &Scenario, kind: ControllerKind) -> Scenario {
+    let mut s = s.clone();
+    s.file.controller = kind;
+    s
+}
+
+/// Runs a scenario in memory (no files).
+pub fn run(s: &Scenario, progress: impl FnMut(usize, usize)) -> Result<RunResult, RunError> {
+    let mut sim = Sim::new(s)?;
+    let out = sim.run(progress);
+    if let Some(e) = out.error {
+        return Err(e.into());
+    }
+    let metrics = metrics_of(s, &out.rows);
+    Ok(RunResult {
+        rows: out.rows,
+        metrics,
+    })
+}
+
+/// The metrics of a run's rows under its scenario's settings.
+pub fn metrics_of(s: &Scenario, rows: &[LogRow]) -> Metrics {
+    let f = &s.file;
+    compute(
+        &f.name,
+        f.controller.as_str(),
+        rows,
+        f.timing.control_period_s,
+        f.metrics.peak_after_s,
+        f.bounds.rho_ss,
+    )
+}
+
+/// The default run directory: `captures/<scenario name>/<controller>`.
+pub fn default_out_dir(s: &Scenario) -> PathBuf {
+    Path::new("captures")
+        .join(&s.file.name)
+        .join(s.file.controller.as_str())
+}
+
+/// Runs a scenario and writes its run directory. A run stopped by a non-finite value
+/// still writes the rows it had (and says so in the error).
+pub fn run_to_dir(
+    s: &Scenario,
+    out: &Path,
+    progress: impl FnMut(usize, usize),
+) -> Result<RunResult, RunError> {
+    let io = |what: &str, p: &Path, e: std::io::Error| {
+        RunError::Io(format!("cannot {what} {}: {e}", p.display()))
+    };
+    std::fs::create_dir_all(out).map_err(|e| io("create", out, e))?;
+    let mut sim = Sim::new(s)?;
+    let res = sim.run(progress);
+    write_log(&out.join("log.csv"), &res.rows).map_err(|e| RunError::Io(e.to_string()))?;
+    let scen = out.join("scenario.toml");
+    std::fs::write(&scen, s.resolved_toml()).map_err(|e| io("write", &scen, e))?;
+    if let Some(e) = res.error {
+        return Err(e.into());
+    }
+    let metrics = metrics_of(s, &res.rows);
+    let mpath = out.join("metrics.json");
+    std::fs::write(&mpath, metrics.to_json()).map_err(|e| io("write", &mpath, e))?;
+    Ok(RunResult {
+        rows: res.rows,
+        metrics,
+    })
+}

@@ -1,0 +1,497 @@
+//! Scenario files: one TOML file per experiment, parsed strictly (unknown or missing keys
+//! are errors) and validated as a whole before anything runs.
+//!
+//! A scenario holds the platform (a path to a platform file, relative to the scenario
+//! file, or an inline table), the initial state, the reference, the bounds of Eq. (6), the
+//! gains of both controllers, allocation, timing and PWM settings, payloads and their
+//! events, the duration and the seed. [`Scenario::load`] returns either a fully checked
+//! scenario or a [`ScenarioError`] that names the key and the value that were wrong.
+
+pub mod reference;
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+use crate::actuation::allocation::AllocationConfig;
+use crate::actuation::pwm::PwmConfig;
+use crate::control::asmc::AsmcConfig;
+use crate::control::blf::BlfConfig;
+use crate::control::bounds::BoundsConfig;
+use crate::control::{ControllerKind, tracking_error};
+use crate::msg::Measurement;
+use crate::plant::{InitialState, PayloadSpec};
+use crate::platform::Platform;
+pub use reference::ReferenceSpec;
+
+/// Where the platform comes from.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum PlatformSource {
+    /// Path of a platform file, relative to the scenario file.
+    Path(String),
+    /// The platform written inline.
+    Inline(Platform),
+}
+
+/// Physics and control rates.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingConfig {
+    /// Fixed physics step (s); valves are sampled at this step.
+    pub physics_dt_s: f64,
+    /// Control period (s), an integer multiple of the physics step.
+    pub control_period_s: f64,
+}
+
+/// Metric settings.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsConfig {
+    /// Peak errors are taken after this time (s); the paper uses 15 s.
+    #[serde(default = "default_peak_after")]
+    pub peak_after_s: f64,
+}
+
+fn default_peak_after() -> f64 {
+    15.0
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        MetricsConfig {
+            peak_after_s: default_peak_after(),
+        }
+    }
+}
+
+/// One payload on the Slider for a time interval.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadEvent {
+    /// Name of a payload in `[[payloads]]`.
+    pub payload: String,
+    /// Attach time (s).
+    pub attach_s: f64,
+    /// Detach time (s); absent = stays on to the end.
+    pub detach_s: Option<f64>,
+}
+
+/// The file as written.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub duration_s: f64,
+    pub seed: u64,
+    pub controller: ControllerKind,
+    pub platform: PlatformSource,
+    pub initial: InitialState,
+    pub reference: ReferenceSpec,
+    pub bounds: BoundsConfig,
+    pub blf: BlfConfig,
+    pub asmc: AsmcConfig,
+    pub allocation: AllocationConfig,
+    pub timing: TimingConfig,
+    pub pwm: PwmConfig,
+    #[serde(default)]
+    pub metrics: MetricsConfig,
+    #[serde(default)]
+    pub payloads: Vec<PayloadSpec>,
+    #[serde(default)]
+    pub events: Vec<PayloadEvent>,
+}
+
+/// A loaded, fully validated scenario.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub file: ScenarioFile,
+    pub platform: Platform,
+    /// Where it was read from (for messages), if from a file.
+    pub source: Option<PathBuf>,
+    /// The original text (kept so a run directory records exactly what ran).
+    pub text: String,
+}
+
+/// What is wrong with a scenario.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("cannot read scenario {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("scenario {path}: {reason}")]
+    Parse { path: String, reason: String },
+    #[error("scenario {path}: `{key}` = {value}: must be {what}")]
+    Invalid {
+        path: String,
+        key: String,
+        value: String,
+        what: String,
+    },
+    #[error("scenario {path}: {source}")]
+    Platform {
+        path: String,
+        #[source]
+        source: crate::platform::PlatformError,
+    },
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        Self::from_str_at(&text, Some(path))
+    }
+
+    /// Parses and validates scenario text; `path` locates a relative platform file.
+    pub fn from_str_at(text: &str, path: Option<&Path>) -> Result<Self, ScenarioError> {
+        let shown = path
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "<text>".into());
+        // Non-finite numbers first, with their full key path (TOML allows nan and inf).
+        let table: toml::Table = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: shown.clone(),
+            reason: e.to_string(),
+        })?;
+        check_finite(&toml::Value::Table(table), "", &shown)?;
+        let file: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: shown.clone(),
+            reason: e.to_string(),
+        })?;
+        let platform = match &file.platform {
+            PlatformSource::Inline(p) => {
+                p.validate().map_err(|e| ScenarioError::Platform {
+                    path: shown.clone(),
+                    source: e,
+                })?;
+                p.clone()
+            }
+            PlatformSource::Path(rel) => {
+                let base = path.and_then(Path::parent).unwrap_or(Path::new("."));
+                Platform::load(&base.join(rel)).map_err(|e| ScenarioError::Platform {
+                    path: shown.clone(),
+                    source: e,
+                })?
+            }
+        };
+        let s = Scenario {
+            file,
+            platform,
+            source: path.map(Path::to_path_buf),
+            text: text.to_string(),
+        };
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn shown(&self) -> String {
+        self.source
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "<text>".into())
+    }
+
+    fn invalid(
+        &self,
+        key: impl Into<String>,
+        value: impl ToString,
+        what: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Invalid {
+            path: self.shown(),
+            key: key.into(),
+            value: value.to_string(),
+            what: what.into(),
+        }
+    }
+
+    /// Every check that needs more than one key, plus the per-stage checks, so that a
+    /// scenario that loads is one that runs.
+    fn validate(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let positive = |key: &str, v: f64| {
+            if v > 0.0 {
+                Ok(())
+            } else {
+                Err(self.invalid(key, v, "greater than zero"))
+            }
+        };
+        positive("duration_s", f.duration_s)?;
+        positive("timing.physics_dt_s", f.timing.physics_dt_s)?;
+        positive("timing.control_period_s", f.timing.control_period_s)?;
+        positive("pwm.period_s", f.pwm.period_s)?;
+        if f.pwm.min_on_time_s < 0.0 {
+            return Err(self.invalid("pwm.min_on_time_s", f.pwm.min_on_time_s, "zero or more"));
+        }
+        if f.pwm.min_on_time_s > f.pwm.period_s {
+            return Err(self.invalid(
+                "pwm.min_on_time_s",
+                f.pwm.min_on_time_s,
+                format!(
+                    "no longer than the PWM period pwm.period_s = {}",
+                    f.pwm.period_s
+                ),
+            ));
+        }
+        let multiple = |key: &str, v: f64| {
+            let n = v / f.timing.physics_dt_s;
+            if (n - n.round()).abs() <= 1e-9 * n.max(1.0) && n.round() >= 1.0 {
+                Ok(())
+            } else {
+                Err(self.invalid(
+                    key,
+                    v,
+                    format!(
+                        "an integer multiple of timing.physics_dt_s = {}",
+                        f.timing.physics_dt_s
+                    ),
+                ))
+            }
+        };
+        multiple("timing.control_period_s", f.timing.control_period_s)?;
+        multiple("pwm.period_s", f.pwm.period_s)?;
+        if f.timing.control_period_s > f.duration_s {
+            return Err(self.invalid(
+                "timing.control_period_s",
+                f.timing.control_period_s,
+                format!("no longer than duration_s = {}", f.duration_s),
+            ));
+        }
+        if f.metrics.peak_after_s < 0.0 || f.metrics.peak_after_s >= f.duration_s {
+            return Err(self.invalid(
+                "metrics.peak_after_s",
+                f.metrics.peak_after_s,
+                format!("in [0, duration_s = {})", f.duration_s),
+            ));
+        }
+        // Bounds, Eq. (6): 0 < rho_ss <= rho_0, alpha > 0.
+        let b = &f.bounds;
+        for i in 0..3 {
+            for (name, ss, r0) in [
+                ("rho_ss", b.rho_ss[i], b.rho0[i]),
+                ("rho_ss_d", b.rho_ss_d[i], b.rho0_d[i]),
+            ] {
+                positive(&format!("bounds.{name}[{i}]"), ss)?;
+                let r0name = if name == "rho_ss" { "rho0" } else { "rho0_d" };
+                if r0 < ss {
+                    return Err(self.invalid(
+                        format!("bounds.{r0name}[{i}]"),
+                        r0,
+                        format!("at least bounds.{name}[{i}] = {ss}"),
+                    ));
+                }
+            }
+            positive(&format!("bounds.alpha[{i}]"), b.alpha[i])?;
+            positive(&format!("bounds.alpha_d[{i}]"), b.alpha_d[i])?;
+        }
+        self.file
+            .reference
+            .validate()
+            .map_err(|(k, v, w)| self.invalid(k, v, w))?;
+        f.blf
+            .validate()
+            .map_err(|e| self.invalid_from(e.to_string()))?;
+        f.asmc
+            .validate()
+            .map_err(|e| self.invalid_from(e.to_string()))?;
+        // Stages validate their own configs; build them once here so a bad one is refused
+        // before anything runs.
+        crate::actuation::allocation::Allocator::new(&self.platform, &f.allocation)
+            .map_err(|e| self.invalid_from(e.to_string()))?;
+        crate::actuation::pwm::Pwm::new(&f.pwm, f.timing.physics_dt_s, self.platform.thrust_max_n)
+            .map_err(|e| self.invalid_from(e.to_string()))?;
+        self.validate_payloads()?;
+        crate::plant::Plant::new(
+            &self.platform,
+            &f.payloads,
+            &f.initial,
+            f.timing.physics_dt_s,
+        )
+        .map_err(|e| self.invalid_from(e.to_string()))?;
+        self.validate_initial_error()
+    }
+
+    fn invalid_from(&self, message: String) -> ScenarioError {
+        ScenarioError::Parse {
+            path: self.shown(),
+            reason: message,
+        }
+    }
+
+    fn validate_payloads(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        for (k, p) in f.payloads.iter().enumerate() {
+            if f.payloads[..k].iter().any(|q| q.name == p.name) {
+                return Err(self.invalid(
+                    format!("payloads[{k}].name"),
+                    format!("{:?}", p.name),
+                    "unique",
+                ));
+            }
+        }
+        for (k, ev) in f.events.iter().enumerate() {
+            if !f.payloads.iter().any(|p| p.name == ev.payload) {
+                let names: Vec<&str> = f.payloads.iter().map(|p| p.name.as_str()).collect();
+                return Err(self.invalid(
+                    format!("events[{k}].payload"),
+                    format!("{:?}", ev.payload),
+                    format!("one of the declared payloads {names:?}"),
+                ));
+            }
+            if ev.attach_s < 0.0 || ev.attach_s >= f.duration_s {
+                return Err(self.invalid(
+                    format!("events[{k}].attach_s"),
+                    ev.attach_s,
+                    format!("inside the run [0, duration_s = {})", f.duration_s),
+                ));
+            }
+            if let Some(d) = ev.detach_s {
+                if d <= ev.attach_s {
+                    return Err(self.invalid(
+                        format!("events[{k}].detach_s"),
+                        d,
+                        format!("later than events[{k}].attach_s = {}", ev.attach_s),
+                    ));
+                }
+                if d > f.duration_s {
+                    return Err(self.invalid(
+                        format!("events[{k}].detach_s"),
+                        d,
+                        format!("inside the run (at most duration_s = {})", f.duration_s),
+                    ));
+                }
+            }
+            let end = |e: &PayloadEvent| e.detach_s.unwrap_or(f64::INFINITY);
+            for (j, other) in f.events[..k].iter().enumerate() {
+                if other.payload == ev.payload
+                    && ev.attach_s < end(other)
+                    && other.attach_s < end(ev)
+                {
+                    return Err(self.invalid(
+                        format!("events[{k}].attach_s"),
+                        ev.attach_s,
+                        format!(
+                            "outside events[{j}] of the same payload {:?} ({} s to {})",
+                            ev.payload,
+                            other.attach_s,
+                            other
+                                .detach_s
+                                .map(|d| format!("{d} s"))
+                                .unwrap_or_else(|| "the end".into())
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Eq. (6): |e_i(0)| < rho_0i and |de_i(0)| < rho_0di, else a BLF is infeasible.
+    fn validate_initial_error(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let r = f.reference.at(0.0);
+        let m = Measurement {
+            t_s: 0.0,
+            pose_in_world: f.initial.pose.into(),
+            vel_in_world: f.initial.velocity.into(),
+        };
+        let e = tracking_error(&m, &r);
+        let names = ["x", "y", "theta"];
+        for i in 0..3 {
+            if e.e[i].abs() >= f.bounds.rho0[i] {
+                return Err(self.invalid(
+                    format!("initial.pose[{i}]"),
+                    f.initial.pose[i],
+                    format!(
+                        "such that the initial error |e_{}(0)| = {:.6} is inside its initial bound bounds.rho0[{i}] = {} (Eq. 6a; otherwise the BLF is infeasible)",
+                        names[i], e.e[i].abs(), f.bounds.rho0[i]
+                    ),
+                ));
+            }
+            if e.ed[i].abs() >= f.bounds.rho0_d[i] {
+                return Err(self.invalid(
+                    format!("initial.velocity[{i}]"),
+                    f.initial.velocity[i],
+                    format!(
+                        "such that the initial rate error |de_{}(0)| = {:.6} is inside its initial bound bounds.rho0_d[{i}] = {} (Eq. 6b; otherwise the BLF is infeasible)",
+                        names[i], e.ed[i].abs(), f.bounds.rho0_d[i]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The number of control ticks in the run.
+    pub fn n_ticks(&self) -> usize {
+        (self.file.duration_s / self.file.timing.control_period_s).round() as usize
+    }
+
+    /// Physics steps per control tick.
+    pub fn steps_per_tick(&self) -> usize {
+        (self.file.timing.control_period_s / self.file.timing.physics_dt_s).round() as usize
+    }
+
+    /// A self-contained copy of the scenario as it ran: the original keys with the
+    /// platform written inline and the controller that was used, so a run directory can
+    /// be replayed without the assets it came from.
+    pub fn resolved_toml(&self) -> String {
+        let mut table: toml::Table = toml::from_str(&self.text).expect("validated text parses");
+        let platform_text = platform_toml(&self.platform);
+        let platform_table: toml::Table =
+            toml::from_str(&platform_text).expect("platform serialises");
+        table.insert("platform".into(), toml::Value::Table(platform_table));
+        table.insert(
+            "controller".into(),
+            toml::Value::String(self.file.controller.as_str().into()),
+        );
+        toml::to_string(&table).expect("a table serialises")
+    }
+}
+
+fn platform_toml(p: &Platform) -> String {
+    let mut s = format!(
+        "name = {:?}\nmass_kg = {:?}\nizz_kgm2 = {:?}\nfootprint_m = [{:?}, {:?}]\nthrust_max_n = {:?}\n",
+        p.name, p.mass_kg, p.izz_kgm2, p.footprint_m[0], p.footprint_m[1], p.thrust_max_n
+    );
+    for t in &p.thrusters {
+        s += &format!(
+            "[[thrusters]]\nname = {:?}\nposition_in_body_m = [{:?}, {:?}]\ndirection_deg = {:?}\n",
+            t.name, t.position_in_body_m[0], t.position_in_body_m[1], t.direction_deg
+        );
+    }
+    s
+}
+
+/// Refuses NaN and infinities anywhere in the file, naming the dotted key.
+fn check_finite(v: &toml::Value, key: &str, shown: &str) -> Result<(), ScenarioError> {
+    match v {
+        toml::Value::Float(x) if !x.is_finite() => Err(ScenarioError::Invalid {
+            path: shown.into(),
+            key: key.into(),
+            value: x.to_string(),
+            what: "a finite number".into(),
+        }),
+        toml::Value::Table(t) => {
+            for (k, child) in t {
+                let path = if key.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{key}.{k}")
+                };
+                check_finite(child, &path, shown)?;
+            }
+            Ok(())
+        }
+        toml::Value::Array(a) => {
+            for (i, child) in a.iter().enumerate() {
+                check_finite(child, &format!("{key}[{i}]"), shown)?;
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}

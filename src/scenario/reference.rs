@@ -1,0 +1,212 @@
+//! Desired trajectories (Assumption 2: smooth and bounded): hold a pose, follow a circle,
+//! or pass through timed waypoints with quintic (minimum-jerk) segments that start and end
+//! at rest, so position, velocity and acceleration are continuous everywhere.
+
+use serde::Deserialize;
+use std::f64::consts::TAU;
+
+use crate::msg::{Reference, Vec3};
+
+/// How the desired heading moves along a circle.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum HeadingSpec {
+    /// A fixed heading (rad).
+    Constant { theta_rad: f64 },
+    /// Face along the direction of travel, plus an offset (rad).
+    Tangent { offset_rad: f64 },
+}
+
+/// Sense of travel on a circle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    Ccw,
+    Cw,
+}
+
+/// A desired trajectory, as written in a scenario's `[reference]` table.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// Position holding: a constant pose `[x m, y m, theta rad]`.
+    Hold { pose: [f64; 3] },
+    /// A circle: centre (m), radius (m), period of one lap (s), angle on the circle at
+    /// t = 0 (rad, from +X), sense of travel, heading law.
+    Circle {
+        center_m: [f64; 2],
+        radius_m: f64,
+        period_s: f64,
+        phase_rad: f64,
+        direction: Direction,
+        heading: HeadingSpec,
+    },
+    /// Timed waypoints `[t s, x m, y m, theta rad]`, strictly increasing in time, the first
+    /// at t = 0; the pose is held after the last one.
+    Waypoints { points: Vec<[f64; 4]> },
+}
+
+impl ReferenceSpec {
+    /// Checks the numbers a trajectory needs; the error names the key and the value.
+    pub fn validate(&self) -> Result<(), (String, String, &'static str)> {
+        match self {
+            ReferenceSpec::Hold { .. } => Ok(()),
+            ReferenceSpec::Circle {
+                radius_m, period_s, ..
+            } => {
+                if *radius_m <= 0.0 {
+                    return Err((
+                        "reference.radius_m".into(),
+                        radius_m.to_string(),
+                        "greater than zero",
+                    ));
+                }
+                if *period_s <= 0.0 {
+                    return Err((
+                        "reference.period_s".into(),
+                        period_s.to_string(),
+                        "greater than zero",
+                    ));
+                }
+                Ok(())
+            }
+            ReferenceSpec::Waypoints { points } => {
+                if points.is_empty() {
+                    return Err((
+                        "reference.points".into(),
+                        "[]".into(),
+                        "at least one waypoint",
+                    ));
+                }
+                if points[0][0] != 0.0 {
+                    return Err((
+                        "reference.points[0][0]".into(),
+                        points[0][0].to_string(),
+                        "0 (the first waypoint is at t = 0)",
+                    ));
+                }
+                for k in 1..points.len() {
+                    if points[k][0] <= points[k - 1][0] {
+                        return Err((
+                            format!("reference.points[{k}][0]"),
+                            points[k][0].to_string(),
+                            "later than the waypoint before it",
+                        ));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The desired pose, velocity and acceleration at time `t_s`.
+    pub fn at(&self, t_s: f64) -> Reference {
+        let (p, v, a) = match self {
+            ReferenceSpec::Hold { pose } => (Vec3::from(*pose), Vec3::zeros(), Vec3::zeros()),
+            ReferenceSpec::Circle {
+                center_m,
+                radius_m,
+                period_s,
+                phase_rad,
+                direction,
+                heading,
+            } => {
+                let sign = match direction {
+                    Direction::Ccw => 1.0,
+                    Direction::Cw => -1.0,
+                };
+                let w = sign * TAU / period_s;
+                let phi = phase_rad + w * t_s;
+                let (s, c) = phi.sin_cos();
+                let r = *radius_m;
+                let (theta, theta_dot) = match heading {
+                    HeadingSpec::Constant { theta_rad } => (*theta_rad, 0.0),
+                    // Velocity direction is phi + sign*pi/2; unwrapped, so it keeps turning.
+                    HeadingSpec::Tangent { offset_rad } => {
+                        (phi + sign * std::f64::consts::FRAC_PI_2 + offset_rad, w)
+                    }
+                };
+                (
+                    Vec3::new(center_m[0] + r * c, center_m[1] + r * s, theta),
+                    Vec3::new(-r * w * s, r * w * c, theta_dot),
+                    Vec3::new(-r * w * w * c, -r * w * w * s, 0.0),
+                )
+            }
+            ReferenceSpec::Waypoints { points } => waypoints_at(points, t_s),
+        };
+        Reference {
+            t_s,
+            pose_in_world: p,
+            vel_in_world: v,
+            acc_in_world: a,
+        }
+    }
+}
+
+/// Quintic rest-to-rest blend between successive waypoints.
+fn waypoints_at(points: &[[f64; 4]], t_s: f64) -> (Vec3, Vec3, Vec3) {
+    let pose = |k: usize| Vec3::new(points[k][1], points[k][2], points[k][3]);
+    let last = points.len() - 1;
+    if t_s >= points[last][0] {
+        return (pose(last), Vec3::zeros(), Vec3::zeros());
+    }
+    if t_s <= 0.0 {
+        return (pose(0), Vec3::zeros(), Vec3::zeros());
+    }
+    let k = points.partition_point(|p| p[0] <= t_s) - 1;
+    let (t0, t1) = (points[k][0], points[k + 1][0]);
+    let d = t1 - t0;
+    let u = (t_s - t0) / d;
+    // s(u) = 10u^3 - 15u^4 + 6u^5, s' = 30u^2(1-u)^2, s'' = 60u(1-u)(1-2u)
+    let s = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+    let ds = 30.0 * u * u * (1.0 - u) * (1.0 - u) / d;
+    let dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (d * d);
+    let delta = pose(k + 1) - pose(k);
+    (pose(k) + delta * s, delta * ds, delta * dds)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn circle_is_on_radius_with_tangent_speed() {
+        let c = ReferenceSpec::Circle {
+            center_m: [0.1, -0.2],
+            radius_m: 0.5,
+            period_s: 40.0,
+            phase_rad: 0.3,
+            direction: Direction::Ccw,
+            heading: HeadingSpec::Constant { theta_rad: 0.2 },
+        };
+        for t in [0.0, 3.7, 21.0] {
+            let r = c.at(t);
+            let d = r.pose_in_world.xy() - nalgebra::Vector2::new(0.1, -0.2);
+            assert!((d.norm() - 0.5).abs() < 1e-12);
+            // speed = 2 pi r / T
+            assert!((r.vel_in_world.xy().norm() - TAU * 0.5 / 40.0).abs() < 1e-12);
+            // velocity perpendicular to the radius, acceleration points to the centre
+            assert!(d.dot(&r.vel_in_world.xy()).abs() < 1e-12);
+            let a = r.acc_in_world.xy();
+            assert!((a.norm() - 0.5 * (TAU / 40.0).powi(2)).abs() < 1e-12);
+            assert!((a.normalize() + d.normalize()).norm() < 1e-9);
+            assert_eq!(r.pose_in_world.z, 0.2);
+        }
+    }
+
+    #[test]
+    fn waypoints_are_smooth_and_hit_their_poses() {
+        let w = ReferenceSpec::Waypoints {
+            points: vec![[0.0, 0.0, 0.0, 0.0], [10.0, 1.0, -1.0, 0.5]],
+        };
+        assert_eq!(w.at(10.0).pose_in_world, Vec3::new(1.0, -1.0, 0.5));
+        let mid = w.at(5.0);
+        assert!((mid.pose_in_world - Vec3::new(0.5, -0.5, 0.25)).norm() < 1e-12);
+        // peak speed of a minimum-jerk segment is 1.875 * distance / duration
+        assert!((mid.vel_in_world.x - 1.875 * 1.0 / 10.0).abs() < 1e-12);
+        assert!(mid.acc_in_world.norm() < 1e-12);
+        assert!(
+            w.at(0.0).vel_in_world.norm() < 1e-12 && w.at(9.999_999).vel_in_world.norm() < 1e-6
+        );
+    }
+}

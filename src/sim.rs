@@ -1,0 +1,286 @@
+//! The simulation loop: one control tick is
+//! `measure -> reference -> bounds -> error -> control -> rotate (Eq. 2) -> allocate ->
+//! (per physics step: payload events -> PWM -> thrusters -> rapier step) -> log row`.
+//!
+//! Fixed steps, integer step counting and no wall-clock input, so the same scenario gives
+//! the same bytes. The loop stops with [`SimError::NonFinite`] (keeping the rows so far)
+//! if any value of a row is not finite, so no NaN or infinity reaches a log.
+
+use crate::actuation::allocation::Allocator;
+use crate::actuation::pwm::Pwm;
+use crate::control::asmc::Asmc;
+use crate::control::blf::Blf;
+use crate::control::{Controller, ControllerKind, tracking_error};
+use crate::log::LogRow;
+use crate::msg::{ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, Vec3};
+use crate::plant::Plant;
+use crate::scenario::Scenario;
+
+/// One payload event in physics steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct StepEvent {
+    step: u64,
+    payload: usize,
+    attach: bool,
+}
+
+/// A run in progress. Build it with [`Sim::new`], then [`Sim::run`] or [`Sim::tick`].
+pub struct Sim {
+    scenario: Scenario,
+    plant: Plant,
+    controller: Box<dyn Controller>,
+    allocator: Allocator,
+    pwm: Pwm,
+    events: Vec<StepEvent>,
+    next_event: usize,
+    tick: usize,
+    n_ticks: usize,
+    steps_per_tick: usize,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(
+        "non-finite value in column `{column}` at t = {t_s} s (tick {tick}); the run was stopped there"
+    )]
+    NonFinite {
+        tick: usize,
+        t_s: f64,
+        column: &'static str,
+    },
+    #[error("{0}")]
+    Build(String),
+}
+
+/// The rows of a run and how it ended.
+pub struct RunOutput {
+    pub rows: Vec<LogRow>,
+    pub error: Option<SimError>,
+}
+
+/// Builds the controller a scenario (or an override) names.
+pub fn make_controller(s: &Scenario, kind: ControllerKind) -> Box<dyn Controller> {
+    match kind {
+        ControllerKind::Blf => Box::new(Blf::new(s.file.blf.clone())),
+        ControllerKind::Asmc => Box::new(Asmc::new(s.file.asmc.clone())),
+    }
+}
+
+impl Sim {
+    /// Builds every stage from a validated scenario with its `controller`.
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        let f = &scenario.file;
+        let dt = f.timing.physics_dt_s;
+        let b = |e: &dyn std::fmt::Display| SimError::Build(e.to_string());
+        let plant =
+            Plant::new(&scenario.platform, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
+        let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| b(&e))?;
+        let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(|e| b(&e))?;
+        let mut events = Vec::new();
+        for ev in &f.events {
+            let payload = f
+                .payloads
+                .iter()
+                .position(|p| p.name == ev.payload)
+                .expect("validated");
+            let to_step = |t: f64| (t / dt - 1e-9).ceil().max(0.0) as u64;
+            events.push(StepEvent {
+                step: to_step(ev.attach_s),
+                payload,
+                attach: true,
+            });
+            if let Some(d) = ev.detach_s {
+                events.push(StepEvent {
+                    step: to_step(d),
+                    payload,
+                    attach: false,
+                });
+            }
+        }
+        // Detach before attach at the same step, then by payload: a fixed, documented order.
+        events.sort_by_key(|e| (e.step, e.attach, e.payload));
+        Ok(Sim {
+            controller: make_controller(scenario, f.controller),
+            scenario: scenario.clone(),
+            plant,
+            allocator,
+            pwm,
+            events,
+            next_event: 0,
+            tick: 0,
+            n_ticks: scenario.n_ticks(),
+            steps_per_tick: scenario.steps_per_tick(),
+        })
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+    pub fn n_ticks(&self) -> usize {
+        self.n_ticks
+    }
+    pub fn done(&self) -> bool {
+        self.tick >= self.n_ticks
+    }
+    /// The true state now.
+    pub fn plant_state(&self) -> PlantState {
+        self.plant.state()
+    }
+    /// Which payloads are on now (scenario order).
+    pub fn attached(&self) -> Vec<bool> {
+        self.plant.attached().to_vec()
+    }
+
+    /// Attaches or detaches a payload now (interactive use); ignored if already so.
+    pub fn set_payload(&mut self, payload: usize, on: bool) {
+        if payload < self.plant.attached().len() && self.plant.attached()[payload] != on {
+            if on {
+                self.plant.attach(payload)
+            } else {
+                self.plant.detach(payload)
+            }
+        }
+    }
+
+    /// Applies an external impulse (N s) at a world point (m) before the next step.
+    pub fn push(&mut self, impulse_n_s: [f64; 2], point_in_world_m: [f64; 2]) {
+        self.plant
+            .apply_impulse_in_world(impulse_n_s, point_in_world_m);
+    }
+
+    /// Runs every remaining tick; `progress(done, total)` is called after each.
+    pub fn run(&mut self, mut progress: impl FnMut(usize, usize)) -> RunOutput {
+        let mut rows = Vec::with_capacity(self.n_ticks);
+        while !self.done() {
+            match self.tick() {
+                Ok(row) => rows.push(row),
+                Err(e) => {
+                    return RunOutput {
+                        rows,
+                        error: Some(e),
+                    };
+                }
+            }
+            progress(self.tick, self.n_ticks);
+        }
+        RunOutput { rows, error: None }
+    }
+
+    /// One control tick and the physics steps of its period; returns its log row.
+    pub fn tick(&mut self) -> Result<LogRow, SimError> {
+        let k = self.tick;
+        // Events due at this tick's first step happen before it is measured.
+        let first_step = (k * self.steps_per_tick) as u64;
+        self.apply_events(first_step);
+        let payloads = self.attached_names();
+        let f = &self.scenario.file;
+        let tc = f.timing.control_period_s;
+        let dt = f.timing.physics_dt_s;
+        let t_s = k as f64 * tc;
+
+        // measure (ideal motion capture: the true body-origin state)
+        let state = self.plant.state();
+        let measurement = Measurement {
+            t_s,
+            pose_in_world: state.pose_in_world,
+            vel_in_world: state.vel_in_world,
+        };
+        // reference, bounds, error
+        let reference = f.reference.at(t_s);
+        let bounds = f.bounds.at(t_s);
+        let error = tracking_error(&measurement, &reference);
+        // control
+        let input = ControlInput {
+            t_s,
+            dt_s: tc,
+            measurement,
+            reference,
+            error,
+            bounds,
+        };
+        let out = self.controller.update(&input);
+        // rotate the world-frame wrench to the body frame (Eq. 2: tau = R f_body)
+        let theta = measurement.pose_in_world.z;
+        let (s, c) = theta.sin_cos();
+        let t = out.tau_in_world;
+        let wrench_in_body = Vec3::new(c * t.x + s * t.y, -s * t.x + c * t.y, t.z);
+        // allocate
+        let cmd = self.allocator.allocate(&wrench_in_body);
+        // modulate and actuate, step by step
+        let mut impulse = [0.0f64; N_THRUSTERS];
+        for j in 0..self.steps_per_tick {
+            let step = first_step + j as u64;
+            if j > 0 {
+                apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+            }
+            let valves = self.pwm.step(&cmd);
+            let thrust = self.plant.step(&valves);
+            for l in 0..N_THRUSTERS {
+                impulse[l] += thrust[l] * dt;
+            }
+        }
+        let avg = impulse.map(|i| i / tc);
+        let delivered = Delivered {
+            thrust_n: avg,
+            wrench_in_body: self.scenario.platform.wrench_in_body(&avg),
+        };
+        let row = LogRow {
+            t_s,
+            state,
+            reference,
+            error,
+            bounds,
+            control: out,
+            cmd,
+            delivered,
+            payloads,
+        };
+        if let Some(column) = row.first_non_finite() {
+            return Err(SimError::NonFinite {
+                tick: k,
+                t_s,
+                column,
+            });
+        }
+        self.tick += 1;
+        Ok(row)
+    }
+
+    /// Names of the attached payloads joined by `+`, or `none`.
+    fn attached_names(&self) -> String {
+        let names: Vec<&str> = self
+            .plant
+            .attached()
+            .iter()
+            .zip(&self.scenario.file.payloads)
+            .filter(|(on, _)| **on)
+            .map(|(_, p)| p.name.as_str())
+            .collect();
+        if names.is_empty() {
+            "none".into()
+        } else {
+            names.join("+")
+        }
+    }
+
+    fn apply_events(&mut self, step: u64) {
+        apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+    }
+}
+
+/// Applies every event due at or before `step`, in order; attaching an attached payload
+/// (or detaching a detached one) cannot happen after validation and is ignored.
+fn apply_due_events(plant: &mut Plant, events: &[StepEvent], next: &mut usize, step: u64) {
+    while let Some(ev) = events.get(*next).copied() {
+        if ev.step > step {
+            break;
+        }
+        if ev.attach {
+            plant.attach(ev.payload)
+        } else {
+            plant.detach(ev.payload)
+        }
+        *next += 1;
+    }
+}

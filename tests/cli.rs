@@ -1,0 +1,123 @@
+//! The command line: bad input gives a clear message and a non-zero exit code with no
+//! panic and nothing written; a good run writes its directory.
+
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+}
+
+#[test]
+fn bad_scenario_is_refused_without_panic_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("assets/scenarios/tracking.toml")
+        .unwrap()
+        .replace("min_on_time_s = 0.02", "min_on_time_s = 0.5")
+        .replace(
+            "../platform/slider.toml",
+            &format!("{}/assets/platform/slider.toml", env!("CARGO_MANIFEST_DIR")),
+        );
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, text).unwrap();
+    let out_dir = dir.path().join("out");
+    let out = bin()
+        .args([
+            "run",
+            bad.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr.contains("pwm.min_on_time_s") && stderr.contains("0.5"),
+        "{stderr}"
+    );
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("backtrace"),
+        "{stderr}"
+    );
+    assert!(
+        !out_dir.exists(),
+        "nothing may be written for a refused scenario"
+    );
+}
+
+#[test]
+fn missing_file_and_unknown_controller_are_refused() {
+    let out = bin().args(["run", "no/such/file.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("no/such/file.toml"), "{stderr}");
+    let out = bin()
+        .args([
+            "run",
+            "assets/scenarios/tracking.toml",
+            "--controller",
+            "pid",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("pid"), "{stderr}");
+}
+
+#[test]
+fn run_writes_log_metrics_and_resolved_scenario() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().join("run");
+    let out = bin()
+        .args([
+            "run",
+            "assets/scenarios/hold_box.toml",
+            "--controller",
+            "asmc",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("RMS") && stdout.contains("delta-V"),
+        "{stdout}"
+    );
+    let log = std::fs::read_to_string(out_dir.join("log.csv")).unwrap();
+    let header = log.lines().next().unwrap();
+    assert!(header.starts_with("t_s,x_m,y_m,theta_rad,vx_mps,vy_mps,omega_radps,x_des_m"));
+    assert_eq!(log.lines().count(), 1 + 600, "header + 60 s at 10 Hz");
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("metrics.json")).unwrap())
+            .unwrap();
+    assert_eq!(metrics["controller"], "asmc");
+    for key in ["x", "y", "theta", "vx", "vy", "omega"] {
+        assert!(metrics["rms"][key].is_number() && metrics["peak"][key].is_number());
+    }
+    assert!(
+        metrics["violations"]["ticks"].is_number()
+            && metrics["allocation"]["saturated_ticks"].is_number()
+    );
+    // The resolved scenario loads on its own (platform inline) and names the controller used.
+    let resolved = out_dir.join("scenario.toml");
+    let s = slider_twin::scenario::Scenario::load(&resolved).unwrap();
+    assert_eq!(s.file.controller.as_str(), "asmc");
+    assert_eq!(s.platform.mass_kg, 4.528);
+}
+
+#[test]
+fn help_lists_the_commands() {
+    let out = bin().arg("--help").output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    for cmd in ["run", "compare", "validate"] {
+        assert!(stdout.contains(cmd), "{stdout}");
+    }
+}

@@ -1,0 +1,100 @@
+//! Closed-loop runs of the shipped scenarios: position holding reaches the steady-state
+//! bounds of section 5.1 with every load, the tracking scenario runs to the end with both
+//! controllers, and a run is bit-for-bit deterministic.
+
+use std::path::Path;
+
+use slider_twin::control::ControllerKind;
+use slider_twin::log::write_csv;
+use slider_twin::run::{run, with_controller};
+use slider_twin::scenario::Scenario;
+
+fn load(p: &str) -> Scenario {
+    Scenario::load(Path::new(p)).unwrap()
+}
+
+#[test]
+fn position_holding_settles_inside_steady_state_bounds_with_every_load() {
+    // Section 5.1: rho_ss = 0.07 m (x, y) and 0.4 rad; all three loads settle.
+    for path in [
+        "assets/scenarios/hold_noload.toml",
+        "assets/scenarios/hold_box.toml",
+        "assets/scenarios/hold_disk.toml",
+    ] {
+        let s = load(path);
+        let r = run(&s, |_, _| {}).unwrap();
+        let m = &r.metrics;
+        let last = r.rows.last().unwrap();
+        assert!(
+            last.error.e.x.abs() < 0.07 && last.error.e.y.abs() < 0.07,
+            "{path}: final error {:?}",
+            last.error.e
+        );
+        assert!(
+            last.error.e.z.abs() < 0.4,
+            "{path}: final heading error {}",
+            last.error.e.z
+        );
+        for (name, t) in [
+            ("x", m.settle_time_s.x),
+            ("y", m.settle_time_s.y),
+            ("theta", m.settle_time_s.theta),
+        ] {
+            let t = t.unwrap_or_else(|| {
+                panic!("{path}: {name} never settled inside its steady-state bound")
+            });
+            assert!(
+                t < 0.75 * s.file.duration_s,
+                "{path}: {name} settled only at {t} s"
+            );
+        }
+        println!(
+            "{path}: settle x {:?} y {:?} theta {:?}, rms {:?}, dv {:.3}",
+            m.settle_time_s.x, m.settle_time_s.y, m.settle_time_s.theta, m.rms, m.delta_v_mps
+        );
+    }
+}
+
+#[test]
+fn tracking_runs_to_the_end_with_both_controllers_and_finite_values() {
+    let s = load("assets/scenarios/tracking.toml");
+    for kind in [ControllerKind::Blf, ControllerKind::Asmc] {
+        let r = run(&with_controller(&s, kind), |_, _| {}).unwrap();
+        assert_eq!(r.rows.len(), 1800, "180 s at 10 Hz");
+        assert!(r.rows.iter().all(|row| row.first_non_finite().is_none()));
+        // The payload schedule of section 5.2 shows in the logged mass.
+        let mass_at = |t: f64| {
+            r.rows
+                .iter()
+                .find(|row| (row.t_s - t).abs() < 1e-9)
+                .unwrap()
+                .state
+                .mass_kg
+        };
+        assert!((mass_at(30.0) - 4.528).abs() < 1e-12);
+        assert!((mass_at(50.0) - 5.228).abs() < 1e-12);
+        assert!((mass_at(90.0) - 4.528).abs() < 1e-12);
+        assert!((mass_at(120.0) - 9.528).abs() < 1e-12);
+        assert!((mass_at(170.0) - 4.528).abs() < 1e-12);
+        let m = &r.metrics;
+        assert!(m.delta_v_mps.is_finite() && m.delta_v_mps > 0.0);
+        println!("{}", m.table());
+    }
+}
+
+#[test]
+fn same_scenario_same_bytes() {
+    let mut s = load("assets/scenarios/tracking.toml");
+    s.file.duration_s = 60.0;
+    let bytes = || {
+        let r = run(&s, |_, _| {}).unwrap();
+        let mut out = Vec::new();
+        write_csv(&mut out, &r.rows).unwrap();
+        (out, r.metrics.to_json())
+    };
+    let (a, ma) = bytes();
+    let (b, mb) = bytes();
+    assert!(a.len() > 10_000);
+    assert!(a == b, "two runs of the same scenario wrote different logs");
+    assert_eq!(ma, mb);
+}
