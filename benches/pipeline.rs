@@ -44,6 +44,90 @@ fn bench_run(c: &mut Criterion) {
             black_box(plant.state())
         })
     });
+    // The same body with the same colliders over the run: payloads attached and detached
+    // at the scenario's times, nothing else applied.
+    g.bench_function("bare_rapier_steps_with_payload_schedule", |b| {
+        let f = &s.file;
+        let dt = f.timing.physics_dt_s;
+        let mut events: Vec<(usize, usize, bool)> = Vec::new();
+        for ev in &f.events {
+            let p = f
+                .payloads
+                .iter()
+                .position(|p| p.name == ev.payload)
+                .unwrap();
+            events.push(((ev.attach_s / dt).round() as usize, p, true));
+            if let Some(d) = ev.detach_s {
+                events.push(((d / dt).round() as usize, p, false));
+            }
+        }
+        events.sort();
+        b.iter(|| {
+            let mut plant = Plant::new(&s.platform, &f.payloads, &f.initial, dt).unwrap();
+            let mut next = 0;
+            for k in 0..steps {
+                while next < events.len() && events[next].0 == k {
+                    let (_, p, on) = events[next];
+                    if on {
+                        plant.attach(p)
+                    } else {
+                        plant.detach(p)
+                    }
+                    next += 1;
+                }
+                plant.step_free();
+            }
+            black_box(plant.state())
+        })
+    });
+    // The same body with the same thruster impulses: the valve sequence of a pipeline run,
+    // rebuilt from its log (PWM period = control period, valves open from the start of the
+    // period), replayed on a fresh plant with the same payload schedule. Rapier's own cost
+    // of being actuated (any mutable access to a body resets its solver caches) is in here.
+    g.bench_function("rapier_steps_replaying_the_runs_valves", |b| {
+        let f = &s.file;
+        let dt = f.timing.physics_dt_s;
+        let spt = s.steps_per_tick();
+        assert_eq!(f.pwm.period_s, f.timing.control_period_s);
+        let rows = Sim::new(&s).unwrap().run(|_, _| {}).rows;
+        let tmax = s.platform.thrust_max_n;
+        let on_steps: Vec<[usize; 8]> = rows
+            .iter()
+            .map(|r| {
+                r.delivered
+                    .thrust_n
+                    .map(|t| (t * f.timing.control_period_s / (tmax * dt)).round() as usize)
+            })
+            .collect();
+        let payload_masks: Vec<Vec<bool>> = rows
+            .iter()
+            .map(|r| {
+                f.payloads
+                    .iter()
+                    .map(|p| r.payloads.split('+').any(|n| n == p.name))
+                    .collect()
+            })
+            .collect();
+        b.iter(|| {
+            let mut plant = Plant::new(&s.platform, &f.payloads, &f.initial, dt).unwrap();
+            for (k, n) in on_steps.iter().enumerate() {
+                for (p, on) in payload_masks[k].iter().enumerate() {
+                    if *on != plant.attached()[p] {
+                        if *on {
+                            plant.attach(p)
+                        } else {
+                            plant.detach(p)
+                        }
+                    }
+                }
+                for j in 0..spt {
+                    let valves = n.map(|steps| j < steps);
+                    plant.step(&valves);
+                }
+            }
+            black_box(plant.state())
+        })
+    });
     g.finish();
 }
 

@@ -157,8 +157,28 @@ impl LogRow {
         v
     }
 
-    /// The first column holding NaN or an infinity, if any.
+    /// The first column holding NaN or an infinity, if any (checked on every tick, so it
+    /// allocates nothing unless a value is bad).
     pub fn first_non_finite(&self) -> Option<&'static str> {
+        let all_finite = [self.t_s, self.state.mass_kg, self.state.izz_com_kgm2]
+            .iter()
+            .chain(&self.state.com_in_body_m)
+            .chain(self.state.pose_in_world.iter())
+            .chain(self.state.vel_in_world.iter())
+            .chain(self.reference.pose_in_world.iter())
+            .chain(self.error.e.iter())
+            .chain(self.error.ed.iter())
+            .chain(self.bounds.b.iter())
+            .chain(self.bounds.bd.iter())
+            .chain(self.control.tau_in_world.iter())
+            .chain(self.delivered.wrench_in_body.iter())
+            .chain(&self.delivered.thrust_n)
+            .chain(self.control.gains.iter().flatten())
+            .chain(self.cmd.wrench_achieved_in_body.iter())
+            .all(|x| x.is_finite());
+        if all_finite {
+            return None;
+        }
         self.numbers()
             .into_iter()
             .find(|(_, x)| !x.is_finite())
