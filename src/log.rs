@@ -263,3 +263,252 @@ pub fn write_log(path: &Path, rows: &[LogRow]) -> Result<(), LogError> {
     std::fs::rename(&tmp, path).map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// One row of a log read back: the documented columns, by name, so that any CSV with
+/// these columns (a recorded real experiment converted to it, say) replays the same way.
+/// Extra columns are ignored; `gain*`, `mass_kg` and `payloads` may be empty or absent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogRecord {
+    pub t_s: f64,
+    /// `[x_m, y_m, theta_rad]`
+    pub pose: [f64; 3],
+    /// `[vx_mps, vy_mps, omega_radps]`
+    pub vel: [f64; 3],
+    /// `[x_des_m, y_des_m, theta_des_rad]`
+    pub pose_des: [f64; 3],
+    /// `[e_x_m, e_y_m, e_theta_rad]`
+    pub e: [f64; 3],
+    /// `[ed_x_mps, ed_y_mps, ed_theta_radps]`
+    pub ed: [f64; 3],
+    /// `[b_x_m, b_y_m, b_theta_rad]`
+    pub b: [f64; 3],
+    /// `[bd_x_mps, bd_y_mps, bd_theta_radps]`
+    pub bd: [f64; 3],
+    /// `[tau_x_n, tau_y_n, tau_theta_nm]`
+    pub tau: [f64; 3],
+    /// `[fx_body_n, fy_body_n, tz_body_nm]`
+    pub wrench_body: [f64; 3],
+    /// `thr1` .. `thr8` (N)
+    pub thrust_n: [f64; N_THRUSTERS],
+    /// `gain1` .. `gain6`, empty cells as `None`
+    pub gains: [Option<f64>; N_GAINS],
+    pub mass_kg: Option<f64>,
+    /// Attached payload names (`none` or empty: no payload).
+    pub payloads: Vec<String>,
+}
+
+/// What is wrong with a log file.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LogReadError {
+    #[error("cannot read log {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("log {path}: missing column `{column}`")]
+    MissingColumn { path: String, column: String },
+    #[error("log {path}, line {line}: column `{column}` = {value:?} must be {what}")]
+    BadValue {
+        path: String,
+        line: u64,
+        column: String,
+        value: String,
+        what: String,
+    },
+    #[error("log {path}: no rows")]
+    Empty { path: String },
+    #[error("log {path}, line {line}: t_s = {t_s} is not after the previous row's {previous}")]
+    TimeOrder {
+        path: String,
+        line: u64,
+        t_s: f64,
+        previous: f64,
+    },
+}
+
+/// Reads a log from CSV text. `path` is only used in messages.
+pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .from_reader(text.as_bytes());
+    let headers = rdr
+        .headers()
+        .map_err(|e| LogReadError::Read {
+            path: path.into(),
+            reason: e.to_string(),
+        })?
+        .clone();
+    let col = |name: &str| headers.iter().position(|h| h.trim() == name);
+    let need = |name: &str| {
+        col(name).ok_or_else(|| LogReadError::MissingColumn {
+            path: path.into(),
+            column: name.into(),
+        })
+    };
+    let tri = |a: &str, b: &str, c: &str| -> Result<[usize; 3], LogReadError> {
+        Ok([need(a)?, need(b)?, need(c)?])
+    };
+    let t_col = need("t_s")?;
+    let pose = tri("x_m", "y_m", "theta_rad")?;
+    let vel = tri("vx_mps", "vy_mps", "omega_radps")?;
+    let pose_des = tri("x_des_m", "y_des_m", "theta_des_rad")?;
+    let e = tri("e_x_m", "e_y_m", "e_theta_rad")?;
+    let ed = tri("ed_x_mps", "ed_y_mps", "ed_theta_radps")?;
+    let b = tri("b_x_m", "b_y_m", "b_theta_rad")?;
+    let bd = tri("bd_x_mps", "bd_y_mps", "bd_theta_radps")?;
+    let tau = tri("tau_x_n", "tau_y_n", "tau_theta_nm")?;
+    let wb = tri("fx_body_n", "fy_body_n", "tz_body_nm")?;
+    let mut thr = [0usize; N_THRUSTERS];
+    for l in 0..N_THRUSTERS {
+        thr[l] = need(&format!("thr{}", l + 1))?;
+    }
+    let gain_cols: Vec<Option<usize>> = (1..=N_GAINS).map(|j| col(&format!("gain{j}"))).collect();
+    let mass_col = col("mass_kg");
+    let payload_col = col("payloads");
+
+    let mut out = Vec::new();
+    let mut previous: Option<f64> = None;
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| LogReadError::Read {
+            path: path.into(),
+            reason: e.to_string(),
+        })?;
+        let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        let cell = |i: usize| rec.get(i).unwrap_or("").trim();
+        let num = |i: usize| -> Result<f64, LogReadError> {
+            let s = cell(i);
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(LogReadError::BadValue {
+                    path: path.into(),
+                    line,
+                    column: headers.get(i).unwrap_or("?").into(),
+                    value: s.into(),
+                    what: "a finite number".into(),
+                }),
+            }
+        };
+        let opt = |i: Option<usize>| -> Result<Option<f64>, LogReadError> {
+            match i {
+                Some(i) if !cell(i).is_empty() => num(i).map(Some),
+                _ => Ok(None),
+            }
+        };
+        let three = |c: [usize; 3]| -> Result<[f64; 3], LogReadError> {
+            Ok([num(c[0])?, num(c[1])?, num(c[2])?])
+        };
+        let t_s = num(t_col)?;
+        if let Some(p) = previous {
+            if t_s <= p {
+                return Err(LogReadError::TimeOrder {
+                    path: path.into(),
+                    line,
+                    t_s,
+                    previous: p,
+                });
+            }
+        }
+        previous = Some(t_s);
+        let mut thrust_n = [0.0; N_THRUSTERS];
+        for l in 0..N_THRUSTERS {
+            thrust_n[l] = num(thr[l])?;
+            if thrust_n[l] < 0.0 {
+                return Err(LogReadError::BadValue {
+                    path: path.into(),
+                    line,
+                    column: format!("thr{}", l + 1),
+                    value: cell(thr[l]).into(),
+                    what: "zero or more".into(),
+                });
+            }
+        }
+        let mut gains = [None; N_GAINS];
+        for j in 0..N_GAINS {
+            gains[j] = opt(gain_cols[j])?;
+        }
+        let payloads = payload_col
+            .map(|i| cell(i))
+            .filter(|s| !s.is_empty() && *s != "none")
+            .map(|s| s.split('+').map(|n| n.trim().to_string()).collect())
+            .unwrap_or_default();
+        out.push(LogRecord {
+            t_s,
+            pose: three(pose)?,
+            vel: three(vel)?,
+            pose_des: three(pose_des)?,
+            e: three(e)?,
+            ed: three(ed)?,
+            b: three(b)?,
+            bd: three(bd)?,
+            tau: three(tau)?,
+            wrench_body: three(wb)?,
+            thrust_n,
+            gains,
+            mass_kg: opt(mass_col)?,
+            payloads,
+        });
+    }
+    if out.is_empty() {
+        return Err(LogReadError::Empty { path: path.into() });
+    }
+    Ok(out)
+}
+
+/// Reads `log.csv` (or any CSV with the documented columns).
+pub fn read_log(path: &Path) -> Result<Vec<LogRecord>, LogReadError> {
+    let text = std::fs::read_to_string(path).map_err(|e| LogReadError::Read {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    read_csv(&text, &path.display().to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_columns_and_bad_values_are_named() {
+        let header = COLUMNS.join(",");
+        let good_row = |t: &str| {
+            COLUMNS
+                .iter()
+                .map(|c| match *c {
+                    "t_s" => t.to_string(),
+                    "payloads" => "box".to_string(),
+                    "gain4" | "gain5" | "gain6" => String::new(),
+                    _ => "0.5".to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let text = format!("{header}\n{}\n{}\n", good_row("0"), good_row("0.1"));
+        let rows = read_csv(&text, "t.csv").unwrap();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[1].t_s, 0.1);
+        assert_eq!(rows[0].gains[0], Some(0.5));
+        assert_eq!(rows[0].gains[5], None);
+        assert_eq!(rows[0].payloads, vec!["box".to_string()]);
+
+        let no_thr3 = text.replace("thr3", "thrust3");
+        assert_eq!(
+            read_csv(&no_thr3, "t.csv").unwrap_err(),
+            LogReadError::MissingColumn {
+                path: "t.csv".into(),
+                column: "thr3".into()
+            }
+        );
+        let nan = format!("{header}\n{}\n", good_row("NaN"));
+        let err = read_csv(&nan, "t.csv").unwrap_err().to_string();
+        assert!(
+            err.contains("t_s") && err.contains("NaN") && err.contains("line 2"),
+            "{err}"
+        );
+        let backwards = format!("{header}\n{}\n{}\n", good_row("1"), good_row("0.5"));
+        assert!(matches!(
+            read_csv(&backwards, "t.csv"),
+            Err(LogReadError::TimeOrder { .. })
+        ));
+        assert!(matches!(
+            read_csv(&format!("{header}\n"), "t.csv"),
+            Err(LogReadError::Empty { .. })
+        ));
+    }
+}

@@ -98,3 +98,24 @@ fn same_scenario_same_bytes() {
     assert!(a == b, "two runs of the same scenario wrote different logs");
     assert_eq!(ma, mb);
 }
+
+#[test]
+fn a_written_log_reads_back_to_the_same_numbers() {
+    let mut s = load("assets/scenarios/tracking.toml");
+    s.file.duration_s = 45.0; // the box goes on at 40 s
+    let r = run(&s, |_, _| {}).unwrap();
+    let mut out = Vec::new();
+    write_csv(&mut out, &r.rows).unwrap();
+    let back = slider_twin::log::read_csv(std::str::from_utf8(&out).unwrap(), "mem").unwrap();
+    assert_eq!(back.len(), r.rows.len());
+    for (a, b) in r.rows.iter().zip(&back) {
+        assert_eq!(a.t_s, b.t_s);
+        assert_eq!(a.state.pose_in_world.as_slice(), &b.pose[..]);
+        assert_eq!(a.error.ed.as_slice(), &b.ed[..]);
+        assert_eq!(a.delivered.thrust_n, b.thrust_n);
+        assert_eq!(a.control.gains, b.gains);
+        assert_eq!(Some(a.state.mass_kg), b.mass_kg);
+    }
+    assert_eq!(back.last().unwrap().payloads, vec!["box".to_string()]);
+    assert!(back.first().unwrap().payloads.is_empty());
+}
