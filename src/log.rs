@@ -395,15 +395,13 @@ pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> 
             Ok([num(c[0])?, num(c[1])?, num(c[2])?])
         };
         let t_s = num(t_col)?;
-        if let Some(p) = previous {
-            if t_s <= p {
-                return Err(LogReadError::TimeOrder {
-                    path: path.into(),
-                    line,
-                    t_s,
-                    previous: p,
-                });
-            }
+        if let Some(p) = previous.filter(|p| t_s <= *p) {
+            return Err(LogReadError::TimeOrder {
+                path: path.into(),
+                line,
+                t_s,
+                previous: p,
+            });
         }
         previous = Some(t_s);
         let mut thrust_n = [0.0; N_THRUSTERS];
@@ -424,7 +422,7 @@ pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> 
             gains[j] = opt(gain_cols[j])?;
         }
         let payloads = payload_col
-            .map(|i| cell(i))
+            .map(cell)
             .filter(|s| !s.is_empty() && *s != "none")
             .map(|s| s.split('+').map(|n| n.trim().to_string()).collect())
             .unwrap_or_default();
