@@ -10,8 +10,8 @@ use std::io::Write;
 use std::path::Path;
 
 use crate::msg::{
-    BoundsNow, ControlOutput, Delivered, N_GAINS, N_THRUSTERS, PlantState, Reference, ThrustCmd,
-    TrackingError,
+    BoundsNow, ControlOutput, Delivered, Measurement, N_GAINS, N_THRUSTERS, PlantState, Reference,
+    ThrustCmd, TrackingError,
 };
 
 /// The log columns, in order. The first block is the documented interface that replay
@@ -71,6 +71,13 @@ pub const COLUMNS: &[&str] = &[
     "alloc_saturated",
     "alloc_failures",
     "barrier_clamped",
+    "meas_t_s",
+    "meas_x_m",
+    "meas_y_m",
+    "meas_theta_rad",
+    "meas_vx_mps",
+    "meas_vy_mps",
+    "meas_omega_radps",
 ];
 
 /// One control tick.
@@ -80,6 +87,9 @@ pub struct LogRow {
     /// True state at the start of the tick.
     pub state: PlantState,
     pub reference: Reference,
+    /// What the controller was told (the motion capture's sample; the true state at the
+    /// tick without a measurement model).
+    pub measurement: Measurement,
     /// Errors the controller used.
     pub error: TrackingError,
     /// Bounds at this tick.
@@ -154,6 +164,20 @@ impl LogRow {
             ("cmd_fy_body_n", w.y),
             ("cmd_tz_body_nm", w.z),
         ]);
+        let m = &self.measurement;
+        v.push(("meas_t_s", m.t_s));
+        for (n, x) in ["meas_x_m", "meas_y_m", "meas_theta_rad"]
+            .iter()
+            .zip(m.pose_in_world.iter())
+        {
+            v.push((n, *x));
+        }
+        for (n, x) in ["meas_vx_mps", "meas_vy_mps", "meas_omega_radps"]
+            .iter()
+            .zip(m.vel_in_world.iter())
+        {
+            v.push((n, *x));
+        }
         v
     }
 
@@ -175,6 +199,9 @@ impl LogRow {
             .chain(&self.delivered.thrust_n)
             .chain(self.control.gains.iter().flatten())
             .chain(self.cmd.wrench_achieved_in_body.iter())
+            .chain([self.measurement.t_s].iter())
+            .chain(self.measurement.pose_in_world.iter())
+            .chain(self.measurement.vel_in_world.iter())
             .all(|x| x.is_finite());
         if all_finite {
             return None;
@@ -226,6 +253,10 @@ impl LogRow {
             .map(|c| if *c { '1' } else { '0' })
             .collect();
         r.push(clamped);
+        let m = &self.measurement;
+        r.push(f(m.t_s));
+        r.extend(m.pose_in_world.iter().map(|x| f(*x)));
+        r.extend(m.vel_in_world.iter().map(|x| f(*x)));
         debug_assert_eq!(r.len(), COLUMNS.len());
         r
     }

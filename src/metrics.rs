@@ -343,6 +343,11 @@ mod tests {
                 vel_in_world: z,
                 acc_in_world: z,
             },
+            measurement: Measurement {
+                t_s,
+                pose_in_world: z,
+                vel_in_world: z,
+            },
             error: TrackingError {
                 e: Vec3::new(e[0], e[1], e[2]),
                 ed: Vec3::new(e[3], e[4], e[5]),

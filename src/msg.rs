@@ -156,3 +156,18 @@ pub struct Delivered {
     /// Average body wrench about the body origin `[N, N, N m]`.
     pub wrench_in_body: Vec3,
 }
+
+/// The external disturbance of one physics step (table tilt, air-bearing drag, pushes),
+/// reduced to the current centre of mass and averaged over the step; the plant applies it
+/// as the impulse `force dt` at the centre of mass and the angular impulse `torque dt`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DisturbanceWrench {
+    /// Force `[fx N, fy N]`, world frame, acting at the centre of mass.
+    pub force_in_world_n: [f64; 2],
+    /// Torque about the centre of mass (N m), counter-clockwise positive.
+    pub torque_about_com_nm: f64,
+}
+
+/// Per-thruster bounds `(lo N, hi N)` the allocator plans with, `0 <= lo <= hi <= T_max`
+/// (nominally `(0, T_max)`; changed when a thruster fault becomes known).
+pub type ThrustLimits = [(f64, f64); N_THRUSTERS];

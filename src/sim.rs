@@ -1,6 +1,15 @@
 //! The simulation loop: one control tick is
 //! `measure -> reference -> bounds -> error -> control -> rotate (Eq. 2) -> allocate ->
-//! (per physics step: payload events -> PWM -> thrusters -> rapier step) -> log row`.
+//! (per physics step: payload events -> [motion capture] -> [disturbances] -> PWM ->
+//! [valve model] -> thrusters -> rapier step) -> log row`.
+//!
+//! The bracketed stages exist only when the scenario has their table (`[measurement]`,
+//! `[disturbances]`, `[actuators]`); without them the controller sees the true state at
+//! the tick, nothing disturbs the body and an open valve gives exactly `T_max`, the ideal
+//! twin. The motion capture and the disturbances see the true state at the start of every
+//! physics step (after that step's payload events); the controller gets the measurement
+//! held at the tick's first step. Before each allocation the thrust limits of the faults
+//! allocation is told of (at that step) are passed to the allocator when they changed.
 //!
 //! Fixed steps, integer step counting and no wall-clock input, so the same scenario gives
 //! the same bytes. The loop stops with [`SimError::NonFinite`] (keeping the rows so far)
@@ -8,12 +17,17 @@
 
 use crate::actuation::allocation::Allocator;
 use crate::actuation::pwm::Pwm;
+use crate::actuation::thrusters::Actuators;
 use crate::control::asmc::Asmc;
 use crate::control::blf::Blf;
 use crate::control::{Controller, ControllerKind, tracking_error};
 use crate::log::LogRow;
-use crate::msg::{ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, Vec3};
+use crate::msg::{
+    ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits, Vec3,
+};
 use crate::plant::Plant;
+use crate::plant::disturbance::Disturbances;
+use crate::plant::mocap::MotionCapture;
 use crate::scenario::Scenario;
 
 /// One payload event in physics steps.
@@ -31,6 +45,12 @@ pub struct Sim {
     controller: Box<dyn Controller>,
     allocator: Allocator,
     pwm: Pwm,
+    /// `[measurement]`, `[actuators]`, `[disturbances]`: `None` when the table is absent.
+    mocap: Option<MotionCapture>,
+    actuators: Option<Actuators>,
+    disturbances: Option<Disturbances>,
+    /// The limits the allocator plans with now.
+    limits_in_use: ThrustLimits,
     events: Vec<StepEvent>,
     next_event: usize,
     tick: usize,
@@ -77,6 +97,25 @@ impl Sim {
             Plant::new(&scenario.platform, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
         let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| b(&e))?;
         let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(|e| b(&e))?;
+        let mocap = f
+            .measurement
+            .as_ref()
+            .map(|m| MotionCapture::new(m, dt, f.seed))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let actuators = f
+            .actuators
+            .as_ref()
+            .map(|a| Actuators::new(a, scenario.platform.thrust_max_n, dt, f.seed))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let disturbances = f
+            .disturbances
+            .as_ref()
+            .map(|d| Disturbances::new(d, dt))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let limits_in_use = allocator.nominal_thrust_limits();
         let mut events = Vec::new();
         for ev in &f.events {
             let payload = f
@@ -106,6 +145,10 @@ impl Sim {
             plant,
             allocator,
             pwm,
+            mocap,
+            actuators,
+            disturbances,
+            limits_in_use,
             events,
             next_event: 0,
             tick: 0,
@@ -126,6 +169,18 @@ impl Sim {
     /// The true state now.
     pub fn plant_state(&self) -> PlantState {
         self.plant.state()
+    }
+    /// The motion-capture stage, if the scenario has `[measurement]`.
+    pub fn motion_capture(&self) -> Option<&MotionCapture> {
+        self.mocap.as_ref()
+    }
+    /// The valve model, if the scenario has `[actuators]`.
+    pub fn actuators(&self) -> Option<&Actuators> {
+        self.actuators.as_ref()
+    }
+    /// The limits the allocator plans with now.
+    pub fn thrust_limits(&self) -> ThrustLimits {
+        self.limits_in_use
     }
     /// Which payloads are on now (scenario order).
     pub fn attached(&self) -> Vec<bool> {
@@ -179,12 +234,15 @@ impl Sim {
         let dt = f.timing.physics_dt_s;
         let t_s = k as f64 * tc;
 
-        // measure (ideal motion capture: the true body-origin state)
+        // measure: the motion-capture model, or the true body-origin state now
         let state = self.plant.state();
-        let measurement = Measurement {
-            t_s,
-            pose_in_world: state.pose_in_world,
-            vel_in_world: state.vel_in_world,
+        let measurement = match self.mocap.as_mut() {
+            Some(m) => m.update(&state),
+            None => Measurement {
+                t_s: state.t_s,
+                pose_in_world: state.pose_in_world,
+                vel_in_world: state.vel_in_world,
+            },
         };
         // reference, bounds, error
         let reference = f.reference.at(t_s);
@@ -205,17 +263,47 @@ impl Sim {
         let (s, c) = theta.sin_cos();
         let t = out.tau_in_world;
         let wrench_in_body = Vec3::new(c * t.x + s * t.y, -s * t.x + c * t.y, t.z);
-        // allocate
+        // allocate (with the limits of the faults allocation knows of now)
+        if let Some(a) = &self.actuators {
+            let limits = a.allocation_limits(first_step);
+            if limits != self.limits_in_use {
+                self.allocator
+                    .set_thrust_limits(&limits)
+                    .map_err(|e| SimError::Build(e.to_string()))?;
+                self.limits_in_use = limits;
+            }
+        }
         let cmd = self.allocator.allocate(&wrench_in_body);
         // modulate and actuate, step by step
         let mut impulse = [0.0f64; N_THRUSTERS];
         for j in 0..self.steps_per_tick {
             let step = first_step + j as u64;
-            if j > 0 {
+            let step_state = if j > 0 {
                 apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+                if self.mocap.is_some() || self.disturbances.is_some() {
+                    let s = self.plant.state();
+                    if let Some(m) = self.mocap.as_mut() {
+                        m.update(&s);
+                    }
+                    Some(s)
+                } else {
+                    None
+                }
+            } else {
+                Some(state)
+            };
+            if let (Some(d), Some(s)) = (self.disturbances.as_mut(), step_state) {
+                let w = d.update(&s);
+                self.plant.apply_wrench_for_step(&w);
             }
             let valves = self.pwm.step(&cmd);
-            let thrust = self.plant.step(&valves);
+            let thrust = match self.actuators.as_mut() {
+                Some(a) => {
+                    let delivered = a.update(&valves);
+                    self.plant.step_thrust(&delivered)
+                }
+                None => self.plant.step(&valves),
+            };
             for l in 0..N_THRUSTERS {
                 impulse[l] += thrust[l] * dt;
             }
@@ -229,6 +317,7 @@ impl Sim {
             t_s,
             state,
             reference,
+            measurement,
             error,
             bounds,
             control: out,

@@ -80,13 +80,24 @@
 //!   reference's (thrusts to 1e-6, cost to 1e-8, seeded tests), at about 1-2 us a solve
 //!   instead of 40-100 us.
 //!
+//! # Changed limits (known thruster faults)
+//!
+//! [`Allocator::set_thrust_limits`] replaces the box by per-thruster bounds
+//! `0 <= lo_l <= T_l <= hi_l <= T_max` for every later solve; both problems above then
+//! hold on that box (the zonotope becomes `W [lo, hi]`). The active-set path, its facet
+//! supports, its KKT checks and certificates, the polish and clarabel's `b` vectors all
+//! use the new bounds; a thruster with `lo_l = hi_l` is a constant. The nominal box (and
+//! the arithmetic of every solve in it) is unchanged until limits are set. The
+//! pre-conditioning scale and the tolerances stay those of the nominal box.
+//!
 //! # Failures
 //!
 //! `allocate` never fails and never panics. Every clarabel status other than `Solved`
 //! (except the expected `PrimalInfeasible` of the equality problem) is counted in
 //! `solver_failures`. `AlmostSolved` answers are used (clamped into the box) but counted.
 //! When no solver gives a usable answer, all thrusters are off
-//! (`path = FallbackAllOff`, achieved wrench zero).
+//! (`path = FallbackAllOff`, achieved wrench zero), or at their lower bounds when changed
+//! limits fix some above zero.
 //!
 //! # Limits
 //!
@@ -236,9 +247,15 @@ struct Core {
     rows: [[f64; N]; M_EQ],
     r: [f64; N],
     q: [f64; M_EQ],
+    /// Nominal `T_max` (N): the scale of thrust tolerances and of the nominal box.
     tmax: f64,
+    /// Current per-thruster bounds `lo_l <= T_l <= hi_l` (N), `0 <= lo_l <= hi_l <= T_max`;
+    /// `[0, T_max]` unless [`Allocator::set_thrust_limits`] changed them.
+    lo: [f64; N],
+    hi: [f64; N],
     mu: f64,
-    /// Per axis: the largest `|(W T)_i|` over the box.
+    /// Per axis: the largest `|(W T)_i|` over the nominal box (the pre-conditioning scale;
+    /// it does not shrink with changed limits).
     capacity: [f64; M_EQ],
     /// Largest capacity: the scale of wrench tolerances.
     cap_scale: f64,
@@ -305,6 +322,8 @@ impl Core {
             r: cfg.thrust_weights,
             q: cfg.wrench_weights,
             tmax,
+            lo: [0.0; N],
+            hi: [tmax; N],
             mu,
             capacity,
             cap_scale,
@@ -357,8 +376,55 @@ impl Core {
         }
     }
 
+    /// The fallback: every thruster at its lower bound (all off, unless a limit fixes a
+    /// thruster above zero, e.g. a stuck-open valve allocation was told of).
     fn all_off(&self, failures: u32) -> ThrustCmd {
-        self.command([0.0; N], false, AllocPath::FallbackAllOff, failures)
+        self.command(self.lo, false, AllocPath::FallbackAllOff, failures)
+    }
+
+    /// Whether thruster `l` is fixed (`lo_l = hi_l`): a constant, never a free variable.
+    fn fixed(&self, l: usize) -> bool {
+        self.lo[l] == self.hi[l]
+    }
+
+    /// `max over lo_l <= T_l <= hi_l of c T_l`: thruster `l`'s term of the support of the
+    /// zonotope `W [lo, hi]` along a direction with `c = w_l^T y`.
+    fn support_term(&self, l: usize, c: f64) -> f64 {
+        if self.lo[l] == 0.0 {
+            self.hi[l] * c.max(0.0)
+        } else {
+            (c * self.lo[l]).max(c * self.hi[l])
+        }
+    }
+
+    /// Validates and installs new per-thruster bounds (see [`Allocator::set_thrust_limits`]).
+    fn set_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError> {
+        for (l, &(lo, hi)) in limits.iter().enumerate() {
+            let bad = |v: f64, what: String| AllocError::Invalid {
+                key: format!("thrust_limits[{l}]"),
+                value: v.to_string(),
+                what,
+            };
+            if !(lo.is_finite() && (0.0..=self.tmax).contains(&lo)) {
+                return Err(bad(
+                    lo,
+                    format!("a lower bound in [0, T_max = {}]", self.tmax),
+                ));
+            }
+            if !(hi.is_finite() && (lo..=self.tmax).contains(&hi)) {
+                return Err(bad(
+                    hi,
+                    format!(
+                        "an upper bound in [lower bound {lo}, T_max = {}]",
+                        self.tmax
+                    ),
+                ));
+            }
+        }
+        for l in 0..N {
+            (self.lo[l], self.hi[l]) = limits[l];
+        }
+        Ok(())
     }
 
     /// Clamp into the box; `None` if any entry is not finite.
@@ -367,17 +433,18 @@ impl Core {
             return None;
         }
         let mut t = [0.0; N];
-        for (tl, &xl) in t.iter_mut().zip(x) {
-            *tl = xl.clamp(0.0, self.tmax);
+        for l in 0..N {
+            t[l] = x[l].clamp(self.lo[l], self.hi[l]);
         }
         Some(t)
     }
 
-    /// The problem restricted to an active set (`lo`: at 0, `hi`: at `T_max`, the rest
-    /// free), solved in closed form by the push-through identity (a 3 x 3 solve):
-    /// `T_F = R_F^-1 W_F^T lambda`, `(W_F R_F^-1 W_F^T + c Q^-1) lambda = w - T_max W_U 1`,
-    /// `c = 0` for the equality problem, `c = mu` for the soft one. The free thrusts are
-    /// returned unclamped. `None` when the 3 x 3 matrix is not positive definite.
+    /// The problem restricted to an active set (`lo`: at its lower bound `lo_l`, `hi`: at
+    /// its upper bound `hi_l`, the rest free), solved in closed form by the push-through
+    /// identity (a 3 x 3 solve): `T_F = R_F^-1 W_F^T lambda`,
+    /// `(W_F R_F^-1 W_F^T + c Q^-1) lambda = w - W_U T_U`, `c = 0` for the equality problem,
+    /// `c = mu` for the soft one. The free thrusts are returned unclamped. `None` when the
+    /// 3 x 3 matrix is not positive definite.
     fn solve_on_set(
         &self,
         lo: &[bool; N],
@@ -390,8 +457,12 @@ impl Core {
         for l in 0..N {
             let wl = nalgebra::Vector3::new(self.rows[0][l], self.rows[1][l], self.rows[2][l]);
             if hi[l] {
-                rhs -= wl * self.tmax;
-            } else if !lo[l] {
+                rhs -= wl * self.hi[l];
+            } else if lo[l] {
+                if self.lo[l] != 0.0 {
+                    rhs -= wl * self.lo[l];
+                }
+            } else {
                 m += wl * wl.transpose() / self.r[l];
             }
         }
@@ -403,9 +474,9 @@ impl Core {
         let mut t = [0.0; N];
         for l in 0..N {
             t[l] = if hi[l] {
-                self.tmax
+                self.hi[l]
             } else if lo[l] {
-                0.0
+                self.lo[l]
             } else {
                 self.col_dot(l, &lambda) / self.r[l]
             };
@@ -433,42 +504,46 @@ impl Core {
     }
 
     /// KKT conditions of the equality problem at `(T, lambda)`, `T` in the box:
-    /// `|W T - w|_inf <= 0.1 tol c` and `|T_l - clamp(w_l^T lambda / R_l, 0, T_max)| <= tol T_max`
+    /// `|W T - w|_inf <= 0.1 tol c` and `|T_l - clamp(w_l^T lambda / R_l, lo_l, hi_l)| <= tol T_max`
     /// (stationarity, dual sign and complementarity at once, `R` diagonal), `tol = KKT_TOL_REL`.
     fn kkt_hard(&self, t: &[f64; N], lambda: &[f64; M_EQ], w: &[f64; M_EQ]) -> bool {
         let tol = KKT_TOL_REL;
         self.residual_inf(t, w) <= 0.1 * tol * self.cap_scale
             && (0..N).all(|l| {
-                let s = (self.col_dot(l, lambda) / self.r[l]).clamp(0.0, self.tmax);
-                (0.0..=self.tmax).contains(&t[l]) && (t[l] - s).abs() <= tol * self.tmax
+                let s = (self.col_dot(l, lambda) / self.r[l]).clamp(self.lo[l], self.hi[l]);
+                (self.lo[l]..=self.hi[l]).contains(&t[l]) && (t[l] - s).abs() <= tol * self.tmax
             })
     }
 
     /// KKT conditions of the soft problem, `T` in the box: with `g` its gradient,
-    /// `|g_l| <= tol s` where `0 < T_l < T_max`, `g_l >= -tol s` at 0, `g_l <= tol s` at `T_max`.
+    /// `|g_l| <= tol s` where `lo_l < T_l < hi_l`, `g_l >= -tol s` at `lo_l`, `g_l <= tol s`
+    /// at `hi_l`, any `g_l` for a fixed thruster (`lo_l = hi_l = T_l`).
     fn kkt_soft(&self, t: &[f64; N], w: &[f64; M_EQ]) -> bool {
         let (g, scale) = self.soft_gradient(t, w);
         let tol = KKT_TOL_REL * scale;
         (0..N).all(|l| {
-            if t[l] == 0.0 {
+            if self.fixed(l) {
+                t[l] == self.lo[l]
+            } else if t[l] == self.lo[l] {
                 g[l] >= -tol
-            } else if t[l] == self.tmax {
+            } else if t[l] == self.hi[l] {
                 g[l] <= tol
             } else {
-                (0.0..self.tmax).contains(&t[l]) && g[l].abs() <= tol
+                (self.lo[l]..self.hi[l]).contains(&t[l]) && g[l].abs() <= tol
             }
         })
     }
 
     /// Signed distance (in wrench units, along `y / |y|`) by which the command lies beyond
-    /// the supporting plane of the zonotope `W [0, T_max]^8` with outer normal `y`:
-    /// `(y^T w - T_max sum_l max(0, w_l^T y)) / |y|`. Positive: a Farkas certificate that
+    /// the supporting plane of the zonotope `W [lo, hi]` with outer normal `y`:
+    /// `(y^T w - sum_l max(lo_l w_l^T y, hi_l w_l^T y)) / |y|` (with the nominal box,
+    /// `T_max sum_l max(0, w_l^T y)`). Positive: a Farkas certificate that
     /// `W T = w` has no solution in the box. Greater than `-d`: the command is outside or
     /// within `d` of the zonotope's boundary (the plane supports the zonotope).
     fn infeasibility_margin(&self, y: &[f64; M_EQ], w: &[f64; M_EQ]) -> f64 {
         let y_norm = (y[0] * y[0] + y[1] * y[1] + y[2] * y[2]).sqrt();
         let support: f64 = (0..N)
-            .map(|l| self.tmax * self.col_dot(l, y).max(0.0))
+            .map(|l| self.support_term(l, self.col_dot(l, y)))
             .sum();
         let margin = (y[0] * w[0] + y[1] * w[1] + y[2] * w[2] - support) / y_norm;
         if margin.is_finite() {
@@ -498,15 +573,21 @@ impl Core {
         let tmax = self.tmax;
         let tol_b = 1e-12 * tmax;
         let c = if soft { self.mu } else { 0.0 };
+        // A fixed thruster is a constant: always at its (single) bound, never freed.
+        for l in 0..N {
+            if self.fixed(l) {
+                (lo[l], hi[l]) = (true, false);
+            }
+        }
         for _ in 0..POLISH_MAX_ROUNDS {
             let (raw, lambda) = self.solve_on_set(&lo, &hi, c, w)?;
             let mut changed = false;
             for l in 0..N {
                 if !lo[l] && !hi[l] {
-                    if raw[l] < -tol_b {
+                    if raw[l] < self.lo[l] - tol_b {
                         lo[l] = true;
                         changed = true;
-                    } else if raw[l] > tmax + tol_b {
+                    } else if raw[l] > self.hi[l] + tol_b {
                         hi[l] = true;
                         changed = true;
                     }
@@ -515,12 +596,15 @@ impl Core {
             if changed {
                 continue;
             }
-            let t = raw.map(|v| v.clamp(0.0, tmax));
+            let mut t = [0.0; N];
+            for l in 0..N {
+                t[l] = raw[l].clamp(self.lo[l], self.hi[l]);
+            }
             if soft {
                 let (g, scale) = self.soft_gradient(&t, w);
                 let tol = KKT_TOL_REL * scale;
                 for l in 0..N {
-                    if (lo[l] && g[l] < -tol) || (hi[l] && g[l] > tol) {
+                    if !self.fixed(l) && ((lo[l] && g[l] < -tol) || (hi[l] && g[l] > tol)) {
                         (lo[l], hi[l], changed) = (false, false, true);
                     }
                 }
@@ -528,7 +612,9 @@ impl Core {
                 let tol = KKT_TOL_REL * tmax;
                 for l in 0..N {
                     let s = self.col_dot(l, &lambda) / self.r[l];
-                    if (lo[l] && s > tol) || (hi[l] && s < tmax - tol) {
+                    if !self.fixed(l)
+                        && ((lo[l] && s > self.lo[l] + tol) || (hi[l] && s < self.hi[l] - tol))
+                    {
                         (lo[l], hi[l], changed) = (false, false, true);
                     }
                 }
@@ -572,8 +658,11 @@ pub struct ClarabelAllocator {
     core: Core,
     hard: DefaultSolver<f64>,
     soft: DefaultSolver<f64>,
-    /// `b` of the equality problem: `[w; T_max x 8; 0 x 8]`.
+    /// `b` of the equality problem: `[w; hi; -lo]` (nominally `[w; T_max x 8; 0 x 8]`;
+    /// fixed thrusters see `build_clarabel`).
     b_hard: Vec<f64>,
+    /// `b` of the soft problem: `[hi; -lo]` (and the fixed thrusters, see `build_clarabel`).
+    b_soft: Vec<f64>,
     /// `q` of the soft problem: `-W^T Q w`.
     q_soft: Vec<f64>,
     stats: AllocStats,
@@ -619,6 +708,102 @@ fn clarabel_settings() -> DefaultSettings<f64> {
         .expect("clarabel settings are valid")
 }
 
+/// Both clarabel problems for the bounds of `core`.
+///
+/// Equality problem: `min 1/2 T^T R T`, `[W; I; -I; E] T + s = [w; hi; -lo; c]`,
+/// `s in {0}^3 x R+^16 x {0}^n_f`; soft problem: `min 1/2 T^T G T - (W^T Q w)^T T`,
+/// `[I; -I; E] T + s = [hi; -lo; c]`, `s in R+^16 x {0}^n_f`. `E` picks the `n_f` fixed
+/// thrusters (`lo_l = hi_l = c_l`): an interior-point method needs a strictly feasible
+/// point, which two inequalities `c <= T_l <= c` do not have, so a fixed thruster is an
+/// equality row and its two inequality rows are relaxed to `c_l -/+ T_max` (never active).
+/// With the nominal box there are no fixed thrusters and the problems are
+/// `[W; I; -I] T + s = [w; T_max; 0]` and `[I; -I] T + s = [T_max; 0]`.
+#[allow(clippy::type_complexity)]
+fn build_clarabel(
+    core: &Core,
+) -> Result<(DefaultSolver<f64>, DefaultSolver<f64>, Vec<f64>, Vec<f64>), AllocError> {
+    let setup = |e: clarabel::solver::SolverError| AllocError::SolverSetup {
+        reason: e.to_string(),
+    };
+    let fixed: Vec<usize> = (0..N).filter(|&l| core.fixed(l)).collect();
+    let n_f = fixed.len();
+    // Inequality right-hand sides `[hi; -lo]`, relaxed for fixed thrusters.
+    let mut b_box = vec![0.0; 2 * N];
+    for l in 0..N {
+        if core.fixed(l) {
+            b_box[l] = core.lo[l] + core.tmax;
+            b_box[N + l] = core.tmax - core.lo[l];
+        } else {
+            b_box[l] = core.hi[l];
+            b_box[N + l] = 0.0 - core.lo[l];
+        }
+    }
+    let is_fixed_row = |r: usize, first: usize, c: usize| r >= first && fixed[r - first] == c;
+
+    let p_hard = csc(N, N, |r, _| core.r[r], |r, c| r == c);
+    let a_hard = csc(
+        N_CON + n_f,
+        N,
+        |r, c| {
+            if r < M_EQ {
+                core.rows[r][c]
+            } else if !(M_EQ + N..N_CON).contains(&r) {
+                1.0
+            } else {
+                -1.0
+            }
+        },
+        |r, c| r < M_EQ || r == M_EQ + c || r == M_EQ + N + c || is_fixed_row(r, N_CON, c),
+    );
+    let mut b_hard = vec![0.0; N_CON + n_f];
+    b_hard[M_EQ..N_CON].copy_from_slice(&b_box);
+    for (k, &l) in fixed.iter().enumerate() {
+        b_hard[N_CON + k] = core.lo[l];
+    }
+    let mut cones_hard = vec![
+        SupportedConeT::ZeroConeT(M_EQ),
+        SupportedConeT::NonnegativeConeT(2 * N),
+    ];
+    let p_soft = csc(N, N, |r, c| core.g_soft[(r, c)], |r, c| r <= c);
+    let a_soft = csc(
+        2 * N + n_f,
+        N,
+        |r, _| if (N..2 * N).contains(&r) { -1.0 } else { 1.0 },
+        |r, c| r == c || r == N + c || is_fixed_row(r, 2 * N, c),
+    );
+    let mut b_soft = b_box;
+    b_soft.extend(fixed.iter().map(|&l| core.lo[l]));
+    let mut cones_soft = vec![SupportedConeT::NonnegativeConeT(2 * N)];
+    if n_f > 0 {
+        cones_hard.push(SupportedConeT::ZeroConeT(n_f));
+        cones_soft.push(SupportedConeT::ZeroConeT(n_f));
+    }
+    let hard = DefaultSolver::new(
+        &p_hard,
+        &[0.0; N],
+        &a_hard,
+        &b_hard,
+        &cones_hard,
+        clarabel_settings(),
+    )
+    .map_err(setup)?;
+    let soft = DefaultSolver::new(
+        &p_soft,
+        &[0.0; N],
+        &a_soft,
+        &b_soft,
+        &cones_soft,
+        clarabel_settings(),
+    )
+    .map_err(setup)?;
+    if !hard.is_data_update_allowed() || !soft.is_data_update_allowed() {
+        return Err(AllocError::SolverSetup {
+            reason: "in-place data updates refused".into(),
+        });
+    }
+    Ok((hard, soft, b_hard, b_soft))
+}
+
 impl ClarabelAllocator {
     /// Validates `cfg` (every weight finite and > 0) and builds both clarabel problems.
     pub fn new(platform: &Platform, cfg: &AllocationConfig) -> Result<Self, AllocError> {
@@ -626,70 +811,13 @@ impl ClarabelAllocator {
     }
 
     fn from_core(core: Core) -> Result<Self, AllocError> {
-        let setup = |e: clarabel::solver::SolverError| AllocError::SolverSetup {
-            reason: e.to_string(),
-        };
-        // Equality problem: min 1/2 T^T R T, [W; I; -I] T + s = [w; Tmax; 0], s in {0}^3 x R+^16.
-        let p_hard = csc(N, N, |r, _| core.r[r], |r, c| r == c);
-        let a_hard = csc(
-            N_CON,
-            N,
-            |r, c| {
-                if r < M_EQ {
-                    core.rows[r][c]
-                } else if r < M_EQ + N {
-                    1.0
-                } else {
-                    -1.0
-                }
-            },
-            |r, c| r < M_EQ || r == M_EQ + c || r == M_EQ + N + c,
-        );
-        let mut b_hard = vec![0.0; N_CON];
-        b_hard[M_EQ..M_EQ + N].fill(core.tmax);
-        let cones_hard = [
-            SupportedConeT::ZeroConeT(M_EQ),
-            SupportedConeT::NonnegativeConeT(2 * N),
-        ];
-        let hard = DefaultSolver::new(
-            &p_hard,
-            &[0.0; N],
-            &a_hard,
-            &b_hard,
-            &cones_hard,
-            clarabel_settings(),
-        )
-        .map_err(setup)?;
-        // Soft problem: min 1/2 T^T G T - (W^T Q w)^T T, [I; -I] T + s = [Tmax; 0], s >= 0.
-        let p_soft = csc(N, N, |r, c| core.g_soft[(r, c)], |r, c| r <= c);
-        let a_soft = csc(
-            2 * N,
-            N,
-            |r, _| if r < N { 1.0 } else { -1.0 },
-            |r, c| r == c || r == N + c,
-        );
-        let mut b_soft = [0.0; 2 * N];
-        b_soft[..N].fill(core.tmax);
-        let cones_soft = [SupportedConeT::NonnegativeConeT(2 * N)];
-        let soft = DefaultSolver::new(
-            &p_soft,
-            &[0.0; N],
-            &a_soft,
-            &b_soft,
-            &cones_soft,
-            clarabel_settings(),
-        )
-        .map_err(setup)?;
-        if !hard.is_data_update_allowed() || !soft.is_data_update_allowed() {
-            return Err(AllocError::SolverSetup {
-                reason: "in-place data updates refused".into(),
-            });
-        }
+        let (hard, soft, b_hard, b_soft) = build_clarabel(&core)?;
         Ok(Self {
             core,
             hard,
             soft,
             b_hard,
+            b_soft,
             q_soft: vec![0.0; N],
             stats: AllocStats::default(),
             polish: true,
@@ -715,9 +843,14 @@ impl ClarabelAllocator {
         self.stats
     }
 
-    /// Clears the counters (the allocator has no other state between solves).
+    /// Clears the counters and restores the nominal limits `[0, T_max]`.
     pub fn reset(&mut self) {
         self.stats = AllocStats::default();
+        let nominal = [(0.0, self.core.tmax); N];
+        if self.thrust_limits() != nominal {
+            self.set_thrust_limits(&nominal)
+                .expect("the nominal limits are valid");
+        }
     }
 
     /// Turns polishing of clarabel's answers on (the default) or off (raw interior-point
@@ -742,9 +875,15 @@ impl ClarabelAllocator {
         let lo0 = hi0 + N;
         let mut lo = [false; N];
         let mut hi = [false; N];
+        let core = &self.core;
         for l in 0..N {
-            hi[l] = sol.z[hi0 + l] > sol.s[hi0 + l] && t[l] > 0.5 * self.core.tmax;
-            lo[l] = sol.z[lo0 + l] > sol.s[lo0 + l] && t[l] <= 0.5 * self.core.tmax;
+            let mid = if core.lo[l] == 0.0 {
+                0.5 * core.hi[l]
+            } else {
+                0.5 * (core.lo[l] + core.hi[l])
+            };
+            hi[l] = sol.z[hi0 + l] > sol.s[hi0 + l] && t[l] > mid;
+            lo[l] = sol.z[lo0 + l] > sol.s[lo0 + l] && t[l] <= mid;
         }
         match self.core.polish(lo, hi, soft, w) {
             Some(p) => {
@@ -836,14 +975,17 @@ enum GiOutcome {
     StepCap,
 }
 
-/// `min 1/2 x^T G x + a^T x  s.t.  rows x = rhs (first n_eq rows), 0 <= x <= tmax`, for a
+/// `min 1/2 x^T G x + a^T x  s.t.  rows x = rhs (first n_eq rows), lo <= x <= hi`, for a
 /// fixed positive definite `G` (given by `j0 = L^-T`, `G = L L^T`).
 #[derive(Debug, Clone)]
 struct GiProblem {
     j0: [[f64; N]; N],
     n_eq: usize,
     rows: [[f64; N]; M_EQ],
+    /// Nominal `T_max`: the scale of the violation tolerance.
     tmax: f64,
+    lo: [f64; N],
+    hi: [f64; N],
 }
 
 /// Working state of one run (all fixed-size, on the stack).
@@ -914,9 +1056,9 @@ impl Gi {
         if c < LO {
             dot(&p.rows[c], &self.x) - rhs[c]
         } else if c < HI {
-            self.x[c - LO]
+            self.x[c - LO] - p.lo[c - LO]
         } else {
-            p.tmax - self.x[c - HI]
+            p.hi[c - HI] - self.x[c - HI]
         }
     }
 
@@ -1107,15 +1249,15 @@ impl Gi {
     }
 
     /// `x` with the active bounds snapped exactly onto their bound and the rest clamped.
-    fn thrusts(&self, tmax: f64) -> [f64; N] {
+    fn thrusts(&self, p: &GiProblem) -> [f64; N] {
         let mut t = [0.0; N];
         for l in 0..N {
             t[l] = if self.active[LO + l] {
-                0.0
+                p.lo[l]
             } else if self.active[HI + l] {
-                tmax
+                p.hi[l]
             } else {
-                self.x[l].clamp(0.0, tmax)
+                self.x[l].clamp(p.lo[l], p.hi[l])
             };
         }
         t
@@ -1131,8 +1273,10 @@ impl Gi {
     }
 
     /// Largest distance of `x` outside the box.
-    fn box_violation(&self, tmax: f64) -> f64 {
-        self.x.iter().fold(0.0_f64, |m, &v| m.max(-v).max(v - tmax))
+    fn box_violation(&self, p: &GiProblem) -> f64 {
+        (0..N).fold(0.0_f64, |m, l| {
+            m.max(p.lo[l] - self.x[l]).max(self.x[l] - p.hi[l])
+        })
     }
 }
 
@@ -1199,30 +1343,47 @@ impl FastSolver {
                 }
             }
         }
-        let mut facet_support = [0.0; MAX_FACETS];
-        for (h, n) in facet_support.iter_mut().zip(&facets[..n_facets]) {
-            *h = (0..N)
-                .map(|l| core.tmax * core.col_dot(l, n).max(0.0))
-                .sum();
-        }
-        Some(Self {
+        let mut fast = Self {
             hard: GiProblem {
                 j0: j_hard,
                 n_eq: M_EQ,
                 rows: core.rows,
                 tmax: core.tmax,
+                lo: core.lo,
+                hi: core.hi,
             },
             soft: GiProblem {
                 j0: j_soft,
                 n_eq: 0,
                 rows: core.rows,
                 tmax: core.tmax,
+                lo: core.lo,
+                hi: core.hi,
             },
             soft_x0_per_w,
             facets,
-            facet_support,
+            facet_support: [0.0; MAX_FACETS],
             n_facets,
-        })
+        };
+        fast.load_limits(core);
+        Some(fast)
+    }
+
+    /// Takes the bounds of `core` (after they changed): the box of both problems and the
+    /// facet supports. The facet normals stay: a thruster with `lo_l = hi_l` only removes
+    /// generators, whose facets are among those of the full layout, and a supporting plane
+    /// of a zonotope is valid whatever it is.
+    fn load_limits(&mut self, core: &Core) {
+        for p in [&mut self.hard, &mut self.soft] {
+            p.lo = core.lo;
+            p.hi = core.hi;
+        }
+        for k in 0..self.n_facets {
+            let n = &self.facets[k];
+            self.facet_support[k] = (0..N)
+                .map(|l| core.support_term(l, core.col_dot(l, n)))
+                .sum();
+        }
     }
 
     /// The checked active-set answer, or `None` to hand over to clarabel.
@@ -1244,14 +1405,14 @@ impl FastSolver {
         let mut gi = Gi::new(&self.hard, &[0.0; N]);
         match gi.run(&self.hard, w) {
             GiOutcome::Optimal => {
-                if gi.box_violation(tmax) > KKT_TOL_REL * tmax {
+                if gi.box_violation(&self.hard) > KKT_TOL_REL * tmax {
                     return None;
                 }
                 let (lo, hi) = gi.bound_sets();
                 let t = match core.polish(lo, hi, false, w) {
                     Some(t) => t,
                     None => {
-                        let t = gi.thrusts(tmax);
+                        let t = gi.thrusts(&self.hard);
                         if !core.kkt_hard(&t, &[gi.u[0], gi.u[1], gi.u[2]], w) {
                             return None;
                         }
@@ -1276,7 +1437,7 @@ impl FastSolver {
         }
         let mut gi = Gi::new(&self.soft, &x0);
         if gi.run(&self.soft, w) != GiOutcome::Optimal
-            || gi.box_violation(tmax) > KKT_TOL_REL * tmax
+            || gi.box_violation(&self.soft) > KKT_TOL_REL * tmax
         {
             return None;
         }
@@ -1284,7 +1445,7 @@ impl FastSolver {
         let t = match core.polish(lo, hi, true, w) {
             Some(t) => t,
             None => {
-                let t = gi.thrusts(tmax);
+                let t = gi.thrusts(&self.soft);
                 if !core.kkt_soft(&t, w) {
                     return None;
                 }
@@ -1361,9 +1522,41 @@ impl Allocator {
         self.stats
     }
 
-    /// Clears the counters (the allocator has no other state between solves).
+    /// Clears the counters and restores the nominal limits `[0, T_max]` (the allocator
+    /// has no other state between solves).
     pub fn reset(&mut self) {
         self.stats = AllocStats::default();
+        if self.thrust_limits() != self.nominal_thrust_limits() {
+            let nominal = self.nominal_thrust_limits();
+            self.set_thrust_limits(&nominal)
+                .expect("the nominal limits are valid");
+        }
+    }
+
+    /// Changes the per-thruster bounds to `lo_l <= T_l <= hi_l` (N) for every later solve,
+    /// e.g. when a thruster fault becomes known: `(0, 0)` for a valve stuck closed (never
+    /// commanded), `(0, f T_max)` for one degraded to a fraction `f`, `(T_max, T_max)` for
+    /// one stuck open (it is then a constant the others compensate). Both solvers use the new box: the active-set path (its box, the facet
+    /// supports of its feasibility test and its infeasibility certificates) and clarabel
+    /// (`b` of both problems). Thrusters with `lo_l = hi_l` are constants in the closed-form
+    /// polish. Requires `0 <= lo_l <= hi_l <= T_max`, all finite; otherwise nothing changes
+    /// and the error names `thrust_limits[l]` and the value.
+    pub fn set_thrust_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError> {
+        self.reference.set_thrust_limits(limits)?;
+        if let Some(fast) = self.fast.as_mut() {
+            fast.load_limits(&self.reference.core);
+        }
+        Ok(())
+    }
+
+    /// The per-thruster bounds `(lo, hi)` (N) in use.
+    pub fn thrust_limits(&self) -> [(f64, f64); N] {
+        self.reference.thrust_limits()
+    }
+
+    /// `[(0, T_max); 8]`, the limits after `new`.
+    pub fn nominal_thrust_limits(&self) -> [(f64, f64); N] {
+        [(0.0, self.reference.core.tmax); N]
     }
 
     /// `mu` of the soft problem (see the module doc), `[1/N^2 per 1/N^2]`.
@@ -1388,6 +1581,24 @@ impl ClarabelAllocator {
     /// `mu` of the soft problem (see the module doc).
     pub fn soft_effort_weight(&self) -> f64 {
         self.core.mu
+    }
+
+    /// As [`Allocator::set_thrust_limits`]: the bounds `lo_l <= T_l <= hi_l` (N) of every
+    /// later solve (the `b` vectors of both clarabel problems).
+    /// The problems are rebuilt (fixed thrusters change their structure, see
+    /// `build_clarabel`); nothing changes if the limits are refused.
+    pub fn set_thrust_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError> {
+        let mut core = self.core.clone();
+        core.set_limits(limits)?;
+        let (hard, soft, b_hard, b_soft) = build_clarabel(&core)?;
+        (self.core, self.hard, self.soft, self.b_hard, self.b_soft) =
+            (core, hard, soft, b_hard, b_soft);
+        Ok(())
+    }
+
+    /// The per-thruster bounds `(lo, hi)` (N) in use.
+    pub fn thrust_limits(&self) -> [(f64, f64); N] {
+        std::array::from_fn(|l| (self.core.lo[l], self.core.hi[l]))
     }
 }
 

@@ -14,7 +14,11 @@
 //!   thruster's delivered thrust (N): `thrust_max_n` for an open valve, 0 for a closed one.
 //! - [`Plant::attach`] / [`Plant::detach`] put a payload on / take it off (a real
 //!   collider with mass parented to the body).
-//! - [`Plant::apply_impulse_in_world`] is an external push (the `d` of Eq. 1).
+//! - [`Plant::step_thrust`] is the same step with any thrust per thruster (N), what an
+//!   actuator model ([`crate::actuation::thrusters`]) delivers.
+//! - [`Plant::apply_impulse_in_world`] is an external push (the `d` of Eq. 1), and
+//!   [`Plant::apply_wrench_for_step`] a disturbance force and torque held for one step
+//!   ([`disturbance`]: tilt, drag, pushes).
 //! - [`Plant::state`] returns the body *origin's* pose and velocity in the world frame,
 //!   the total mass, `Izz` about the current centre of mass and that centre of mass in
 //!   the body frame.
@@ -76,9 +80,12 @@
 //!   corrected Eq. (4) when unloaded.
 //!
 //! # Assumptions and limits
-//! - Payloads are mounted rigidly; the air bearings have no drag and the table is flat
-//!   and unbounded (no walls, no contacts). The thrust is ideal: full `thrust_max_n`
-//!   for every step a valve is open, no rise time, no plume interaction.
+//! - Payloads are mounted rigidly; the table is unbounded (no walls, no contacts). On its
+//!   own the plant has no drag and a level table, and [`Plant::step`]'s thrust is ideal:
+//!   full `thrust_max_n` for every step a valve is open, no rise time, no plume
+//!   interaction. Tilt, drag and pushes come from [`disturbance`], thrust scatter, valve
+//!   delays, rise and fall and faults from [`crate::actuation::thrusters`]; the motion
+//!   capture ([`mocap`]) reads [`Plant::state`].
 //! - The heading is continuous: after each step it is rapier's angle (in (-pi, pi]) plus
 //!   the multiple of 2 pi closest to the previous value. That is exact while one step
 //!   turns the body by less than pi, which rapier's update guarantees with one substep
@@ -96,7 +103,10 @@ use rapier2d::prelude::{
 };
 use serde::Deserialize;
 
-use crate::msg::{N_THRUSTERS, PlantState, ValveState, Vec3};
+pub mod disturbance;
+pub mod mocap;
+
+use crate::msg::{DisturbanceWrench, N_THRUSTERS, PlantState, ValveState, Vec3};
 use crate::platform::{Platform, PlatformError};
 
 /// Number of rapier solver substeps per physics step (`num_solver_iterations`). There are
@@ -371,17 +381,30 @@ impl Plant {
     ///
     /// The open thrusters' impulses (`thrust_max_n * dt` each, along their directions
     /// rotated by the current heading, at their points) land on the velocity at the start
-    /// of the step, before rapier integrates the position (module doc).
+    /// of the step, before rapier integrates the position (module doc). The ideal valve:
+    /// [`Plant::step_thrust`] with `thrust_max_n` for an open valve and 0 for a closed one.
     pub fn step(&mut self, valves: &ValveState) -> [f64; N_THRUSTERS] {
+        let thrust = valves.map(|open| if open { self.thrust_max_n } else { 0.0 });
+        self.step_thrust(&thrust)
+    }
+
+    /// One physics step with each thruster delivering `thrust_n[l]` (N) over the whole
+    /// step (an actuator model's step average, see [`crate::actuation::thrusters`]);
+    /// returns the thrusts applied. Each nonzero thrust gives the impulse
+    /// `thrust_n[l] * dt` along the thruster's direction at its point, exactly as an open
+    /// valve does in [`Plant::step`] (an open valve is the case `thrust_n[l] =
+    /// thrust_max_n`, bit for bit). A non-finite or negative entry counts as 0.
+    pub fn step_thrust(&mut self, thrust_n: &[f64; N_THRUSTERS]) -> [f64; N_THRUSTERS] {
         let mut delivered = [0.0; N_THRUSTERS];
-        let j = self.thrust_max_n * self.dt_s;
         let mut impulse_in_body = Vector::ZERO;
         let mut ang_impulse = 0.0;
         for l in 0..N_THRUSTERS {
-            if valves[l] {
-                delivered[l] = self.thrust_max_n;
-                impulse_in_body += j * self.thrusters[l].dir_in_body;
-                ang_impulse += self.ang_impulse_n_m_s[l];
+            let t = thrust_n[l];
+            if t.is_finite() && t > 0.0 {
+                delivered[l] = t;
+                impulse_in_body += (t * self.dt_s) * self.thrusters[l].dir_in_body;
+                // ang_impulse_n_m_s is the full-thrust (thrust_max_n) step's moment.
+                ang_impulse += self.ang_impulse_n_m_s[l] * (t / self.thrust_max_n);
             }
         }
         let rb = &mut self.world.bodies[self.body];
@@ -458,6 +481,24 @@ impl Plant {
     /// Which payloads are on (same order as the payload list).
     pub fn attached(&self) -> &[bool] {
         &self.attached
+    }
+
+    /// A disturbance for the next physics step (see [`crate::plant::disturbance`]): the
+    /// impulse `force_in_world_n * dt` at the current centre of mass and the angular
+    /// impulse `torque_about_com_nm * dt`, added to the velocity before the step like the
+    /// thruster impulses. Call it before [`Plant::step`] / [`Plant::step_thrust`]. Ignored
+    /// if any component is not finite.
+    pub fn apply_wrench_for_step(&mut self, w: &DisturbanceWrench) {
+        let [fx, fy] = w.force_in_world_n;
+        let tz = w.torque_about_com_nm;
+        if ![fx, fy, tz].iter().all(|v| v.is_finite()) {
+            return;
+        }
+        let dt = self.dt_s;
+        let rb = &mut self.world.bodies[self.body];
+        // Both are no-ops for a zero argument.
+        rb.apply_impulse(Vector::new(fx * dt, fy * dt), true);
+        rb.apply_torque_impulse(tz * dt, true);
     }
 
     /// An external impulse (N s) at a world point (m), e.g. a push. It changes the

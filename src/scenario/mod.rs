@@ -4,9 +4,13 @@
 //! A scenario holds the platform (a path to a platform file, relative to the scenario
 //! file, or an inline table), the initial state, the reference, the bounds of Eq. (6), the
 //! gains of both controllers, allocation, timing and PWM settings, payloads and their
-//! events, the duration and the seed. [`Scenario::load`] returns either a fully checked
+//! events, the duration and the seed, and optionally the imperfections of the real table:
+//! `[measurement]` (motion capture), `[actuators]` (valves and faults) and
+//! `[disturbances]` (tilt, drag, pushes), each absent by default, which gives exactly the
+//! ideal twin. Their random parts draw from separate streams of the seed ([`random`]). [`Scenario::load`] returns either a fully checked
 //! scenario or a [`ScenarioError`] that names the key and the value that were wrong.
 
+pub mod random;
 pub mod reference;
 
 use serde::Deserialize;
@@ -14,11 +18,14 @@ use std::path::{Path, PathBuf};
 
 use crate::actuation::allocation::AllocationConfig;
 use crate::actuation::pwm::PwmConfig;
+use crate::actuation::thrusters::{ActuatorConfig, ActuatorError};
 use crate::control::asmc::AsmcConfig;
 use crate::control::blf::BlfConfig;
 use crate::control::bounds::BoundsConfig;
 use crate::control::{ControllerKind, tracking_error};
 use crate::msg::Measurement;
+use crate::plant::disturbance::{DisturbanceConfig, DisturbanceError};
+use crate::plant::mocap::{MeasurementConfig, MeasurementError};
 use crate::plant::{InitialState, PayloadSpec};
 use crate::platform::Platform;
 pub use reference::ReferenceSpec;
@@ -101,6 +108,17 @@ pub struct ScenarioFile {
     pub payloads: Vec<PayloadSpec>,
     #[serde(default)]
     pub events: Vec<PayloadEvent>,
+    /// `[measurement]`: the motion-capture model ([`crate::plant::mocap`]); absent: the
+    /// controller sees the true state at each tick.
+    #[serde(default)]
+    pub measurement: Option<MeasurementConfig>,
+    /// `[actuators]`: the valve model ([`crate::actuation::thrusters`]); absent: ideal
+    /// valves (full thrust while open).
+    #[serde(default)]
+    pub actuators: Option<ActuatorConfig>,
+    /// `[disturbances]`: tilt, drag, pushes ([`crate::plant::disturbance`]); absent: none.
+    #[serde(default)]
+    pub disturbances: Option<DisturbanceConfig>,
 }
 
 /// A loaded, fully validated scenario.
@@ -311,7 +329,67 @@ impl Scenario {
             f.timing.physics_dt_s,
         )
         .map_err(|e| self.invalid_from(e.to_string()))?;
+        self.validate_realism()?;
         self.validate_initial_error()
+    }
+
+    /// `[measurement]`, `[actuators]`, `[disturbances]`: each stage checks its own keys
+    /// (built once here), and the scheduled faults and pushes must lie inside the run.
+    fn validate_realism(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let dt = f.timing.physics_dt_s;
+        if let Some(m) = &f.measurement {
+            crate::plant::mocap::MotionCapture::new(m, dt, f.seed).map_err(
+                |MeasurementError::Invalid { key, value, what }| self.invalid(key, value, what),
+            )?;
+        }
+        if let Some(a) = &f.actuators {
+            crate::actuation::thrusters::Actuators::new(a, self.platform.thrust_max_n, dt, f.seed)
+                .map_err(|ActuatorError::Invalid { key, value, what }| {
+                    self.invalid(key, value, what)
+                })?;
+            for (k, fault) in a.faults.iter().enumerate() {
+                if fault.at_s >= f.duration_s {
+                    return Err(self.invalid(
+                        format!("actuators.faults[{k}].at_s"),
+                        fault.at_s,
+                        format!("inside the run [0, duration_s = {})", f.duration_s),
+                    ));
+                }
+                if let Some(u) = fault.until_s.filter(|u| *u > f.duration_s) {
+                    return Err(self.invalid(
+                        format!("actuators.faults[{k}].until_s"),
+                        u,
+                        format!("inside the run (at most duration_s = {})", f.duration_s),
+                    ));
+                }
+            }
+        }
+        if let Some(d) = &f.disturbances {
+            crate::plant::disturbance::Disturbances::new(d, dt).map_err(
+                |DisturbanceError::Invalid { key, value, what }| self.invalid(key, value, what),
+            )?;
+            for (k, p) in d.pushes.iter().enumerate() {
+                if p.at_s >= f.duration_s {
+                    return Err(self.invalid(
+                        format!("disturbances.pushes[{k}].at_s"),
+                        p.at_s,
+                        format!("inside the run [0, duration_s = {})", f.duration_s),
+                    ));
+                }
+                if p.at_s + p.duration_s > f.duration_s {
+                    return Err(self.invalid(
+                        format!("disturbances.pushes[{k}].duration_s"),
+                        p.duration_s,
+                        format!(
+                            "such that the push ends inside the run (at_s + duration_s <= duration_s = {})",
+                            f.duration_s
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn invalid_from(&self, message: String) -> ScenarioError {
