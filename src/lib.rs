@@ -16,6 +16,7 @@ pub mod metrics;
 pub mod msg;
 pub mod plant;
 pub mod platform;
+pub mod render;
 pub mod run;
 pub mod scenario;
 pub mod sim;

@@ -1,8 +1,9 @@
 //! The `slider-twin` command line: a thin layer over the library.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
@@ -10,7 +11,16 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use slider_twin::control::ControllerKind;
 use slider_twin::metrics::compare_table;
-use slider_twin::run::{default_out_dir, run_to_dir, with_controller};
+use slider_twin::render::frame::{Camera, RenderOptions};
+use slider_twin::render::offscreen::{GpuRequest, Offscreen};
+use slider_twin::render::replay::{
+    DEFAULT_TABLE_SIZE_M, Output, Replay, output_path, record_of, render_frames, render_overview,
+    render_still,
+};
+use slider_twin::render::video::{
+    BackgroundSink, FrameSink, VideoFormat, ffmpeg_available, open_sink,
+};
+use slider_twin::run::{default_out_dir, run_to_dir, run_to_dir_observed, with_controller};
 use slider_twin::scenario::Scenario;
 
 #[derive(Parser)]
@@ -36,6 +46,32 @@ enum Command {
         /// Output directory [default: captures/<scenario name>/<controller>]
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Also render the run while it runs, into <out>/render/ (see `render` for the options)
+        #[arg(long)]
+        render: bool,
+        #[command(flatten)]
+        video: VideoArgs,
+    },
+    /// Replay a run directory (log.csv + scenario.toml) into frames, an MP4 or an animated PNG.
+    Render {
+        /// A run directory, as `run` writes it
+        log_dir: PathBuf,
+        /// Output directory [default: <LOG_DIR>/render]
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Only this time range of the log (s)
+        #[arg(long)]
+        from: Option<f64>,
+        #[arg(long)]
+        to: Option<f64>,
+        /// One PNG at this time (s) instead of a video
+        #[arg(long, conflicts_with = "overview")]
+        still: Option<f64>,
+        /// One PNG of the whole run (path, trail by load phase, bounds), like the paper's Fig. 11
+        #[arg(long)]
+        overview: bool,
+        #[command(flatten)]
+        video: VideoArgs,
     },
     /// Run a scenario with both controllers and print the paper's Table 3 layout.
     Compare {
@@ -50,6 +86,243 @@ enum Command {
         /// Scenario file (TOML)
         scenario: PathBuf,
     },
+}
+
+/// Video settings shared by `render` and `run --render`.
+#[derive(clap::Args, Clone)]
+struct VideoArgs {
+    /// Frames per second of the video
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Frame size WIDTHxHEIGHT in pixels
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    size: (u32, u32),
+    /// png (numbered frames), mp4 (H.264 through ffmpeg) or apng (animated PNG)
+    #[arg(long, default_value = "mp4", value_parser = parse_format)]
+    format: VideoFormat,
+    /// Multisampling: 1 or 4
+    #[arg(long, default_value_t = 4)]
+    msaa: u32,
+    /// Keep the Slider at the centre of the frame (metres per pixel)
+    #[arg(long)]
+    follow: Option<f64>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("size `{s}` must be WIDTHxHEIGHT in pixels, e.g. 1280x720");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if !(16..=8192).contains(&w) || !(16..=8192).contains(&h) {
+        return Err(format!(
+            "size `{s}`: width and height must be 16 to 8192 pixels"
+        ));
+    }
+    Ok((w, h))
+}
+
+fn parse_format(s: &str) -> Result<VideoFormat, String> {
+    match s {
+        "png" => Ok(VideoFormat::PngSequence),
+        "mp4" => Ok(VideoFormat::Mp4),
+        "apng" => Ok(VideoFormat::Apng),
+        other => Err(format!(
+            "unknown format `{other}` (expected png, mp4 or apng)"
+        )),
+    }
+}
+
+impl VideoArgs {
+    fn check(&self) -> Result<()> {
+        if !(self.fps.is_finite() && self.fps > 0.0 && self.fps <= 240.0) {
+            anyhow::bail!("--fps {} must be a number in (0, 240]", self.fps);
+        }
+        if self.msaa != 1 && self.msaa != 4 {
+            anyhow::bail!("--msaa {} must be 1 or 4", self.msaa);
+        }
+        if let Some(m) = self.follow.filter(|m| !(m.is_finite() && *m > 0.0)) {
+            anyhow::bail!("--follow {m} must be a positive number of metres per pixel");
+        }
+        if self.format == VideoFormat::Mp4 && !ffmpeg_available() {
+            anyhow::bail!(
+                "--format mp4 needs the `ffmpeg` program on PATH (apt-get install ffmpeg), or use --format apng or png"
+            );
+        }
+        Ok(())
+    }
+
+    fn options(&self) -> RenderOptions {
+        let mut o = RenderOptions {
+            width: self.size.0,
+            height: self.size.1,
+            samples: self.msaa,
+            ..RenderOptions::default()
+        };
+        if let Some(m) = self.follow {
+            o.camera = Camera::Follow { metres_per_px: m };
+        }
+        o
+    }
+}
+
+/// A headless renderer on the adapter the environment asks for (WGPU_BACKEND,
+/// SLIDER_ADAPTER), announced on stderr.
+fn offscreen(opts: RenderOptions) -> Result<Offscreen> {
+    let req = GpuRequest::from_env()?;
+    let o = Offscreen::new(&req, opts)?;
+    eprintln!("adapter: {}", o.gpu.adapter);
+    Ok(o)
+}
+
+fn frame_bar(total: usize) -> Option<ProgressBar> {
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let pb = ProgressBar::new(total as u64).with_message("render");
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} frames {per_sec} eta {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    Some(pb)
+}
+
+fn render_dir(
+    log_dir: &Path,
+    out: Option<PathBuf>,
+    from: Option<f64>,
+    to: Option<f64>,
+    still: Option<f64>,
+    overview: bool,
+    video: &VideoArgs,
+) -> Result<()> {
+    if still.is_none() && !overview {
+        video.check()?;
+    } else if let Some(t) = still.filter(|t| !t.is_finite()) {
+        anyhow::bail!("--still {t} must be a finite time in seconds");
+    }
+    for (name, v) in [("--from", from), ("--to", to)] {
+        if let Some(v) = v.filter(|v| !v.is_finite()) {
+            anyhow::bail!("{name} {v} must be a finite time in seconds");
+        }
+    }
+    let replay = Replay::load(log_dir)?;
+    let out = out.unwrap_or_else(|| log_dir.join("render"));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut off = offscreen(video.options())?;
+    let started = Instant::now();
+    let (what, path) = if let Some(t) = still {
+        let path = output_path(&out, Output::Still(t));
+        render_still(&replay, &mut off, t, &path)?;
+        ("1 still".to_string(), path)
+    } else if overview {
+        let path = output_path(&out, Output::Overview);
+        render_overview(&replay, &mut off, &path)?;
+        ("the overview".to_string(), path)
+    } else {
+        let times = replay.frame_times(video.fps, from, to);
+        let path = output_path(&out, Output::Frames(video.format));
+        let pb = frame_bar(times.len());
+        let n = render_frames(
+            &replay,
+            &mut off,
+            video.format,
+            &path,
+            video.fps,
+            &times,
+            |k, _| {
+                if let Some(pb) = &pb {
+                    pb.set_position(k as u64);
+                }
+            },
+        )?;
+        if let Some(pb) = pb {
+            pb.finish_and_clear();
+        }
+        (format!("{n} frames"), path)
+    };
+    let secs = started.elapsed().as_secs_f64();
+    eprintln!("wrote {what} to {} in {secs:.1} s", path.display());
+    Ok(())
+}
+
+/// Runs a scenario and renders its frames as the rows come.
+fn run_and_render(
+    s: &Scenario,
+    out: &Path,
+    video: &VideoArgs,
+) -> Result<slider_twin::metrics::Metrics> {
+    video.check()?;
+    let mut off = offscreen(video.options())?;
+    let mut replay = Replay::empty(s, Replay::scenario_path(s), DEFAULT_TABLE_SIZE_M);
+    let tc = s.file.timing.control_period_s;
+    let last_t = (s.n_ticks().saturating_sub(1)) as f64 * tc;
+    let n_frames = (last_t * video.fps).floor() as usize + 1;
+    let render_out = out.join("render");
+    std::fs::create_dir_all(&render_out)
+        .with_context(|| format!("cannot create {}", render_out.display()))?;
+    let path = output_path(&render_out, Output::Frames(video.format));
+    let sink = open_sink(
+        video.format,
+        &path,
+        video.size.0,
+        video.size.1,
+        video.fps,
+        n_frames as u32,
+    )?;
+    let mut sink: Box<dyn FrameSink> = Box::new(BackgroundSink::new(sink, 3));
+    let mut next_frame = 0usize;
+    let mut buf = Vec::new();
+    let pb = progress_bar(
+        format!("{}/{}+render", s.file.name, s.file.controller.as_str()),
+        s.n_ticks(),
+    );
+    let mut draw_until = |replay: &Replay,
+                          t_limit: f64,
+                          next: &mut usize,
+                          sink: &mut Box<dyn FrameSink>|
+     -> Result<(), String> {
+        while *next < n_frames && (*next as f64) / video.fps <= t_limit + 1e-9 {
+            let frame = replay
+                .frame_at(*next as f64 / video.fps)
+                .expect("rows were pushed");
+            off.render_rgba(&replay.scene, &frame, &mut buf)
+                .map_err(|e| e.to_string())?;
+            sink.write_frame(&buf).map_err(|e| e.to_string())?;
+            *next += 1;
+        }
+        Ok(())
+    };
+    let res = run_to_dir_observed(s, out, |row, k, _| {
+        if let Some(pb) = pb.as_ref().filter(|_| k % 50 == 0) {
+            pb.set_position(k as u64);
+        }
+        replay.push(record_of(row)).map_err(|e| e.to_string())?;
+        // A frame between two rows needs the later one: draw up to the previous row.
+        let t_prev = replay
+            .records
+            .len()
+            .checked_sub(2)
+            .map(|i| replay.records[i].t_s);
+        match t_prev {
+            Some(t) => draw_until(&replay, t, &mut next_frame, &mut sink),
+            None => Ok(()),
+        }
+    });
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    let res = res.with_context(|| format!("run of {} into {}", s.file.name, out.display()))?;
+    draw_until(&replay, f64::INFINITY, &mut next_frame, &mut sink).map_err(anyhow::Error::msg)?;
+    let n = sink.finish()?;
+    eprintln!(
+        "wrote {} and {n} frames to {}",
+        out.display(),
+        path.display()
+    );
+    Ok(res.metrics)
 }
 
 fn parse_controller(s: &str) -> Result<ControllerKind, String> {
@@ -112,13 +385,31 @@ fn real_main(cli: Cli) -> Result<()> {
             scenario,
             controller,
             out,
+            render,
+            video,
         } => {
             let mut s = Scenario::load(&scenario)?;
             if let Some(c) = controller {
                 s = with_controller(&s, c);
             }
-            let m = run_one(&s, out)?;
+            let m = if render {
+                let out = out.unwrap_or_else(|| default_out_dir(&s));
+                run_and_render(&s, &out, &video)?
+            } else {
+                run_one(&s, out)?
+            };
             print!("{}", m.table());
+        }
+        Command::Render {
+            log_dir,
+            out,
+            from,
+            to,
+            still,
+            overview,
+            video,
+        } => {
+            render_dir(&log_dir, out, from, to, still, overview, &video)?;
         }
         Command::Compare { scenario, out } => {
             let s = Scenario::load(&scenario)?;

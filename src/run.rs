@@ -22,6 +22,8 @@ pub enum RunError {
     Sim(#[from] SimError),
     #[error("{0}")]
     Io(String),
+    #[error("{0}")]
+    Hook(String),
 }
 
 /// The scenario with another controller.
@@ -70,25 +72,54 @@ pub fn default_out_dir(s: &Scenario) -> PathBuf {
 pub fn run_to_dir(
     s: &Scenario,
     out: &Path,
-    progress: impl FnMut(usize, usize),
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunResult, RunError> {
+    run_to_dir_observed(s, out, |_, k, n| {
+        progress(k, n);
+        Ok(())
+    })
+}
+
+/// [`run_to_dir`] with a hook called after every tick with its row and `(done, total)`;
+/// an error from the hook (a renderer failing, say) stops the run, keeps the rows so far
+/// (written to `log.csv`) and is returned.
+pub fn run_to_dir_observed(
+    s: &Scenario,
+    out: &Path,
+    mut on_row: impl FnMut(&LogRow, usize, usize) -> Result<(), String>,
 ) -> Result<RunResult, RunError> {
     let io = |what: &str, p: &Path, e: std::io::Error| {
         RunError::Io(format!("cannot {what} {}: {e}", p.display()))
     };
     std::fs::create_dir_all(out).map_err(|e| io("create", out, e))?;
     let mut sim = Sim::new(s)?;
-    let res = sim.run(progress);
-    write_log(&out.join("log.csv"), &res.rows).map_err(|e| RunError::Io(e.to_string()))?;
+    let n = sim.n_ticks();
+    let mut rows = Vec::with_capacity(n);
+    let mut error = None;
+    while !sim.done() {
+        match sim.tick() {
+            Ok(row) => {
+                let hook = on_row(&row, rows.len() + 1, n);
+                rows.push(row);
+                if let Err(e) = hook {
+                    error = Some(RunError::Hook(e));
+                    break;
+                }
+            }
+            Err(e) => {
+                error = Some(e.into());
+                break;
+            }
+        }
+    }
+    write_log(&out.join("log.csv"), &rows).map_err(|e| RunError::Io(e.to_string()))?;
     let scen = out.join("scenario.toml");
     std::fs::write(&scen, s.resolved_toml()).map_err(|e| io("write", &scen, e))?;
-    if let Some(e) = res.error {
-        return Err(e.into());
+    if let Some(e) = error {
+        return Err(e);
     }
-    let metrics = metrics_of(s, &res.rows);
+    let metrics = metrics_of(s, &rows);
     let mpath = out.join("metrics.json");
     std::fs::write(&mpath, metrics.to_json()).map_err(|e| io("write", &mpath, e))?;
-    Ok(RunResult {
-        rows: res.rows,
-        metrics,
-    })
+    Ok(RunResult { rows, metrics })
 }
