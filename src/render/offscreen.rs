@@ -292,7 +292,19 @@ pub struct OffscreenTarget {
     resolved: wgpu::Texture,
     resolved_view: wgpu::TextureView,
     readback: wgpu::Buffer,
+    /// Second readback buffer for pipelined rendering ([`OffscreenTarget::render_pipelined`]).
+    readback_next: wgpu::Buffer,
+    /// The frame submitted but not read back yet: (which buffer, its submission, its map).
+    in_flight: Option<InFlight>,
     padded_row_bytes: u32,
+}
+
+/// A submitted frame whose readback buffer is being mapped.
+#[derive(Debug)]
+struct InFlight {
+    second_buffer: bool,
+    submission: wgpu::SubmissionIndex,
+    mapped: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
 }
 
 impl OffscreenTarget {
@@ -378,6 +390,12 @@ impl OffscreenTarget {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let readback_next = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("slider readback (pipelined)"),
+            size: u64::from(padded_row_bytes) * u64::from(height),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         Ok(Self {
             width,
             height,
@@ -387,6 +405,8 @@ impl OffscreenTarget {
             resolved,
             resolved_view,
             readback,
+            readback_next,
+            in_flight: None,
             padded_row_bytes,
         })
     }
@@ -470,6 +490,123 @@ impl OffscreenTarget {
         self.readback.unmap();
         Ok(stats)
     }
+
+    /// Pipelined rendering, for sequences: submits `frame` and reads back the frame
+    /// submitted before it into `out`, so drawing one frame overlaps with copying out the
+    /// previous one (on adapters that execute submissions asynchronously, as lavapipe
+    /// does). Returns whether `out` holds a frame (false for the first call). Frames come
+    /// out in order, one call late; [`OffscreenTarget::finish_pipeline`] gives the last.
+    /// The bytes are the same as [`OffscreenTarget::render`]'s.
+    pub fn render_pipelined(
+        &mut self,
+        gpu: &Gpu,
+        renderer: &mut Renderer,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        opts: &RenderOptions,
+        out: &mut Vec<u8>,
+    ) -> Result<bool, OffscreenError> {
+        let second_buffer = !self.in_flight.as_ref().is_some_and(|f| f.second_buffer);
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("slider offscreen frame (pipelined)"),
+            });
+        match &self.msaa_view {
+            Some(msaa) => renderer.draw(
+                &mut encoder,
+                msaa,
+                Some(&self.resolved_view),
+                scene,
+                frame,
+                opts,
+            )?,
+            None => renderer.draw(&mut encoder, &self.resolved_view, None, scene, frame, opts)?,
+        };
+        let buffer = if second_buffer {
+            &self.readback_next
+        } else {
+            &self.readback
+        };
+        encoder.copy_texture_to_buffer(
+            self.resolved.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.padded_row_bytes),
+                    rows_per_image: Some(self.height),
+                },
+            },
+            self.resolved.size(),
+        );
+        let submission = gpu.queue.submit([encoder.finish()]);
+        let (tx, rx) = mpsc::channel();
+        buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        let previous = self.in_flight.replace(InFlight {
+            second_buffer,
+            submission,
+            mapped: rx,
+        });
+        match previous {
+            Some(prev) => {
+                self.read_in_flight(gpu, prev, out)?;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+
+    /// The last frame of a pipelined sequence, if one is still in flight.
+    pub fn finish_pipeline(
+        &mut self,
+        gpu: &Gpu,
+        out: &mut Vec<u8>,
+    ) -> Result<bool, OffscreenError> {
+        match self.in_flight.take() {
+            Some(prev) => {
+                self.read_in_flight(gpu, prev, out)?;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+
+    fn read_in_flight(
+        &self,
+        gpu: &Gpu,
+        f: InFlight,
+        out: &mut Vec<u8>,
+    ) -> Result<(), OffscreenError> {
+        gpu.device.poll(wgpu::PollType::Wait {
+            submission_index: Some(f.submission),
+            timeout: None,
+        })?;
+        f.mapped
+            .recv()
+            .map_err(|e| OffscreenError::Map(e.to_string()))?
+            .map_err(|e| OffscreenError::Map(e.to_string()))?;
+        let buffer = if f.second_buffer {
+            &self.readback_next
+        } else {
+            &self.readback
+        };
+        {
+            let mapped = buffer
+                .get_mapped_range(..)
+                .map_err(|e| OffscreenError::Map(e.to_string()))?;
+            let row = (self.width * 4) as usize;
+            out.clear();
+            out.reserve(row * self.height as usize);
+            for chunk in mapped.chunks_exact(self.padded_row_bytes as usize) {
+                out.extend_from_slice(&chunk[..row]);
+            }
+        }
+        buffer.unmap();
+        Ok(())
+    }
 }
 
 /// Device, renderer and target together: the usual way to make pictures headless.
@@ -547,6 +684,28 @@ impl Offscreen {
             &self.options,
             out,
         )
+    }
+
+    /// [`OffscreenTarget::render_pipelined`] on this target.
+    pub fn render_rgba_pipelined(
+        &mut self,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        out: &mut Vec<u8>,
+    ) -> Result<bool, OffscreenError> {
+        self.target.render_pipelined(
+            &self.gpu,
+            &mut self.renderer,
+            scene,
+            frame,
+            &self.options,
+            out,
+        )
+    }
+
+    /// [`OffscreenTarget::finish_pipeline`] on this target.
+    pub fn finish_pipeline(&mut self, out: &mut Vec<u8>) -> Result<bool, OffscreenError> {
+        self.target.finish_pipeline(&self.gpu, out)
     }
 
     /// Draws one frame into a new image.

@@ -432,9 +432,13 @@ pub fn render_frames(
     let mut buf = Vec::new();
     for (i, t) in times.iter().enumerate() {
         let frame = replay.frame_at(*t).expect("replay has rows");
-        offscreen.render_rgba(&replay.scene, &frame, &mut buf)?;
-        sink.write_frame(&buf)?;
+        if offscreen.render_rgba_pipelined(&replay.scene, &frame, &mut buf)? {
+            sink.write_frame(&buf)?;
+        }
         progress(i + 1, times.len());
+    }
+    if offscreen.finish_pipeline(&mut buf)? {
+        sink.write_frame(&buf)?;
     }
     Ok(sink.finish()?)
 }
