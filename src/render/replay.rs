@@ -478,6 +478,13 @@ pub fn render_overview(
         .ok_or_else(|| RenderJobError::Empty("the log has no rows".into()))?;
     frame.thrust_n.iter_mut().for_each(|t| *t = 0.0);
     let n = replay.records.len();
+    let out_rate_ticks = |i: usize| {
+        replay
+            .records
+            .iter()
+            .filter(|r| r.ed[i].abs() >= r.bd[i])
+            .count()
+    };
     let out_ticks = |i: usize| {
         replay
             .records
@@ -506,7 +513,7 @@ pub fn render_overview(
             ));
         }
     }
-    frame.hud_lines = vec![
+    let mut hud = vec![
         format!("whole run, {:.1} s", t1 - replay.records[0].t_s),
         format!("RMS e_x {:.3} m, e_y {:.3} m", rms(0), rms(1)),
         format!("RMS e_th {:.3} rad", rms(2)),
@@ -516,9 +523,17 @@ pub fn render_overview(
             out_ticks(1),
             out_ticks(2)
         ),
+        format!(
+            "rates out of bound x {} y {} th {}",
+            out_rate_ticks(0),
+            out_rate_ticks(1),
+            out_rate_ticks(2)
+        ),
         format!("delta-V {:.2} m/s", replay.delta_v_total()),
-        format!("loads: {}", phases.join(", ")),
+        "loads:".to_string(),
     ];
+    hud.extend(phases.into_iter().map(|p| format!("  from {p}")));
+    frame.hud_lines = hud;
     let mut opts = offscreen.options;
     opts.layers.plumes = false;
     let saved = offscreen.options;
