@@ -20,11 +20,9 @@ use crate::actuation::pwm::Pwm;
 use crate::actuation::thrusters::Actuators;
 use crate::control::asmc::Asmc;
 use crate::control::blf::Blf;
-use crate::control::{Controller, ControllerKind, tracking_error};
+use crate::control::{Controller, ControllerKind, tracking_error, wrench_world_to_body};
 use crate::log::LogRow;
-use crate::msg::{
-    ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits, Vec3,
-};
+use crate::msg::{ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits};
 use crate::plant::Plant;
 use crate::plant::disturbance::Disturbances;
 use crate::plant::mocap::MotionCapture;
@@ -258,11 +256,8 @@ impl Sim {
             bounds,
         };
         let out = self.controller.update(&input);
-        // rotate the world-frame wrench to the body frame (Eq. 2: tau = R f_body)
-        let theta = measurement.pose_in_world.z;
-        let (s, c) = theta.sin_cos();
-        let t = out.tau_in_world;
-        let wrench_in_body = Vec3::new(c * t.x + s * t.y, -s * t.x + c * t.y, t.z);
+        // rotate the world-frame wrench to the body frame (Eq. 2), at the measured heading
+        let wrench_in_body = wrench_world_to_body(measurement.pose_in_world.z, &out.tau_in_world);
         // allocate (with the limits of the faults allocation knows of now)
         if let Some(a) = &self.actuators {
             let limits = a.allocation_limits(first_step);

@@ -267,3 +267,114 @@ fn payload_events_that_overlap_or_leave_the_run_are_refused() {
     ));
     assert_names(&msg, &["events[1].payload", "crate", "box", "disk"]);
 }
+
+/// Regression (review): an event whose attach and detach fall on the same physics step
+/// used to leave the payload on for the rest of the run (detach ran first, then attach).
+#[test]
+fn issue_same_step_attach_and_detach_is_refused() {
+    let t = tracking_text();
+    // dt = 0.005 s: 40.001 s and 40.004 s both act at step 8001
+    let msg = refused(&replace_once(
+        &t,
+        "attach_s = 40.0\ndetach_s = 87.0",
+        "attach_s = 40.001\ndetach_s = 40.004",
+    ));
+    assert_names(
+        &msg,
+        &["events[0].detach_s", "40.004", "at least one physics step"],
+    );
+}
+
+#[test]
+fn durations_must_be_whole_ticks_and_bounded() {
+    let t = tracking_text();
+    let msg = refused(&replace_once(
+        &t,
+        "duration_s = 180.0",
+        "duration_s = 180.06",
+    ));
+    assert_names(
+        &msg,
+        &["duration_s", "180.06", "whole number of control periods"],
+    );
+    let msg = refused(&replace_once(&t, "duration_s = 180.0", "duration_s = 1e17"));
+    assert_names(
+        &msg,
+        &[
+            "duration_s",
+            "100000000000000000",
+            "at most 1000000 control ticks",
+        ],
+    );
+    // peaks after the start of the last tick would cover nothing
+    let msg = refused(&replace_once(
+        &t,
+        "peak_after_s = 15.0",
+        "peak_after_s = 179.95",
+    ));
+    assert_names(&msg, &["metrics.peak_after_s", "179.95", "179.9"]);
+}
+
+#[test]
+fn names_used_in_paths_and_logs_are_plain() {
+    let t = tracking_text();
+    let msg = refused(&replace_once(
+        &t,
+        "name = \"tracking\"",
+        "name = \"../../etc\"",
+    ));
+    assert_names(&msg, &["`name`", "../../etc", "plain name"]);
+    let msg = refused(&replace_once(&t, "name = \"tracking\"", "name = \"\""));
+    assert_names(&msg, &["`name`", "\"\""]);
+    let msg = refused(
+        &replace_once(&t, "name = \"box\"", "name = \"box+lid\"")
+            .replace("payload = \"box\"", "payload = \"box+lid\""),
+    );
+    assert_names(&msg, &["payloads[0].name", "box+lid"]);
+    let msg = refused(
+        &replace_once(&t, "name = \"disk\"", "name = \"none\"")
+            .replace("payload = \"disk\"", "payload = \"none\""),
+    );
+    assert_names(&msg, &["payloads[1].name", "none"]);
+}
+
+/// Regression (review): a bad key inside an inline platform table used to give serde's
+/// "did not match any variant of untagged enum" without the key.
+#[test]
+fn issue_inline_platform_errors_name_the_key() {
+    let t = tracking_text().replace("platform = \"../platform/slider.toml\"\n", "");
+    let platform = std::fs::read_to_string("assets/platform/slider.toml").unwrap();
+    let inline = |p: &str| {
+        let p = p.replace("[[thrusters]]", "[[platform.thrusters]]");
+        let (head, thrusters) = p.split_once("[[platform.thrusters]]").unwrap();
+        format!("{t}\n[platform]\n{head}\n[[platform.thrusters]]{thrusters}")
+    };
+    let msg = refused(&inline(
+        &platform.replace("thrust_max_n = 0.7", "thrust_max_n = 0.7\nvalve_count = 8"),
+    ));
+    assert_names(&msg, &["inline [platform]", "unknown field", "valve_count"]);
+    let msg = refused(&inline(&platform.replace("izz_kgm2 = 0.1092\n", "")));
+    assert_names(&msg, &["inline [platform]", "missing field", "izz_kgm2"]);
+    let msg = refused(&t.replace("seed = 1\n", "seed = 1\nplatform = 7\n"));
+    assert_names(&msg, &["platform", "a path (a string) or an inline table"]);
+}
+
+/// Regression (review): a platform name with a control character made the resolved
+/// scenario.toml unparsable (debug-formatted strings are not TOML).
+#[test]
+fn issue_resolved_scenario_survives_odd_platform_names() {
+    let t = tracking_text().replace("platform = \"../platform/slider.toml\"\n", "");
+    let platform = std::fs::read_to_string("assets/platform/slider.toml")
+        .unwrap()
+        .replace(
+            "name = \"LTU Slider\"",
+            "name = \"LTU \\u007f Slider \\\"2\\\" \\u0000\"",
+        )
+        .replace("[[thrusters]]", "[[platform.thrusters]]");
+    let (head, thrusters) = platform.split_once("[[platform.thrusters]]").unwrap();
+    let text = format!("{t}\n[platform]\n{head}\n[[platform.thrusters]]{thrusters}");
+    let s = Scenario::from_str_at(&text, Some(Path::new(TRACKING))).unwrap();
+    let again = Scenario::from_str_at(&s.resolved_toml(), None).unwrap();
+    assert_eq!(again.platform, s.platform);
+    assert!(again.platform.name.contains('\u{7f}'));
+}

@@ -45,6 +45,14 @@ pub fn tracking_error(m: &Measurement, r: &Reference) -> TrackingError {
     }
 }
 
+/// Eq. (2) inverted: `tau = R(theta) [f_x, f_y, tau_z]_body`, so the body wrench is
+/// `R(theta)^T tau`; the torque about Z is the same in both frames.
+pub fn wrench_world_to_body(theta_rad: f64, tau_in_world: &Vec3) -> Vec3 {
+    let (s, c) = theta_rad.sin_cos();
+    let t = tau_in_world;
+    Vec3::new(c * t.x + s * t.y, -s * t.x + c * t.y, t.z)
+}
+
 /// The controllers a scenario can choose.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -86,6 +94,26 @@ mod tests {
         assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
         assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-12);
         assert!((wrap_angle(0.1 + 4.0 * PI) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn world_wrench_rotates_into_the_body_frame() {
+        // Heading +90 deg: X_B points north. A push east (+X world) is to the right of
+        // the Slider, i.e. along -Y_B; a push north is along +X_B.
+        let b = wrench_world_to_body(PI / 2.0, &Vec3::new(1.0, 0.0, 0.3));
+        assert!((b - Vec3::new(0.0, -1.0, 0.3)).norm() < 1e-15);
+        let b = wrench_world_to_body(PI / 2.0, &Vec3::new(0.0, 2.0, 0.0));
+        assert!((b - Vec3::new(2.0, 0.0, 0.0)).norm() < 1e-15);
+        // Any heading: R(theta) applied back gives the world wrench again (Eq. 2).
+        let th: f64 = 0.7;
+        let w = Vec3::new(0.4, -0.9, -0.05);
+        let b = wrench_world_to_body(th, &w);
+        let back = Vec3::new(
+            th.cos() * b.x - th.sin() * b.y,
+            th.sin() * b.x + th.cos() * b.y,
+            b.z,
+        );
+        assert!((back - w).norm() < 1e-15);
     }
 
     #[test]

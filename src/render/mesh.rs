@@ -242,7 +242,9 @@ impl Mesh {
         colour: Rgba8,
     ) {
         let circumference = TAU * r;
-        let count = (circumference / (dash_px + gap_px)).round().max(4.0) as usize;
+        let count = (circumference / (dash_px + gap_px))
+            .round()
+            .clamp(4.0, 720.0) as usize;
         let period = TAU / count as f32;
         let dash = period * dash_px / (dash_px + gap_px);
         for k in 0..count {

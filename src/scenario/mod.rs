@@ -31,13 +31,50 @@ use crate::platform::Platform;
 pub use reference::ReferenceSpec;
 
 /// Where the platform comes from.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum PlatformSource {
     /// Path of a platform file, relative to the scenario file.
     Path(String),
     /// The platform written inline.
     Inline(Platform),
+}
+
+impl<'de> Deserialize<'de> for PlatformSource {
+    /// A string is a path; a table is an inline platform, parsed strictly so that an
+    /// unknown or missing key inside it is named (an untagged enum would only say that
+    /// nothing matched).
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match toml::Value::deserialize(d)? {
+            toml::Value::String(p) => Ok(PlatformSource::Path(p)),
+            toml::Value::Table(t) => toml::Value::Table(t)
+                .try_into::<Platform>()
+                .map(PlatformSource::Inline)
+                .map_err(|e| {
+                    D::Error::custom(format!("in the inline [platform] table: {}", e.message()))
+                }),
+            other => Err(D::Error::custom(format!(
+                "`platform` must be a path (a string) or an inline table, not {}",
+                other.type_str()
+            ))),
+        }
+    }
+}
+
+/// Longest run accepted: 10^6 control ticks and 10^9 physics steps (memory for the log
+/// rows is about 1 KB a tick).
+pub const MAX_TICKS: usize = 1_000_000;
+pub const MAX_PHYSICS_STEPS: f64 = 1e9;
+
+/// A name used in file paths and in the log's `payloads` column: letters, digits, `-`,
+/// `_` and `.`, not starting with `.`, not `none`, at most 64 characters.
+fn is_plain_name(n: &str) -> bool {
+    !n.is_empty()
+        && n.len() <= 64
+        && !n.starts_with('.')
+        && n != "none"
+        && n.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
 }
 
 /// Physics and control rates.
@@ -271,6 +308,32 @@ impl Scenario {
         };
         multiple("timing.control_period_s", f.timing.control_period_s)?;
         multiple("pwm.period_s", f.pwm.period_s)?;
+        if !is_plain_name(&f.name) {
+            return Err(self.invalid(
+                "name",
+                format!("{:?}", f.name),
+                "a plain name (letters, digits, - _ . ; not starting with a dot; it names the output directory)",
+            ));
+        }
+        let ticks = f.duration_s / f.timing.control_period_s;
+        if (ticks - ticks.round()).abs() > 1e-9 * ticks.max(1.0) {
+            return Err(self.invalid(
+                "duration_s",
+                f.duration_s,
+                format!(
+                    "a whole number of control periods (timing.control_period_s = {})",
+                    f.timing.control_period_s
+                ),
+            ));
+        }
+        let steps = f.duration_s / f.timing.physics_dt_s;
+        if ticks.round() > MAX_TICKS as f64 || steps > MAX_PHYSICS_STEPS {
+            return Err(self.invalid(
+                "duration_s",
+                f.duration_s,
+                format!("at most {MAX_TICKS} control ticks and {MAX_PHYSICS_STEPS:e} physics steps ({ticks:.0} ticks, {steps:.0} steps asked)"),
+            ));
+        }
         if f.timing.control_period_s > f.duration_s {
             return Err(self.invalid(
                 "timing.control_period_s",
@@ -278,11 +341,12 @@ impl Scenario {
                 format!("no longer than duration_s = {}", f.duration_s),
             ));
         }
-        if f.metrics.peak_after_s < 0.0 || f.metrics.peak_after_s >= f.duration_s {
+        let last_tick_s = f.duration_s - f.timing.control_period_s;
+        if f.metrics.peak_after_s < 0.0 || f.metrics.peak_after_s > last_tick_s + 1e-9 {
             return Err(self.invalid(
                 "metrics.peak_after_s",
                 f.metrics.peak_after_s,
-                format!("in [0, duration_s = {})", f.duration_s),
+                format!("in [0, {last_tick_s}] (the start of the last control tick), so peaks cover at least one tick"),
             ));
         }
         // Bounds, Eq. (6): 0 < rho_ss <= rho_0, alpha > 0.
@@ -402,6 +466,13 @@ impl Scenario {
     fn validate_payloads(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
         for (k, p) in f.payloads.iter().enumerate() {
+            if !is_plain_name(&p.name) {
+                return Err(self.invalid(
+                    format!("payloads[{k}].name"),
+                    format!("{:?}", p.name),
+                    "a plain name (letters, digits, - _ . ; not `none`; the log joins names with +)",
+                ));
+            }
             if f.payloads[..k].iter().any(|q| q.name == p.name) {
                 return Err(self.invalid(
                     format!("payloads[{k}].name"),
@@ -432,6 +503,19 @@ impl Scenario {
                         format!("events[{k}].detach_s"),
                         d,
                         format!("later than events[{k}].attach_s = {}", ev.attach_s),
+                    ));
+                }
+                // Events act at the first physics step at or after their time: the
+                // payload must be on for at least one step.
+                let step = |t: f64| (t / f.timing.physics_dt_s - 1e-9).ceil();
+                if step(d) <= step(ev.attach_s) {
+                    return Err(self.invalid(
+                        format!("events[{k}].detach_s"),
+                        d,
+                        format!(
+                            "at least one physics step (timing.physics_dt_s = {}) after events[{k}].attach_s = {}",
+                            f.timing.physics_dt_s, ev.attach_s
+                        ),
                     ));
                 }
                 if d > f.duration_s {
@@ -531,17 +615,27 @@ impl Scenario {
 }
 
 fn platform_toml(p: &Platform) -> String {
-    let mut s = format!(
-        "name = {:?}\nmass_kg = {:?}\nizz_kgm2 = {:?}\nfootprint_m = [{:?}, {:?}]\nthrust_max_n = {:?}\n",
-        p.name, p.mass_kg, p.izz_kgm2, p.footprint_m[0], p.footprint_m[1], p.thrust_max_n
-    );
-    for t in &p.thrusters {
-        s += &format!(
-            "[[thrusters]]\nname = {:?}\nposition_in_body_m = [{:?}, {:?}]\ndirection_deg = {:?}\n",
-            t.name, t.position_in_body_m[0], t.position_in_body_m[1], t.direction_deg
-        );
-    }
-    s
+    use toml::Value as V;
+    let pair = |a: [f64; 2]| V::Array(vec![V::Float(a[0]), V::Float(a[1])]);
+    let mut t = toml::Table::new();
+    t.insert("name".into(), V::String(p.name.clone()));
+    t.insert("mass_kg".into(), V::Float(p.mass_kg));
+    t.insert("izz_kgm2".into(), V::Float(p.izz_kgm2));
+    t.insert("footprint_m".into(), pair(p.footprint_m));
+    t.insert("thrust_max_n".into(), V::Float(p.thrust_max_n));
+    let thrusters = p
+        .thrusters
+        .iter()
+        .map(|th| {
+            let mut u = toml::Table::new();
+            u.insert("name".into(), V::String(th.name.clone()));
+            u.insert("position_in_body_m".into(), pair(th.position_in_body_m));
+            u.insert("direction_deg".into(), V::Float(th.direction_deg));
+            V::Table(u)
+        })
+        .collect();
+    t.insert("thrusters".into(), V::Array(thrusters));
+    toml::to_string(&t).expect("a table of strings and finite floats serialises")
 }
 
 /// Refuses NaN and infinities anywhere in the file, naming the dotted key.
