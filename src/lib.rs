@@ -20,3 +20,5 @@ pub mod render;
 pub mod run;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
+pub mod viewer;

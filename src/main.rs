@@ -86,6 +86,42 @@ enum Command {
         /// Scenario file (TOML)
         scenario: PathBuf,
     },
+    /// Watch a scenario live in a window, or replay a run directory (keys: press h in the window).
+    View(slider_twin::viewer::ViewArgs),
+    /// Run a sweep file: many cases of a scenario in parallel; writes sweep.csv, summary.md, plots/.
+    Sweep(SweepArgs),
+    /// Join the sweep.csv of shards (`sweep --shard I/N`) into one sweep directory.
+    SweepMerge(SweepMergeArgs),
+}
+
+/// `sweep`: see `src/sweep/mod.rs` for the sweep file format.
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Sweep file (TOML), e.g. assets/sweeps/latency.toml
+    sweep: PathBuf,
+    /// Worker threads [default: all cores]
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Run only the cases with index % N == I (I/N), for a campaign over many machines
+    #[arg(long, conflicts_with = "case")]
+    shard: Option<slider_twin::sweep::Shard>,
+    /// Output directory [default: captures/sweeps/<name>/, shard-I-of-N/ or case-K/ in it]
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Rerun case K alone and write its full run directory (log.csv, metrics.json, scenario.toml)
+    #[arg(long)]
+    case: Option<usize>,
+}
+
+/// `sweep-merge`.
+#[derive(clap::Args)]
+struct SweepMergeArgs {
+    /// Shard directories (each with sweep.csv and sweep.json)
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output directory [default: captures/sweeps/<name>/]
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// Video settings shared by `render` and `run --render`.
@@ -209,6 +245,15 @@ fn render_dir(
         }
     }
     let replay = Replay::load(log_dir)?;
+    let (t0, t1) = replay.time_range();
+    for (name, v) in [("--still", still), ("--from", from), ("--to", to)] {
+        if let Some(v) = v.filter(|v| *v < t0 - 1e-9 || *v > t1 + 1e-9) {
+            anyhow::bail!("{name} {v} s is outside the log, which runs from {t0} s to {t1} s");
+        }
+    }
+    if let Some((a, b)) = from.zip(to).filter(|(a, b)| b < a) {
+        anyhow::bail!("--to {b} s is before --from {a} s");
+    }
     let out = out.unwrap_or_else(|| log_dir.join("render"));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut off = offscreen(video.options())?;
@@ -420,6 +465,17 @@ fn real_main(cli: Cli) -> Result<()> {
             let ma = run_one(&asmc, Some(parent.join("asmc")))?;
             print!("{}", compare_table(&mb, &ma));
         }
+        Command::View(args) => slider_twin::viewer::run_cli(&args)?,
+        Command::Sweep(a) => {
+            slider_twin::sweep::cli::sweep_command(&slider_twin::sweep::cli::SweepCommand {
+                sweep: a.sweep,
+                threads: a.threads,
+                shard: a.shard,
+                out: a.out,
+                case: a.case,
+            })?
+        }
+        Command::SweepMerge(a) => slider_twin::sweep::cli::merge_command(&a.dirs, a.out)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
             println!(

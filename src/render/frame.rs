@@ -511,6 +511,86 @@ pub fn body_to_world(pose_in_world: [f64; 3], p_in_body_m: [f64; 2]) -> [f64; 2]
     ]
 }
 
+/// Screen-space drawing on top of a frame, in pixels (x right, y down, origin top-left):
+/// what a window viewer adds around the picture (a timeline bar, a help panel, a status
+/// line, a drag arrow). Drawn after everything else in the order rectangles, lines, text
+/// (text of the frame's own HUD and legend is drawn with it, on top of all shapes, so
+/// keep overlay panels clear of them). The default is empty and draws nothing.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overlay {
+    pub rects: Vec<OverlayRect>,
+    pub lines: Vec<OverlayLine>,
+    pub texts: Vec<OverlayText>,
+}
+
+/// An axis-aligned filled rectangle, optionally outlined (1 px).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OverlayRect {
+    pub min_px: [f32; 2],
+    pub max_px: [f32; 2],
+    pub fill: Rgba8,
+    pub edge: Option<Rgba8>,
+}
+
+/// A straight line `width_px` wide, with an arrow head at `to_px` when `arrow`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OverlayLine {
+    pub from_px: [f32; 2],
+    pub to_px: [f32; 2],
+    pub width_px: f32,
+    pub colour: Rgba8,
+    pub arrow: bool,
+}
+
+/// One line of text with its top-left corner at `origin_px`, `scale` (1..=8) screen
+/// pixels per font pixel (the font is 8x8).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OverlayText {
+    pub origin_px: [f32; 2],
+    pub text: String,
+    pub scale: u32,
+    pub colour: Rgba8,
+}
+
+impl Overlay {
+    pub fn is_empty(&self) -> bool {
+        self.rects.is_empty() && self.lines.is_empty() && self.texts.is_empty()
+    }
+
+    /// Checks every coordinate is finite, line widths positive and text scales 1..=8.
+    pub fn validate(&self) -> Result<(), InputError> {
+        let all = |field: &str, v: &[f32]| -> Result<(), InputError> {
+            for (i, x) in v.iter().enumerate() {
+                finite(|| format!("{field}[{i}]"), f64::from(*x))?;
+            }
+            Ok(())
+        };
+        for (k, r) in self.rects.iter().enumerate() {
+            all(&format!("overlay.rects[{k}].min_px"), &r.min_px)?;
+            all(&format!("overlay.rects[{k}].max_px"), &r.max_px)?;
+        }
+        for (k, l) in self.lines.iter().enumerate() {
+            all(&format!("overlay.lines[{k}].from_px"), &l.from_px)?;
+            all(&format!("overlay.lines[{k}].to_px"), &l.to_px)?;
+            positive(
+                || format!("overlay.lines[{k}].width_px"),
+                f64::from(l.width_px),
+            )?;
+        }
+        for (k, t) in self.texts.iter().enumerate() {
+            all(&format!("overlay.texts[{k}].origin_px"), &t.origin_px)?;
+            if t.scale == 0 || t.scale > 8 {
+                return Err(InputError::BadOption {
+                    field: "overlay text scale",
+                    value: t.scale.to_string(),
+                    why: "must be 1..=8",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,9 +14,9 @@
 //! before the next `draw` with the same renderer (two draws in one submission would both
 //! show the second frame).
 
-use super::frame::{FrameDesc, InputError, RenderOptions, Rgba8, SceneStatic, View};
+use super::frame::{FrameDesc, InputError, Overlay, RenderOptions, Rgba8, SceneStatic, View};
 use super::mesh::{Mesh, Run, TextVertex, Vertex};
-use super::scene::{build_frame, clear_colour};
+use super::scene::{build_frame, build_overlay, clear_colour};
 use super::text::{ATLAS_PX, GlyphAtlas};
 use bytemuck::{Pod, Zeroable};
 use thiserror::Error;
@@ -336,7 +336,33 @@ impl Renderer {
         frame: &FrameDesc,
         opts: &RenderOptions,
     ) -> Result<DrawStats, RenderError> {
+        let none = Overlay::default();
+        self.draw_overlaid(
+            encoder,
+            target_view,
+            resolve_target,
+            scene,
+            frame,
+            opts,
+            &none,
+        )
+    }
+
+    /// [`Self::draw`] with an [`Overlay`] drawn on top of the frame (a window viewer's
+    /// timeline, help and status); an empty overlay gives exactly the frame of `draw`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn draw_overlaid(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target_view: &wgpu::TextureView,
+        resolve_target: Option<&wgpu::TextureView>,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        opts: &RenderOptions,
+        overlay: &Overlay,
+    ) -> Result<DrawStats, RenderError> {
         scene.validate()?;
+        overlay.validate()?;
         frame.validate(scene)?;
         opts.validate()?;
         let target = target_view.texture();
@@ -359,6 +385,7 @@ impl Renderer {
         let pos = [frame.pose_in_world[0], frame.pose_in_world[1]];
         let view = View::new(&opts.camera, scene, pos, target.width(), target.height());
         build_frame(&mut self.mesh, scene, frame, opts, &view);
+        build_overlay(&mut self.mesh, overlay);
 
         let srgb = self.format.is_srgb();
         let globals = Globals {

@@ -30,8 +30,9 @@ pub mod text;
 pub mod video;
 
 pub use frame::{
-    Camera, Colours, FrameDesc, InputError, Layers, PHASE_COLOURS, PayloadGeom, PayloadShape,
-    RenderOptions, Rgba8, SceneStatic, ThrusterGeom, TrailPoint, View, body_to_world, phase_colour,
+    Camera, Colours, FrameDesc, InputError, Layers, Overlay, OverlayLine, OverlayRect, OverlayText,
+    PHASE_COLOURS, PayloadGeom, PayloadShape, RenderOptions, Rgba8, SceneStatic, ThrusterGeom,
+    TrailPoint, View, body_to_world, phase_colour,
 };
 pub use gpu::{DrawStats, RenderError, Renderer, SCENE_WGSL, TEXT_WGSL};
 pub use offscreen::{

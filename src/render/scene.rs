@@ -11,7 +11,8 @@
 //! here, so it is tested on its own.
 
 use super::frame::{
-    FrameDesc, PayloadShape, RenderOptions, Rgba8, SceneStatic, View, body_to_world, phase_colour,
+    FrameDesc, Overlay, PayloadShape, RenderOptions, Rgba8, SceneStatic, View, body_to_world,
+    phase_colour,
 };
 use super::mesh::{Mesh, P, circle_points};
 use super::text::{GLYPH_PX, draw_text, text_size_px};
@@ -384,6 +385,45 @@ fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
 }
 fn mul(a: [f64; 2], k: f64) -> [f64; 2] {
     [a[0] * k, a[1] * k]
+}
+
+/// Appends a validated [`Overlay`] to `mesh` (after [`build_frame`]): rectangles, then
+/// lines (with arrow heads), then text.
+pub fn build_overlay(mesh: &mut Mesh, overlay: &Overlay) {
+    for r in &overlay.rects {
+        mesh.rect(r.min_px, r.max_px, r.fill);
+        if let Some(edge) = r.edge {
+            let (a, b) = (r.min_px, r.max_px);
+            mesh.polyline(&[a, [b[0], a[1]], b, [a[0], b[1]]], 1.0, true, |_| edge);
+        }
+    }
+    for l in &overlay.lines {
+        let d = [l.to_px[0] - l.from_px[0], l.to_px[1] - l.from_px[1]];
+        let len = d[0].hypot(d[1]);
+        if len < 1e-3 {
+            continue;
+        }
+        let u = [d[0] / len, d[1] / len];
+        let head = if l.arrow {
+            (4.0 * l.width_px).max(10.0).min(0.5 * len)
+        } else {
+            0.0
+        };
+        let shaft_end = [l.to_px[0] - u[0] * head, l.to_px[1] - u[1] * head];
+        mesh.line(l.from_px, shaft_end, l.width_px, l.colour);
+        if head > 0.0 {
+            let n = [-u[1] * 0.5 * head, u[0] * 0.5 * head];
+            mesh.tri(
+                l.to_px,
+                [shaft_end[0] + n[0], shaft_end[1] + n[1]],
+                [shaft_end[0] - n[0], shaft_end[1] - n[1]],
+                l.colour,
+            );
+        }
+    }
+    for t in &overlay.texts {
+        draw_text(mesh, t.origin_px, &t.text, t.scale, t.colour);
+    }
 }
 
 /// Pixel margin of the HUD, legend and scale bar from the frame edges.

@@ -1,0 +1,122 @@
+//! Regression tests for what the fuzz targets (`tests/fuzz_scenario.rs`,
+//! `tests/fuzz_log.rs`) found, one per finding, each opening with its cause. The ones
+//! marked `#[ignore]` wait for a fix outside the fuzzers' files (the reason names it);
+//! remove the `ignore` and the matching entry of `KNOWN` in the fuzz target with the fix.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use slider_twin::log::{COLUMNS, read_csv};
+use slider_twin::render::replay::{DEFAULT_TABLE_SIZE_M, Replay};
+use slider_twin::scenario::Scenario;
+
+fn hold_box() -> Scenario {
+    Scenario::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/hold_box.toml"))
+        .unwrap()
+}
+
+/// A two-row log with every column 0.5 except the ones given (`(column, [row0, row1])`).
+fn log_with(overrides: &[(&str, [&str; 2])]) -> String {
+    let mut s = COLUMNS.join(",") + "\n";
+    for (k, t) in ["0", "0.1"].iter().enumerate() {
+        let row: Vec<String> = COLUMNS
+            .iter()
+            .map(|c| {
+                if let Some((_, v)) = overrides.iter().find(|(n, _)| n == c) {
+                    return v[k].to_string();
+                }
+                match *c {
+                    "t_s" => t.to_string(),
+                    "payloads" => "box".into(),
+                    "barrier_clamped" => "000000".into(),
+                    _ => "0.5".into(),
+                }
+            })
+            .collect();
+        s += &row.join(",");
+        s.push('\n');
+    }
+    s
+}
+
+fn replay_of(text: &str) -> Replay {
+    let s = hold_box();
+    let records = read_csv(text, "t.csv").unwrap();
+    let mut r = Replay::empty(&s, Vec::new(), DEFAULT_TABLE_SIZE_M);
+    for rec in records {
+        r.push(rec).unwrap();
+    }
+    r
+}
+
+#[test]
+fn reference_log_of_the_helper_replays() {
+    let r = replay_of(&log_with(&[]));
+    let f = r.frame_at(0.05).unwrap();
+    f.validate(&r.scene).unwrap();
+}
+
+/// Cause: `log::read_csv` checks the sign of the thrusts only; a log with a negative
+/// bound (`b_x_m < 0`) is accepted and then every frame fails `FrameDesc::validate`
+/// (`frame.bound_m ... must not be negative`), so `render` refuses it only at the first
+/// frame and the viewer cannot show it. Fix in `src/log.rs`: refuse negative `b_*` and
+/// `bd_*` cells like negative thrusts.
+#[test]
+#[ignore = "needs the fix in src/log.rs read_csv: refuse negative b_* / bd_* (see the report)"]
+fn negative_bound_in_log_is_refused_by_the_reader() {
+    let text = log_with(&[("b_x_m", ["0.5", "-0.1"])]);
+    let e = read_csv(&text, "t.csv").unwrap_err().to_string();
+    assert!(e.contains("b_x_m") && e.contains("-0.1"), "{e}");
+}
+
+/// Cause: `log::read_csv` accepts any finite `mass_kg`; the replay divides the impulse
+/// by it, so 0 or a denormal 5e-324 kg makes the HUD show `delta-V inf m/s` (NaN after a
+/// zero-thrust row) and a negative mass a negative delta-V. Fix in `src/log.rs`: refuse a
+/// `mass_kg` below a physical minimum (e.g. 1e-6 kg), not only `<= 0`.
+#[test]
+#[ignore = "needs the fix in src/log.rs read_csv: refuse mass_kg below a minimum (see the report)"]
+fn degenerate_mass_in_log_is_refused_by_the_reader() {
+    for m in ["0", "-2", "5e-324"] {
+        let text = log_with(&[("mass_kg", ["5.2", m])]);
+        let e = read_csv(&text, "t.csv").unwrap_err().to_string();
+        assert!(e.contains("mass_kg") && e.contains(m), "{e}");
+    }
+}
+
+/// Cause: `Replay::frame_times` collects `floor((t1 - t0) fps) + 1` times into a Vec;
+/// a log whose `t_s` jumps to 1e300 makes that `usize::MAX` (a "capacity overflow"
+/// panic in `render`), and one spanning 1e10 s asks for 3e11 frames (an allocation
+/// abort). Fix in `src/render/replay.rs`: refuse (or cap) frame counts above a limit
+/// with a message naming the time range and fps, before allocating.
+#[test]
+#[ignore = "needs the fix in src/render/replay.rs frame_times: bound the frame count (see the report)"]
+fn huge_time_range_in_log_does_not_panic_the_renderer() {
+    let text = log_with(&[("t_s", ["0", "1e300"])]);
+    let Ok(records) = read_csv(&text, "t.csv") else {
+        return; // refused by the reader: fine too
+    };
+    let s = hold_box();
+    let mut r = Replay::empty(&s, Vec::new(), DEFAULT_TABLE_SIZE_M);
+    for rec in records {
+        r.push(rec).unwrap();
+    }
+    let n = catch_unwind(AssertUnwindSafe(|| r.frame_times(30.0, None, None).len()));
+    assert!(
+        matches!(n, Ok(n) if n <= 10_000_000),
+        "frame_times panicked or asked for too many frames"
+    );
+}
+
+/// Cause: `Replay::frame_at` interpolates poses as `a + (b - a) u`; two finite rows at
+/// -1e308 and 1e308 overflow `b - a` to infinity, so the frame between them is not
+/// finite and `FrameDesc::validate` refuses it. Fix in `src/render/replay.rs`
+/// `lerp_pose`: `a * (1 - u) + b * u` (finite for finite ends and u in [0, 1]), or refuse
+/// such magnitudes in the reader.
+#[test]
+#[ignore = "needs the fix in src/render/replay.rs lerp_pose (see the report)"]
+fn huge_opposite_poses_in_log_interpolate_finitely() {
+    let text = log_with(&[("x_m", ["-1e308", "1e308"])]);
+    let r = replay_of(&text);
+    let f = r.frame_at(0.05).unwrap();
+    f.validate(&r.scene).unwrap();
+}

@@ -1,0 +1,569 @@
+//! The window viewer, end to end through the binary: the no-display path, and under a
+//! virtual X display (Xvfb) a scripted replay whose screenshots show the Slider where
+//! the log says it is and the same pixels as the off-screen renderer, resizing and a
+//! scale factor of 2, a live run whose log equals `run`'s byte for byte, a push by
+//! mouse, and the frame rate at 1280x720 on the software adapter.
+//!
+//! The Xvfb tests print a note and pass when `Xvfb` is not installed (`.ci/run`
+//! installs it: `apt-get install xvfb x11-apps imagemagick`). They run one at a time (a
+//! lock), each on its own display that Xvfb chooses (`-displayfd`).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use slider_twin::log::read_log;
+use slider_twin::render::frame::{Camera, RenderOptions, View, body_to_world};
+use slider_twin::render::offscreen::{GpuRequest, Offscreen};
+use slider_twin::render::replay::Replay;
+use slider_twin::run::run_to_dir;
+use slider_twin::scenario::Scenario;
+use slider_twin::viewer::{Layout, fit_view};
+
+/// Held by every test: one viewer at a time (the frame rate is measured alone), and
+/// no test reads the environment while another sets it.
+static DISPLAY_LOCK: Mutex<()> = Mutex::new(());
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+}
+
+/// A 0700 runtime directory (Mesa warns without one).
+fn runtime_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("slider-twin-xdg-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&d, std::fs::Permissions::from_mode(0o700)).unwrap();
+    }
+    d
+}
+
+/// `hold_noload` cut to `duration_s`, written into `dir` with an absolute platform path.
+fn short_scenario(dir: &Path, duration_s: f64) -> (PathBuf, Scenario) {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/assets/scenarios/hold_noload.toml"))
+        .unwrap()
+        .replace("duration_s = 60.0", &format!("duration_s = {duration_s}"))
+        .replace("peak_after_s = 15.0", "peak_after_s = 0.5")
+        .replace(
+            "../platform/slider.toml",
+            &format!("{root}/assets/platform/slider.toml"),
+        );
+    let path = dir.join("short.toml");
+    std::fs::write(&path, text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    (path, s)
+}
+
+/// A virtual X display, killed on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    /// `None` (with a note) when Xvfb is not installed.
+    fn start() -> Option<Self> {
+        let found = std::env::var_os("PATH")
+            .map(|p| std::env::split_paths(&p).any(|d| d.join("Xvfb").is_file()))
+            .unwrap_or(false);
+        if !found {
+            eprintln!("note: Xvfb is not installed; skipping (apt-get install xvfb)");
+            return None;
+        }
+        let mut child = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1600x900x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let n: u32 = line.trim().parse().expect("Xvfb prints its display number");
+        Some(Self {
+            child,
+            display: format!(":{n}"),
+        })
+    }
+
+    /// The viewer on this display, in `cwd`, with a scale factor.
+    fn viewer(&self, cwd: &Path, scale_factor: &str, args: &[&str]) -> Output {
+        let mut cmd = bin();
+        cmd.current_dir(cwd)
+            .arg("view")
+            .args(args)
+            .env("DISPLAY", &self.display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env_remove("WAYLAND_SOCKET")
+            .env("WINIT_X11_SCALE_FACTOR", scale_factor)
+            .env("XDG_RUNTIME_DIR", runtime_dir())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        run_with_timeout(cmd, Duration::from_secs(120))
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn run_with_timeout(mut cmd: Command, limit: Duration) -> Output {
+    let mut child = cmd.spawn().expect("viewer starts");
+    let start = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "viewer did not exit within {limit:?}; stderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn assert_ok(out: &Output) {
+    let e = stderr(out);
+    assert!(out.status.success(), "viewer failed ({}):\n{e}", out.status);
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+/// `(t_s, path)` of each "screenshot t = T s: PATH" line, paths relative to `cwd`.
+fn screenshots(out: &Output, cwd: &Path) -> Vec<(f64, PathBuf)> {
+    stderr(out)
+        .lines()
+        .filter_map(|l| l.strip_prefix("screenshot t = "))
+        .map(|l| {
+            let (t, p) = l.split_once(" s: ").unwrap();
+            (t.parse().unwrap(), cwd.join(p))
+        })
+        .collect()
+}
+
+/// Expected colour of the footprint (translucent body over the table).
+const BODY_ON_TABLE: [u8; 3] = [183, 190, 204];
+
+/// Fraction of sample points of the footprint at `pose` whose pixel has the body colour
+/// (lines drawn over the body, the bound circle and the grid, take some: at the right
+/// place it is well above half, elsewhere near zero).
+fn footprint_fraction(img: &image::RgbaImage, view: &View, pose: [f64; 3]) -> f64 {
+    // A ring of points inside the 0.4 m footprint, clear of the centre mark, the heading
+    // arrow (along +X_B) and the nozzles at the corners.
+    let pts: Vec<[f64; 2]> = (0..48)
+        .map(|k| {
+            let a = std::f64::consts::TAU * (k as f64 + 0.5) / 24.0;
+            let r = if k < 24 { 0.07 } else { 0.12 };
+            [r * a.cos(), r * a.sin()]
+        })
+        .filter(|p| !(p[0] > 0.0 && p[1].abs() < 0.03))
+        .collect();
+    let hits = pts
+        .iter()
+        .filter(|&&p| {
+            let [x, y] = view.world_to_px(body_to_world(pose, p));
+            let (x, y) = (x.floor() as i64, y.floor() as i64);
+            if x < 0 || y < 0 || x >= i64::from(img.width()) || y >= i64::from(img.height()) {
+                return false;
+            }
+            let px = img.get_pixel(x as u32, y as u32).0;
+            (0..3).all(|c| (i32::from(px[c]) - i32::from(BODY_ON_TABLE[c])).abs() <= 16)
+        })
+        .count();
+    hits as f64 / pts.len() as f64
+}
+
+#[test]
+fn the_overlay_adds_to_the_frame_and_an_empty_one_changes_nothing() {
+    use slider_twin::render::frame::{Overlay, OverlayLine};
+    use slider_twin::render::mesh::Mesh;
+    use slider_twin::render::scene::{build_frame, build_overlay};
+    use slider_twin::viewer::chrome::{ChromeInput, overlay};
+
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 1.0);
+    run_to_dir(&s, dir.path(), |_, _| {}).unwrap();
+    let replay = Replay::load(dir.path()).unwrap();
+    let frame = replay.frame_at(0.5).unwrap();
+    let layout = Layout::new(1280, 720, 1.0);
+    let view = fit_view(&replay.scene, &layout);
+    let opts = RenderOptions {
+        camera: Camera::Fixed {
+            centre_in_world_m: view.centre_in_world_m,
+            metres_per_px: view.metres_per_px,
+        },
+        ..RenderOptions::default()
+    };
+    let mut bare = Mesh::default();
+    build_frame(&mut bare, &replay.scene, &frame, &opts, &view);
+    let mut with_none = bare.clone();
+    build_overlay(&mut with_none, &Overlay::default());
+    assert_eq!(with_none.vertices, bare.vertices);
+    assert_eq!(with_none.text, bare.text);
+
+    let status = slider_twin::viewer::Playback::replay(Replay::load(dir.path()).unwrap()).status();
+    let chrome = overlay(&ChromeInput {
+        layout,
+        status: &status,
+        following: false,
+        help: true,
+        message: Some(("a message", false)),
+        push: Some(([600.0, 300.0], [700.0, 300.0], 0.2)),
+    });
+    chrome.validate().unwrap();
+    let mut with = bare.clone();
+    build_overlay(&mut with, &chrome);
+    assert_eq!(&with.vertices[..bare.vertices.len()], &bare.vertices[..]);
+    assert!(with.vertices.len() > bare.vertices.len() && with.text.len() > bare.text.len());
+    assert!(with.vertices[bare.vertices.len()..].iter().all(|v| {
+        let [x, y] = v.pos_px;
+        (-1.0..=1281.0).contains(&x) && (-1.0..=721.0).contains(&y)
+    }));
+    let bad = Overlay {
+        lines: vec![OverlayLine {
+            from_px: [0.0, f32::NAN],
+            to_px: [1.0, 1.0],
+            width_px: 1.0,
+            colour: [0, 0, 0, 255],
+            arrow: false,
+        }],
+        ..Overlay::default()
+    };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("overlay.lines[0].from_px[1]"), "{e}");
+}
+
+#[test]
+fn without_a_display_view_says_so_in_one_line_and_exits_2() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let out = bin()
+        .args(["view", "assets/scenarios/tracking.toml"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .env("XDG_RUNTIME_DIR", runtime_dir())
+        .output()
+        .unwrap();
+    let e = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "one line: {e}");
+    assert!(
+        e.contains("no display") && e.contains("slider-twin render"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+
+    // A display that is named but not there: the event loop cannot be made.
+    let out = bin()
+        .args(["view", "assets/scenarios/tracking.toml"])
+        .env("DISPLAY", ":59999")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .env("XDG_RUNTIME_DIR", runtime_dir())
+        .output()
+        .unwrap();
+    let e = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "one line: {e}");
+    assert!(
+        e.contains("no display") && e.contains("slider-twin render"),
+        "{e}"
+    );
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn replay_screenshots_show_the_slider_where_the_log_says_and_the_offscreen_pixels() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = Xvfb::start() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 4.0);
+    let run = dir.path().join("run");
+    run_to_dir(&s, &run, |_, _| {}).unwrap();
+    let out = x.viewer(
+        dir.path(),
+        "1",
+        &[
+            run.to_str().unwrap(),
+            "--script",
+            "at 0.3 key end; at 0.8 key S; at 1.0 key s; at 1.5 quit",
+        ],
+    );
+    assert_ok(&out);
+    let shots = screenshots(&out, dir.path());
+    assert_eq!(shots.len(), 2, "{}", stderr(&out));
+
+    let records = read_log(&run.join("log.csv")).unwrap();
+    let last = records.last().unwrap();
+    let first = records.first().unwrap();
+    let (t, frame_png) = &shots[0];
+    assert!(
+        (t - last.t_s).abs() < 1e-9,
+        "the end key went to the last row"
+    );
+    assert!(frame_png.to_str().unwrap().ends_with("_frame.png"));
+    assert!(
+        frame_png.starts_with(dir.path().join("captures/hold-noload/screenshots")),
+        "{}",
+        frame_png.display()
+    );
+    let img = image::open(frame_png).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (1280, 720), "the window's size");
+
+    let replay = Replay::load(&run).unwrap();
+    let view = fit_view(&replay.scene, &Layout::new(1280, 720, 1.0));
+    let here = footprint_fraction(&img, &view, last.pose);
+    let there = footprint_fraction(&img, &view, first.pose);
+    eprintln!("footprint colour at the logged pose {here:.2}, at the initial pose {there:.2}");
+    assert!(here >= 0.6, "footprint at the logged pose: {here}");
+    assert!(there <= 0.2, "footprint at the initial pose: {there}");
+
+    // The same pixels as the off-screen renderer with the viewer's camera.
+    let opts = RenderOptions {
+        camera: Camera::Fixed {
+            centre_in_world_m: view.centre_in_world_m,
+            metres_per_px: view.metres_per_px,
+        },
+        ..RenderOptions::default()
+    };
+    // SAFETY: every test of this binary holds DISPLAY_LOCK, so no other thread reads the
+    // environment meanwhile. (Silences Mesa's warning about a missing runtime directory.)
+    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
+    let mut off = Offscreen::new(&GpuRequest::from_env().unwrap(), opts).unwrap();
+    let reference = off
+        .render_image(&replay.scene, &replay.frame_at(last.t_s).unwrap())
+        .unwrap();
+    let (mut sum, mut far) = (0u64, 0usize);
+    for (a, b) in img.pixels().zip(reference.pixels()) {
+        let d = (0..3)
+            .map(|c| (i32::from(a.0[c]) - i32::from(b.0[c])).unsigned_abs())
+            .max()
+            .unwrap();
+        sum += u64::from(d);
+        far += usize::from(d > 8);
+    }
+    let n = img.pixels().len();
+    let mean = sum as f64 / n as f64;
+    assert!(
+        mean < 0.5 && far < n / 200,
+        "window frame vs off-screen: mean {mean}, {far} pixels off by more than 8"
+    );
+
+    // The window screenshot has the timeline bar at the bottom.
+    let (_, window_png) = &shots[1];
+    let win = image::open(window_png).unwrap().to_rgba8();
+    assert_eq!(win.dimensions(), (1280, 720));
+    let bar = win.get_pixel(1000, 720 - 4).0;
+    assert!(bar[0] > 240 && bar[2] > 240, "bar panel: {bar:?}");
+}
+
+#[test]
+fn resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = Xvfb::start() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 2.0);
+    let run = dir.path().join("run");
+    run_to_dir(&s, &run, |_, _| {}).unwrap();
+    let records = read_log(&run.join("log.csv")).unwrap();
+    let replay = Replay::load(&run).unwrap();
+
+    // Resized to 900x700 by the script.
+    let out = x.viewer(
+        dir.path(),
+        "1",
+        &[
+            run.to_str().unwrap(),
+            "--paused",
+            "--script",
+            "at 0.2 resize 900 700; at 1.0 key S; at 1.5 quit",
+        ],
+    );
+    assert_ok(&out);
+    let shots = screenshots(&out, dir.path());
+    let img = image::open(&shots[0].1).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (900, 700));
+    let view = fit_view(&replay.scene, &Layout::new(900, 700, 1.0));
+    let pose = records[0].pose;
+    assert!(footprint_fraction(&img, &view, pose) >= 0.6);
+    // Square table, square on screen.
+    let a = view.world_to_px([-2.0, 2.0]);
+    let b = view.world_to_px([2.0, -2.0]);
+    assert!(((b[0] - a[0]) - (b[1] - a[1])).abs() < 1e-6);
+
+    // Scale factor 2: a 640x360 logical window is 1280x720 pixels, text twice as big.
+    let out = x.viewer(
+        dir.path(),
+        "2",
+        &[
+            run.to_str().unwrap(),
+            "--paused",
+            "--size",
+            "640x360",
+            "--script",
+            "at 0.5 key S; at 1.0 quit",
+        ],
+    );
+    assert_ok(&out);
+    assert!(stderr(&out).contains("scale factor 2"), "{}", stderr(&out));
+    let shots = screenshots(&out, dir.path());
+    let img = image::open(&shots[0].1).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), (1280, 720));
+    let view = fit_view(&replay.scene, &Layout::new(1280, 720, 2.0));
+    assert!(footprint_fraction(&img, &view, pose) >= 0.6);
+}
+
+#[test]
+fn live_run_without_keys_writes_the_log_run_writes_and_a_push_changes_it() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = Xvfb::start() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (scen, s) = short_scenario(dir.path(), 4.0);
+    let reference = dir.path().join("reference");
+    run_to_dir(&s, &reference, |_, _| {}).unwrap();
+
+    let live = dir.path().join("live");
+    let out = x.viewer(
+        dir.path(),
+        "1",
+        &[
+            scen.to_str().unwrap(),
+            "--speed",
+            "20",
+            "--out",
+            live.to_str().unwrap(),
+            "--script",
+            "at end quit; at 60 quit",
+        ],
+    );
+    assert_ok(&out);
+    assert!(stderr(&out).contains("wrote live run"), "{}", stderr(&out));
+    for f in ["log.csv", "metrics.json", "scenario.toml"] {
+        assert_eq!(
+            std::fs::read(live.join(f)).unwrap(),
+            std::fs::read(reference.join(f)).unwrap(),
+            "{f} differs from `run`"
+        );
+    }
+    assert!(!live.join("inputs.csv").exists());
+
+    // Paused at t = 0, a right-drag from the Slider 100 px east pushes it east.
+    let replay = Replay::load(&reference).unwrap();
+    let view = fit_view(&replay.scene, &Layout::new(1280, 720, 1.0));
+    let p = view.world_to_px([s.file.initial.pose[0], s.file.initial.pose[1]]);
+    let script = format!(
+        "at 0.3 drag right {} {} {} {}; at 0.5 key space; at end quit; at 60 quit",
+        p[0] - 20.0,
+        p[1] + 15.0,
+        p[0] + 80.0,
+        p[1] + 15.0
+    );
+    let pushed = dir.path().join("pushed");
+    let out = x.viewer(
+        dir.path(),
+        "1",
+        &[
+            scen.to_str().unwrap(),
+            "--paused",
+            "--speed",
+            "20",
+            "--out",
+            pushed.to_str().unwrap(),
+            "--script",
+            &script,
+        ],
+    );
+    assert_ok(&out);
+    let inputs = std::fs::read_to_string(pushed.join("inputs.csv")).unwrap();
+    let row: Vec<&str> = inputs.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(row[2], "push", "{inputs}");
+    let (ix, iy): (f64, f64) = (row[4].parse().unwrap(), row[5].parse().unwrap());
+    assert!(ix > 0.01 && iy.abs() < 1e-9, "{inputs}");
+    assert_ne!(
+        std::fs::read(pushed.join("log.csv")).unwrap(),
+        std::fs::read(reference.join("log.csv")).unwrap()
+    );
+}
+
+#[test]
+fn frame_rate_at_1280x720_on_the_software_adapter() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = Xvfb::start() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 4.0);
+    let run = dir.path().join("run");
+    run_to_dir(&s, &run, |_, _| {}).unwrap();
+    let mut lines = Vec::new();
+    for msaa in ["auto", "4"] {
+        let args = [
+            run.to_str().unwrap(),
+            "--speed",
+            "0.5",
+            "--msaa",
+            msaa,
+            "--fps-report",
+            "--script",
+            "at 6 quit",
+        ];
+        let out = {
+            let mut cmd = bin();
+            cmd.current_dir(dir.path())
+                .arg("view")
+                .args(args)
+                .env("DISPLAY", &x.display)
+                .env_remove("WAYLAND_DISPLAY")
+                .env("WINIT_X11_SCALE_FACTOR", "1")
+                .env("SLIDER_ADAPTER", "software-only")
+                .env("XDG_RUNTIME_DIR", runtime_dir())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped());
+            run_with_timeout(cmd, Duration::from_secs(120))
+        };
+        assert_ok(&out);
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let line = stdout
+            .lines()
+            .find(|l| l.starts_with("fps: "))
+            .unwrap_or_else(|| panic!("no fps line in {stdout}"))
+            .to_string();
+        let fps: f64 = line["fps: ".len()..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(fps > 0.0, "{line}");
+        assert!(line.contains("1280x720") && line.contains("Cpu"), "{line}");
+        let samples = if msaa == "auto" { "1x MSAA" } else { "4x MSAA" };
+        assert!(line.contains(samples), "--msaa {msaa}: {line}");
+        lines.push(format!("--msaa {msaa}: {line}"));
+    }
+    // Seen with `cargo test --test viewer -- --nocapture`.
+    for l in lines {
+        println!("{l}");
+    }
+}
