@@ -354,6 +354,9 @@ pub enum LogReadError {
     },
 }
 
+/// Smallest mass a log may report (kg): delta-V divides by it.
+pub const MIN_LOG_MASS_KG: f64 = 1e-6;
+
 /// Reads a log from CSV text. `path` is only used in messages.
 pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> {
     let mut rdr = csv::ReaderBuilder::new()
@@ -448,6 +451,31 @@ pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> 
                 });
             }
         }
+        let (b_vals, bd_vals) = (three(b)?, three(bd)?);
+        for (name, v) in [("b", b_vals), ("bd", bd_vals)] {
+            if let Some(i) = v.iter().position(|x| *x < 0.0) {
+                let col = if name == "b" { b[i] } else { bd[i] };
+                return Err(LogReadError::BadValue {
+                    path: path.into(),
+                    line,
+                    column: headers.get(col).unwrap_or("?").into(),
+                    value: cell(col).into(),
+                    what: "zero or more (a bound)".into(),
+                });
+            }
+        }
+        let mass_kg = opt(mass_col)?;
+        if let (Some(m), Some(col)) = (mass_kg, mass_col) {
+            if m < MIN_LOG_MASS_KG {
+                return Err(LogReadError::BadValue {
+                    path: path.into(),
+                    line,
+                    column: "mass_kg".into(),
+                    value: cell(col).into(),
+                    what: format!("at least {MIN_LOG_MASS_KG} kg"),
+                });
+            }
+        }
         let mut gains = [None; N_GAINS];
         for j in 0..N_GAINS {
             gains[j] = opt(gain_cols[j])?;
@@ -464,13 +492,13 @@ pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> 
             pose_des: three(pose_des)?,
             e: three(e)?,
             ed: three(ed)?,
-            b: three(b)?,
-            bd: three(bd)?,
+            b: b_vals,
+            bd: bd_vals,
             tau: three(tau)?,
             wrench_body: three(wb)?,
             thrust_n,
             gains,
-            mass_kg: opt(mass_col)?,
+            mass_kg,
             payloads,
         });
     }

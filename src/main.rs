@@ -14,8 +14,8 @@ use slider_twin::metrics::compare_table;
 use slider_twin::render::frame::{Camera, RenderOptions};
 use slider_twin::render::offscreen::{GpuRequest, Offscreen};
 use slider_twin::render::replay::{
-    DEFAULT_TABLE_SIZE_M, Output, Replay, output_path, record_of, render_frames, render_overview,
-    render_still,
+    DEFAULT_TABLE_SIZE_M, MAX_VIDEO_FRAMES, Output, Replay, output_path, record_of, render_frames,
+    render_overview, render_still,
 };
 use slider_twin::render::video::{
     BackgroundSink, FrameSink, VideoFormat, ffmpeg_available, open_sink,
@@ -253,6 +253,13 @@ fn render_dir(
     }
     if let Some((a, b)) = from.zip(to).filter(|(a, b)| b < a) {
         anyhow::bail!("--to {b} s is before --from {a} s");
+    }
+    let span = to.unwrap_or(t1) - from.unwrap_or(t0);
+    if still.is_none() && !overview && span * video.fps + 1.0 > MAX_VIDEO_FRAMES as f64 {
+        anyhow::bail!(
+            "{span} s at {} fps is more than {MAX_VIDEO_FRAMES} frames; use --from/--to or a lower --fps",
+            video.fps
+        );
     }
     let out = out.unwrap_or_else(|| log_dir.join("render"));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;

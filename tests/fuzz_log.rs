@@ -404,16 +404,7 @@ struct Tally {
 /// Findings reported to the lead and not fixed yet (each has a regression test in
 /// `tests/fuzz_regressions.rs`): an accepted log whose frames the renderer refuses, with
 /// a message (no panic). Matched by the message; empty once fixed.
-const KNOWN: &[(&str, &str)] = &[
-    ("negative_bound_in_log", "frame.bound_m is -"),
-    (
-        "degenerate_mass_in_log",
-        "shows a non-finite number: \"delta-V",
-    ),
-    ("degenerate_mass_in_log", "the total delta-V is not finite"),
-    ("huge_time_range_in_log", "video frames ("),
-    ("huge_opposite_poses_in_log", "pose_in_world["),
-];
+const KNOWN: &[(&str, &str)] = &[];
 
 fn known(msg: &str) -> Option<&'static str> {
     KNOWN

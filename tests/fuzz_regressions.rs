@@ -62,7 +62,6 @@ fn reference_log_of_the_helper_replays() {
 /// frame and the viewer cannot show it. Fix in `src/log.rs`: refuse negative `b_*` and
 /// `bd_*` cells like negative thrusts.
 #[test]
-#[ignore = "needs the fix in src/log.rs read_csv: refuse negative b_* / bd_* (see the report)"]
 fn negative_bound_in_log_is_refused_by_the_reader() {
     let text = log_with(&[("b_x_m", ["0.5", "-0.1"])]);
     let e = read_csv(&text, "t.csv").unwrap_err().to_string();
@@ -74,7 +73,6 @@ fn negative_bound_in_log_is_refused_by_the_reader() {
 /// zero-thrust row) and a negative mass a negative delta-V. Fix in `src/log.rs`: refuse a
 /// `mass_kg` below a physical minimum (e.g. 1e-6 kg), not only `<= 0`.
 #[test]
-#[ignore = "needs the fix in src/log.rs read_csv: refuse mass_kg below a minimum (see the report)"]
 fn degenerate_mass_in_log_is_refused_by_the_reader() {
     for m in ["0", "-2", "5e-324"] {
         let text = log_with(&[("mass_kg", ["5.2", m])]);
@@ -89,7 +87,6 @@ fn degenerate_mass_in_log_is_refused_by_the_reader() {
 /// abort). Fix in `src/render/replay.rs`: refuse (or cap) frame counts above a limit
 /// with a message naming the time range and fps, before allocating.
 #[test]
-#[ignore = "needs the fix in src/render/replay.rs frame_times: bound the frame count (see the report)"]
 fn huge_time_range_in_log_does_not_panic_the_renderer() {
     let text = log_with(&[("t_s", ["0", "1e300"])]);
     let Ok(records) = read_csv(&text, "t.csv") else {
@@ -113,7 +110,6 @@ fn huge_time_range_in_log_does_not_panic_the_renderer() {
 /// `lerp_pose`: `a * (1 - u) + b * u` (finite for finite ends and u in [0, 1]), or refuse
 /// such magnitudes in the reader.
 #[test]
-#[ignore = "needs the fix in src/render/replay.rs lerp_pose (see the report)"]
 fn huge_opposite_poses_in_log_interpolate_finitely() {
     let text = log_with(&[("x_m", ["-1e308", "1e308"])]);
     let r = replay_of(&text);

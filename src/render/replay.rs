@@ -22,6 +22,9 @@ use crate::render::video::{
 };
 use crate::scenario::{Scenario, ScenarioError};
 
+/// Most frames one video may have (about 93 hours at 30 fps).
+pub const MAX_VIDEO_FRAMES: usize = 10_000_000;
+
 /// Table size drawn when nothing else is said (m): the LTU table is a few metres across.
 pub const DEFAULT_TABLE_SIZE_M: [f64; 2] = [4.0, 4.0];
 
@@ -335,17 +338,24 @@ impl Replay {
         let (t0, t1) = self.time_range();
         let a = from_s.unwrap_or(t0).clamp(t0, t1);
         let b = to_s.unwrap_or(t1).clamp(a, t1);
-        let n = ((b - a) * fps).floor() as usize + 1;
+        // counted in f64 so a huge range cannot overflow; capped (the CLI refuses first)
+        let n = (((b - a) * fps).floor() + 1.0).min(MAX_VIDEO_FRAMES as f64) as usize;
         (0..n).map(|i| a + i as f64 / fps).collect()
     }
 }
 
+/// Linear blend written as `a (1 - u) + b u`, finite for any finite ends (the form
+/// `a + (b - a) u` overflows for ends of opposite sign near the f64 range); the heading
+/// goes the short way round when its difference is finite.
 fn lerp_pose(a: [f64; 3], b: [f64; 3], u: f64) -> [f64; 3] {
-    [
-        a[0] + (b[0] - a[0]) * u,
-        a[1] + (b[1] - a[1]) * u,
-        a[2] + wrap_angle(b[2] - a[2]) * u,
-    ]
+    let mix = |x: f64, y: f64| x * (1.0 - u) + y * u;
+    let d = b[2] - a[2];
+    let theta = if d.is_finite() {
+        a[2] + wrap_angle(d) * u
+    } else {
+        mix(a[2], b[2])
+    };
+    [mix(a[0], b[0]), mix(a[1], b[1]), theta]
 }
 
 /// The log record of a simulation row (what `log.csv` would read back as).
