@@ -465,16 +465,14 @@ pub fn read_csv(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> 
             }
         }
         let mass_kg = opt(mass_col)?;
-        if let (Some(m), Some(col)) = (mass_kg, mass_col) {
-            if m < MIN_LOG_MASS_KG {
-                return Err(LogReadError::BadValue {
-                    path: path.into(),
-                    line,
-                    column: "mass_kg".into(),
-                    value: cell(col).into(),
-                    what: format!("at least {MIN_LOG_MASS_KG} kg"),
-                });
-            }
+        if let Some((m, col)) = mass_kg.zip(mass_col).filter(|(m, _)| *m < MIN_LOG_MASS_KG) {
+            return Err(LogReadError::BadValue {
+                path: path.into(),
+                line,
+                column: "mass_kg".into(),
+                value: cell(col).into(),
+                what: format!("at least {MIN_LOG_MASS_KG} kg (found {m})"),
+            });
         }
         let mut gains = [None; N_GAINS];
         for j in 0..N_GAINS {
