@@ -436,83 +436,30 @@ impl OffscreenTarget {
         opts: &RenderOptions,
         out: &mut Vec<u8>,
     ) -> Result<DrawStats, OffscreenError> {
+        // A frame still in flight from a pipelined sequence uses the other buffer.
+        let second_buffer = self.in_flight.as_ref().is_some_and(|f| !f.second_buffer);
+        let (stats, this) = self.submit(gpu, renderer, scene, frame, opts, second_buffer)?;
+        self.read_in_flight(gpu, this, out)?;
+        Ok(stats)
+    }
+
+    /// Draws `frame`, copies it into one of the two readback buffers, submits, and starts
+    /// mapping that buffer.
+    fn submit(
+        &self,
+        gpu: &Gpu,
+        renderer: &mut Renderer,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        opts: &RenderOptions,
+        second_buffer: bool,
+    ) -> Result<(DrawStats, InFlight), OffscreenError> {
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("slider offscreen frame"),
             });
         let stats = match &self.msaa_view {
-            Some(msaa) => renderer.draw(
-                &mut encoder,
-                msaa,
-                Some(&self.resolved_view),
-                scene,
-                frame,
-                opts,
-            )?,
-            None => renderer.draw(&mut encoder, &self.resolved_view, None, scene, frame, opts)?,
-        };
-        encoder.copy_texture_to_buffer(
-            self.resolved.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(self.padded_row_bytes),
-                    rows_per_image: Some(self.height),
-                },
-            },
-            self.resolved.size(),
-        );
-        gpu.queue.submit([encoder.finish()]);
-
-        let (tx, rx) = mpsc::channel();
-        self.readback.map_async(wgpu::MapMode::Read, .., move |r| {
-            // The receiver outlives the wait below; a failed send cannot happen.
-            let _ = tx.send(r);
-        });
-        gpu.device.poll(wgpu::PollType::wait_indefinitely())?;
-        rx.recv()
-            .map_err(|e| OffscreenError::Map(e.to_string()))?
-            .map_err(|e| OffscreenError::Map(e.to_string()))?;
-        {
-            let mapped = self
-                .readback
-                .get_mapped_range(..)
-                .map_err(|e| OffscreenError::Map(e.to_string()))?;
-            let row = (self.width * 4) as usize;
-            out.clear();
-            out.reserve(row * self.height as usize);
-            for chunk in mapped.chunks_exact(self.padded_row_bytes as usize) {
-                out.extend_from_slice(&chunk[..row]);
-            }
-        }
-        self.readback.unmap();
-        Ok(stats)
-    }
-
-    /// Pipelined rendering, for sequences: submits `frame` and reads back the frame
-    /// submitted before it into `out`, so drawing one frame overlaps with copying out the
-    /// previous one (on adapters that execute submissions asynchronously, as lavapipe
-    /// does). Returns whether `out` holds a frame (false for the first call). Frames come
-    /// out in order, one call late; [`OffscreenTarget::finish_pipeline`] gives the last.
-    /// The bytes are the same as [`OffscreenTarget::render`]'s.
-    pub fn render_pipelined(
-        &mut self,
-        gpu: &Gpu,
-        renderer: &mut Renderer,
-        scene: &SceneStatic,
-        frame: &FrameDesc,
-        opts: &RenderOptions,
-        out: &mut Vec<u8>,
-    ) -> Result<bool, OffscreenError> {
-        let second_buffer = !self.in_flight.as_ref().is_some_and(|f| f.second_buffer);
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("slider offscreen frame (pipelined)"),
-            });
-        match &self.msaa_view {
             Some(msaa) => renderer.draw(
                 &mut encoder,
                 msaa,
@@ -543,13 +490,37 @@ impl OffscreenTarget {
         let submission = gpu.queue.submit([encoder.finish()]);
         let (tx, rx) = mpsc::channel();
         buffer.map_async(wgpu::MapMode::Read, .., move |r| {
+            // The receiver lives in the returned InFlight; a failed send cannot matter.
             let _ = tx.send(r);
         });
-        let previous = self.in_flight.replace(InFlight {
-            second_buffer,
-            submission,
-            mapped: rx,
-        });
+        Ok((
+            stats,
+            InFlight {
+                second_buffer,
+                submission,
+                mapped: rx,
+            },
+        ))
+    }
+
+    /// Pipelined rendering, for sequences: submits `frame` and reads back the frame
+    /// submitted before it into `out`, so drawing one frame overlaps with copying out the
+    /// previous one (on adapters that execute submissions asynchronously, as lavapipe
+    /// does). Returns whether `out` holds a frame (false for the first call). Frames come
+    /// out in order, one call late; [`OffscreenTarget::finish_pipeline`] gives the last.
+    /// The bytes are the same as [`OffscreenTarget::render`]'s.
+    pub fn render_pipelined(
+        &mut self,
+        gpu: &Gpu,
+        renderer: &mut Renderer,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        opts: &RenderOptions,
+        out: &mut Vec<u8>,
+    ) -> Result<bool, OffscreenError> {
+        let second_buffer = !self.in_flight.as_ref().is_some_and(|f| f.second_buffer);
+        let (_, this) = self.submit(gpu, renderer, scene, frame, opts, second_buffer)?;
+        let previous = self.in_flight.replace(this);
         match previous {
             Some(prev) => {
                 self.read_in_flight(gpu, prev, out)?;
