@@ -20,6 +20,7 @@ use crate::actuation::pwm::Pwm;
 use crate::actuation::thrusters::Actuators;
 use crate::control::asmc::Asmc;
 use crate::control::blf::Blf;
+use crate::control::pd::Pd;
 use crate::control::{Controller, ControllerKind, tracking_error, wrench_world_to_body};
 use crate::log::LogRow;
 use crate::msg::{ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits};
@@ -82,6 +83,7 @@ pub fn make_controller(s: &Scenario, kind: ControllerKind) -> Box<dyn Controller
     match kind {
         ControllerKind::Blf => Box::new(Blf::new(s.file.blf.clone())),
         ControllerKind::Asmc => Box::new(Asmc::new(s.file.asmc.clone())),
+        ControllerKind::Pd => Box::new(Pd::new(&s.file.pd, &s.platform)),
     }
 }
 

@@ -8,6 +8,7 @@
 pub mod asmc;
 pub mod blf;
 pub mod bounds;
+pub mod pd;
 
 use crate::msg::{ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3};
 
@@ -59,13 +60,23 @@ pub fn wrench_world_to_body(theta_rad: f64, tau_in_world: &Vec3) -> Vec3 {
 pub enum ControllerKind {
     Blf,
     Asmc,
+    /// The fixed-gain PD baseline ([`pd`]).
+    Pd,
 }
 
 impl ControllerKind {
+    /// Every controller, in the order reports list them.
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Blf,
+        ControllerKind::Asmc,
+        ControllerKind::Pd,
+    ];
+
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Blf => "blf",
             ControllerKind::Asmc => "asmc",
+            ControllerKind::Pd => "pd",
         }
     }
 }
@@ -76,8 +87,9 @@ impl std::str::FromStr for ControllerKind {
         match s {
             "blf" => Ok(ControllerKind::Blf),
             "asmc" => Ok(ControllerKind::Asmc),
+            "pd" => Ok(ControllerKind::Pd),
             other => Err(format!(
-                "unknown controller `{other}` (expected blf or asmc)"
+                "unknown controller `{other}` (expected blf, asmc or pd)"
             )),
         }
     }

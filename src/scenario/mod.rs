@@ -22,6 +22,7 @@ use crate::actuation::thrusters::{ActuatorConfig, ActuatorError};
 use crate::control::asmc::AsmcConfig;
 use crate::control::blf::BlfConfig;
 use crate::control::bounds::BoundsConfig;
+use crate::control::pd::PdConfig;
 use crate::control::{ControllerKind, tracking_error};
 use crate::msg::Measurement;
 use crate::plant::disturbance::{DisturbanceConfig, DisturbanceError};
@@ -136,6 +137,9 @@ pub struct ScenarioFile {
     pub bounds: BoundsConfig,
     pub blf: BlfConfig,
     pub asmc: AsmcConfig,
+    /// `[pd]`: the PD baseline's design; absent: [`PdConfig::default`].
+    #[serde(default)]
+    pub pd: PdConfig,
     pub allocation: AllocationConfig,
     pub timing: TimingConfig,
     pub pwm: PwmConfig,
@@ -378,6 +382,8 @@ impl Scenario {
             .map_err(|e| self.invalid_from(e.to_string()))?;
         f.asmc
             .validate()
+            .map_err(|e| self.invalid_from(e.to_string()))?;
+        f.pd.validate()
             .map_err(|e| self.invalid_from(e.to_string()))?;
         // Stages validate their own configs; build them once here so a bad one is refused
         // before anything runs.

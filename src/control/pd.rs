@@ -1,0 +1,206 @@
+//! A fixed-gain PD baseline: what the Slider does without adaptation, on the same
+//! allocation, PWM and thrusters as the paper's two controllers.
+//!
+//! `tau = -Kp e - Kd ed` per world axis (x, y, theta), no adaptation, no knowledge of the
+//! payloads. The gains are not written as numbers but as a second-order design for the
+//! **unloaded** Slider (the nominal mass `m` and inertia `Izz` of the platform file):
+//! `Kp = M omega_n^2`, `Kd = 2 zeta omega_n M` with `M = [m, m, Izz]`, so that with no
+//! payload each axis behaves (while the thrusters are not saturated) like a mass-spring-damper
+//! of natural frequency `omega_n` and damping ratio `zeta`. With a payload on, the same
+//! gains act on a heavier body: the loop slows down by `sqrt(M / M_loaded)` and its damping
+//! ratio drops likewise, which is what adaptation is meant to fix.
+//!
+//! The bounds are only reported (`barrier_clamped`), never used, as for the ASMC.
+
+use serde::Deserialize;
+
+use super::Controller;
+use super::blf::bound_violations;
+use crate::msg::{ControlInput, ControlOutput, Vec3};
+use crate::platform::Platform;
+
+/// `[pd]` of a scenario: the design of the PD baseline for the unloaded Slider.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PdConfig {
+    /// `omega_n` per axis (x, y, theta), rad/s, > 0.
+    pub natural_frequency_radps: [f64; 3],
+    /// `zeta` per axis, > 0 (1: critically damped).
+    pub damping_ratio: [f64; 3],
+}
+
+impl Default for PdConfig {
+    /// The shipped tuning: `omega_n = 0.8` rad/s on x and y, `1.5` rad/s on theta,
+    /// critically damped. Chosen so that the unloaded Slider's largest command for a
+    /// steady-state-sized error (0.07 m, 0.4 rad) stays inside what the thrusters give
+    /// (0.2 N of the 1.4 N per axis, 0.098 N m of 0.392 N m), see the report.
+    fn default() -> Self {
+        PdConfig {
+            natural_frequency_radps: [0.8, 0.8, 1.5],
+            damping_ratio: [1.0, 1.0, 1.0],
+        }
+    }
+}
+
+/// What is wrong with a [`PdConfig`].
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("`{key}` = {value} must be a finite number greater than zero")]
+pub struct PdConfigError {
+    /// The field and index, e.g. `pd.damping_ratio[2]`.
+    pub key: String,
+    pub value: f64,
+}
+
+impl PdConfig {
+    /// Every number finite and `> 0`.
+    pub fn validate(&self) -> Result<(), PdConfigError> {
+        let named = [
+            ("natural_frequency_radps", &self.natural_frequency_radps),
+            ("damping_ratio", &self.damping_ratio),
+        ];
+        for (name, values) in named {
+            for (i, &v) in values.iter().enumerate() {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(PdConfigError {
+                        key: format!("pd.{name}[{i}]"),
+                        value: v,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `(Kp, Kd)` for a body of nominal mass `mass_kg` and inertia `izz_kgm2`:
+    /// `Kp` in N/m, N/m, N m/rad; `Kd` in N s/m, N s/m, N m s/rad.
+    pub fn gains(&self, mass_kg: f64, izz_kgm2: f64) -> (Vec3, Vec3) {
+        let inertia = [mass_kg, mass_kg, izz_kgm2];
+        let kp = Vec3::from_fn(|i, _| inertia[i] * self.natural_frequency_radps[i].powi(2));
+        let kd = Vec3::from_fn(|i, _| {
+            2.0 * self.damping_ratio[i] * self.natural_frequency_radps[i] * inertia[i]
+        });
+        (kp, kd)
+    }
+}
+
+/// The PD baseline with its gains fixed at construction.
+pub struct Pd {
+    kp: Vec3,
+    kd: Vec3,
+    invalid_inputs: u64,
+}
+
+impl Pd {
+    /// Gains designed from `cfg` for the unloaded `platform`.
+    pub fn new(cfg: &PdConfig, platform: &Platform) -> Self {
+        let (kp, kd) = cfg.gains(platform.mass_kg, platform.izz_kgm2);
+        Pd {
+            kp,
+            kd,
+            invalid_inputs: 0,
+        }
+    }
+    /// `(Kp, Kd)` as used.
+    pub fn gains(&self) -> (Vec3, Vec3) {
+        (self.kp, self.kd)
+    }
+    /// Ticks whose error was not finite (each got a zero wrench).
+    pub fn invalid_input_count(&self) -> u64 {
+        self.invalid_inputs
+    }
+}
+
+impl Controller for Pd {
+    fn name(&self) -> &'static str {
+        "pd"
+    }
+    fn reset(&mut self) {
+        self.invalid_inputs = 0;
+    }
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let e = &input.error;
+        let barrier_clamped = bound_violations(e, &input.bounds);
+        let finite = e.e.iter().chain(e.ed.iter()).all(|v| v.is_finite());
+        let tau_in_world = if finite {
+            // |e| of a physical run is metres: no product here can overflow.
+            -self.kp.component_mul(&e.e) - self.kd.component_mul(&e.ed)
+        } else {
+            self.invalid_inputs += 1;
+            Vec3::zeros()
+        };
+        ControlOutput {
+            tau_in_world,
+            gains: [None; crate::msg::N_GAINS],
+            barrier_clamped,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msg::{BoundsNow, Measurement, Reference, TrackingError};
+
+    fn input(e: Vec3, ed: Vec3) -> ControlInput {
+        ControlInput {
+            t_s: 0.0,
+            dt_s: 0.1,
+            measurement: Measurement::default(),
+            reference: Reference::default(),
+            error: TrackingError { e, ed },
+            bounds: BoundsNow {
+                b: Vec3::new(0.07, 0.07, 0.4),
+                bd: Vec3::new(0.15, 0.15, 0.25),
+            },
+        }
+    }
+
+    #[test]
+    fn gains_are_the_second_order_design_of_the_unloaded_slider() {
+        // m = 4.528 kg, wn = 0.8: Kp = 4.528 * 0.64 = 2.89792, Kd = 2 * 0.8 * 4.528 = 7.2448.
+        let cfg = PdConfig::default();
+        let (kp, kd) = cfg.gains(4.528, 0.1092);
+        assert!((kp.x - 2.89792).abs() < 1e-12 && (kp.y - 2.89792).abs() < 1e-12);
+        assert!((kd.x - 7.2448).abs() < 1e-12);
+        // Izz = 0.1092, wn = 1.5: Kp = 0.2457, Kd = 2 * 1.5 * 0.1092 = 0.3276.
+        assert!((kp.z - 0.2457).abs() < 1e-12 && (kd.z - 0.3276).abs() < 1e-12);
+    }
+
+    #[test]
+    fn command_is_minus_kp_e_minus_kd_ed() {
+        let mut pd = Pd::new(&PdConfig::default(), &Platform::ltu_slider());
+        let (kp, kd) = pd.gains();
+        let out = pd.update(&input(
+            Vec3::new(0.1, -0.2, 0.3),
+            Vec3::new(0.01, 0.0, -0.1),
+        ));
+        let want = Vec3::new(
+            -kp.x * 0.1 - kd.x * 0.01,
+            kp.y * 0.2,
+            -kp.z * 0.3 + kd.z * 0.1,
+        );
+        assert!((out.tau_in_world - want).norm() < 1e-12);
+        assert_eq!(out.gains, [None; 6]);
+        assert_eq!(
+            out.barrier_clamped,
+            [true, true, false, false, false, false]
+        );
+    }
+
+    #[test]
+    fn non_finite_error_gives_zero_and_is_counted() {
+        let mut pd = Pd::new(&PdConfig::default(), &Platform::ltu_slider());
+        let out = pd.update(&input(Vec3::new(f64::NAN, 0.0, 0.0), Vec3::zeros()));
+        assert_eq!(out.tau_in_world, Vec3::zeros());
+        assert_eq!(pd.invalid_input_count(), 1);
+    }
+
+    #[test]
+    fn bad_config_names_the_key() {
+        let mut cfg = PdConfig::default();
+        cfg.damping_ratio[2] = -1.0;
+        let e = cfg.validate().unwrap_err();
+        assert_eq!(e.key, "pd.damping_ratio[2]");
+        assert!(e.to_string().contains("-1"));
+    }
+}
