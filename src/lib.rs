@@ -14,6 +14,7 @@ pub mod control;
 pub mod log;
 pub mod metrics;
 pub mod msg;
+pub mod paper;
 pub mod plant;
 pub mod platform;
 pub mod render;
