@@ -158,7 +158,8 @@ pub fn tracking_shape(blf: &Metrics, asmc: &Metrics) -> Vec<Criterion> {
     ]
 }
 
-/// Largest spread allowed between the settling times of the three loads (s).
+/// Largest spread allowed between the settling times of the three loads (s): one time
+/// constant `1 / alpha = 10 s` of the bounds of section 5.1 (alpha = 0.1).
 pub const SETTLE_SPREAD_S: f64 = 10.0;
 
 /// The holding shape: every load settles inside its steady-state bounds (x, y and

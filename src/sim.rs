@@ -271,6 +271,7 @@ impl Sim {
             }
         }
         let cmd = self.allocator.allocate(&wrench_in_body);
+        self.controller.allocation_feedback(cmd.saturated);
         // modulate and actuate, step by step
         let mut impulse = [0.0f64; N_THRUSTERS];
         for j in 0..self.steps_per_tick {

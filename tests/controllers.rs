@@ -6,7 +6,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slider_twin::control::asmc::{Asmc, AsmcConfig, AsmcConfigError};
-use slider_twin::control::blf::{Blf, BlfConfig, BlfConfigError, GAIN_CAP};
+use slider_twin::control::blf::{Blf, BlfConfig, BlfConfigError, GAIN_CAP, Remedy, blf_terms};
 use slider_twin::control::{Controller, tracking_error};
 use slider_twin::msg::{
     BoundsNow, ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3,
@@ -56,6 +56,7 @@ fn blf_cfg(eps: f64, barrier_margin: f64) -> BlfConfig {
         eta: [0.1; 6],
         eps,
         barrier_margin,
+        remedy: Remedy::None,
     }
 }
 
@@ -756,4 +757,40 @@ fn asmc_config_validation_names_key_and_value() {
         assert!(msg.contains(key) && msg.contains(value), "message `{msg}`");
         assert!(Asmc::try_new(cfg).is_err());
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// The saturation remedy (issue 5): conditional adaptation, off by default.
+
+#[test]
+fn remedy_freezes_the_forcing_only_after_a_saturated_allocation() {
+    let b = bounds([0.07, 0.07, 0.4], [0.15, 0.15, 0.25]);
+    let inp = input([0.03, -0.02, 0.1], [0.01, 0.0, -0.05], b, 0.1);
+    let mut cfg = blf_cfg(0.5, 0.01);
+    cfg.remedy = Remedy::FreezeOnSaturation;
+    let terms = blf_terms(&cfg, &inp.error, &inp.bounds).unwrap();
+    let s_norm = terms.s.norm();
+    let decay = (-0.1f64 * 0.1).exp();
+    // Unsaturated: the paper's ZOH step K e^{-eta dt} + ||s|| chi (1 - e^{-eta dt}) / eta.
+    let mut blf = Blf::try_new(cfg.clone()).unwrap();
+    blf.allocation_feedback(false);
+    blf.update(&inp);
+    for (j, k) in blf.gains().iter().enumerate() {
+        let want = 0.1 * decay + s_norm * terms.chi[j] * (1.0 - decay) / 0.1;
+        assert!((k - want).abs() <= 1e-9 * want, "gain {j}: {k} vs {want}");
+    }
+    // Saturated: only the leak acts, the gains shrink by exactly e^{-eta dt}.
+    let mut blf = Blf::try_new(cfg.clone()).unwrap();
+    blf.allocation_feedback(true);
+    let out = blf.update(&inp);
+    for k in blf.gains() {
+        assert!((k - 0.1 * decay).abs() < 1e-15, "{k}");
+    }
+    // The command itself is the paper's, remedy or not.
+    let mut paper = Blf::try_new(blf_cfg(0.5, 0.01)).unwrap();
+    paper.allocation_feedback(true);
+    let out_paper = paper.update(&inp);
+    assert_eq!(out.tau_in_world, out_paper.tau_in_world);
+    // Without the remedy, saturation feedback changes nothing.
+    assert!(paper.gains()[1] > 0.1);
 }

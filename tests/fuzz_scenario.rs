@@ -14,6 +14,7 @@
 //! (`FUZZ_SEED` picks another seed, `FUZZ_THREADS` the number of runners, all cores by
 //! default).
 
+mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -217,16 +218,20 @@ struct Base {
 }
 
 fn bases() -> Vec<Base> {
-    let read = |f: &str| std::fs::read_to_string(Path::new(DIR).join(f)).unwrap();
+    let read = |f: &str| {
+        common::without_measurement(&std::fs::read_to_string(Path::new(DIR).join(f)).unwrap())
+    };
     let at = |f: &str| Path::new(DIR).join(f);
     let waypoints = read("hold_box.toml").replace(
         "kind = \"hold\"\npose = [0.0, 0.0, 0.0]",
         "kind = \"waypoints\"\npoints = [[0.0, 0.45, -0.40, 0.5], [1.0, 0.3, -0.2, 0.3], [2.5, 0.0, 0.0, 0.0]]",
     );
     assert!(waypoints.contains("waypoints"));
-    let resolved = Scenario::load(&at("hold_box.toml"))
-        .unwrap()
-        .resolved_toml();
+    let resolved = common::without_measurement(
+        &Scenario::load(&at("hold_box.toml"))
+            .unwrap()
+            .resolved_toml(),
+    );
     let texts: Vec<(&'static str, String, PathBuf)> = vec![
         ("tracking", read("tracking.toml"), at("tracking.toml")),
         ("hold_box", read("hold_box.toml"), at("hold_box.toml")),

@@ -7,6 +7,7 @@
 // loops, as in the library.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
@@ -407,8 +408,7 @@ const HOLD: &str = "assets/scenarios/hold_noload.toml";
 const HOLD_BOX: &str = "assets/scenarios/hold_box.toml";
 
 fn scenario(path: &str, extra: &str, duration: f64) -> Scenario {
-    let text = std::fs::read_to_string(path)
-        .unwrap()
+    let text = common::without_measurement(&std::fs::read_to_string(path).unwrap())
         .replace("duration_s = 60.0", &format!("duration_s = {duration:?}"))
         .replace("peak_after_s = 15.0", "peak_after_s = 0.0");
     Scenario::from_str_at(&format!("{text}\n{extra}"), Some(Path::new(path)))

@@ -7,6 +7,7 @@
 // loops, as in the library.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
 use std::path::Path;
 
 use slider_twin::log::write_csv;
@@ -17,7 +18,7 @@ use slider_twin::sim::Sim;
 const TRACKING: &str = "assets/scenarios/tracking.toml";
 
 fn tracking_text() -> String {
-    std::fs::read_to_string(TRACKING).unwrap()
+    common::without_measurement(&std::fs::read_to_string(TRACKING).unwrap())
 }
 
 fn load(extra: &str) -> Result<Scenario, String> {

@@ -186,7 +186,7 @@ fn zero_or_negative_rates_and_periods_are_refused() {
 fn min_on_time_longer_than_pwm_period_is_refused() {
     let msg = refused(&replace_once(
         &tracking_text(),
-        "min_on_time_s = 0.02",
+        "min_on_time_s = 0.01",
         "min_on_time_s = 0.2",
     ));
     assert_names(&msg, &["pwm.min_on_time_s", "0.2", "pwm.period_s = 0.1"]);
@@ -195,7 +195,7 @@ fn min_on_time_longer_than_pwm_period_is_refused() {
 #[test]
 fn non_finite_numbers_are_refused() {
     let t = tracking_text();
-    let msg = refused(&replace_once(&t, "eps = 0.5 ", "eps = nan "));
+    let msg = refused(&replace_once(&t, "eps = 1e8 ", "eps = nan "));
     assert_names(&msg, &["blf.eps", "NaN", "finite"]);
     let msg = refused(&replace_once(&t, "radius_m = 0.6", "radius_m = inf"));
     assert_names(&msg, &["reference.radius_m", "inf", "finite"]);
@@ -213,8 +213,8 @@ fn initial_error_outside_its_initial_bound_is_refused() {
     // circle starts at (0.6, 0): x = -0.2 gives |e_x(0)| = 0.8 > rho0 = 0.7
     let msg = refused(&replace_once(
         &t,
-        "pose = [0.20, -0.30, 0.4]",
-        "pose = [-0.20, -0.30, 0.4]",
+        "pose = [0.35, -0.15, 0.4]",
+        "pose = [-0.20, -0.15, 0.4]",
     ));
     assert_names(
         &msg,
@@ -228,8 +228,8 @@ fn initial_error_outside_its_initial_bound_is_refused() {
     );
     let msg = refused(&replace_once(
         &t,
-        "pose = [0.20, -0.30, 0.4]",
-        "pose = [0.20, -0.30, 1.3]",
+        "pose = [0.35, -0.15, 0.4]",
+        "pose = [0.35, -0.15, 1.3]",
     ));
     assert_names(&msg, &["initial.pose[2]", "1.3"]);
     // circle's initial velocity is (0, 0.0628): vy = 0.6 gives |de_y| = 0.537 > 0.5

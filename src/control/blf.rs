@@ -126,6 +126,30 @@ pub struct BlfConfig {
     /// evaluated at an error clamped to `(1 - barrier_margin) * b` so they stay finite.
     /// In (0, 1).
     pub barrier_margin: f64,
+    /// A remedy for gain growth under saturation; absent: `"none"`, the paper's law.
+    #[serde(default)]
+    pub remedy: Remedy,
+}
+
+/// `blf.remedy`: what the adaptive law does while the thrusters are saturated.
+///
+/// The paper's law (16) integrates `||s|| chi_j` whatever the thrusters can deliver. When
+/// the command is beyond them (the allocator saturates), a larger gain cannot produce more
+/// force, yet the forcing keeps growing the gains, and they must later leak away at
+/// `eta_j = 0.1`/s, ten seconds per e-fold: classical integrator wind-up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Remedy {
+    /// The paper's law, unchanged (the default).
+    #[default]
+    None,
+    /// Conditional adaptation (anti-windup): on a tick that follows a saturated
+    /// allocation, the forcing `||s|| chi_j` is switched off and only the leakage
+    /// `-eta_j K_j` acts, so the gains stop growing while more gain cannot help and
+    /// resume as soon as the thrusters have margin again. The command law (15) is not
+    /// changed. Boundedness: every gain stays below the largest value it reached while
+    /// the allocation was unsaturated.
+    FreezeOnSaturation,
 }
 
 /// What is wrong with a [`BlfConfig`].
@@ -338,6 +362,8 @@ pub struct Blf {
     cfg: BlfConfig,
     k: [f64; N_GAINS],
     invalid_inputs: u64,
+    /// The last allocation feedback: the previous command saturated the thrusters.
+    saturated: bool,
 }
 
 impl Blf {
@@ -348,6 +374,7 @@ impl Blf {
             cfg,
             k,
             invalid_inputs: 0,
+            saturated: false,
         }
     }
     /// [`Blf::new`] after [`BlfConfig::validate`].
@@ -376,6 +403,10 @@ impl Controller for Blf {
     fn reset(&mut self) {
         self.k = self.cfg.k0;
         self.invalid_inputs = 0;
+        self.saturated = false;
+    }
+    fn allocation_feedback(&mut self, saturated: bool) {
+        self.saturated = saturated;
     }
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let gains = self.k.map(Some);
@@ -393,7 +424,8 @@ impl Controller for Blf {
             }
         };
         let tau_in_world = blf_tau(&self.cfg, &self.k, &terms);
-        let s_norm = terms.s.norm();
+        let frozen = self.cfg.remedy == Remedy::FreezeOnSaturation && self.saturated;
+        let s_norm = if frozen { 0.0 } else { terms.s.norm() };
         for ((k, chi), eta) in self.k.iter_mut().zip(terms.chi).zip(self.cfg.eta) {
             *k = zoh_leaky_step(*k, cap_mul(s_norm, chi), eta, dt);
         }

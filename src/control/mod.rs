@@ -21,6 +21,10 @@ pub trait Controller: Send {
     /// One control tick: the command for the next control period, and one step of the
     /// adaptive laws.
     fn update(&mut self, input: &ControlInput) -> ControlOutput;
+    /// After allocation: whether the command of this tick was beyond what the thrusters
+    /// can give (the allocator saturated). Controllers that do not use it ignore it; the
+    /// BLF's saturation remedy ([`blf::Remedy`]) uses it on the next tick.
+    fn allocation_feedback(&mut self, _saturated: bool) {}
 }
 
 /// `sat(s, eps)` of the paper's notation: `s/||s||` when `||s|| >= eps`, else `s/eps`.

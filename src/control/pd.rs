@@ -145,12 +145,23 @@ mod tests {
         ControlInput {
             t_s: 0.0,
             dt_s: 0.1,
-            measurement: Measurement::default(),
-            reference: Reference::default(),
+            measurement: Measurement {
+                t_s: 0.0,
+                pose_in_world: e,
+                vel_in_world: ed,
+            },
+            reference: Reference {
+                t_s: 0.0,
+                pose_in_world: Vec3::zeros(),
+                vel_in_world: Vec3::zeros(),
+                acc_in_world: Vec3::zeros(),
+            },
             error: TrackingError { e, ed },
             bounds: BoundsNow {
                 b: Vec3::new(0.07, 0.07, 0.4),
+                b_dot: Vec3::zeros(),
                 bd: Vec3::new(0.15, 0.15, 0.25),
+                bd_dot: Vec3::zeros(),
             },
         }
     }
