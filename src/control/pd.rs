@@ -30,13 +30,14 @@ pub struct PdConfig {
 }
 
 impl Default for PdConfig {
-    /// The shipped tuning: `omega_n = 0.8` rad/s on x and y, `1.5` rad/s on theta,
-    /// critically damped. Chosen so that the unloaded Slider's largest command for a
-    /// steady-state-sized error (0.07 m, 0.4 rad) stays inside what the thrusters give
-    /// (0.2 N of the 1.4 N per axis, 0.098 N m of 0.392 N m), see the report.
+    /// The shipped tuning: critically damped, `omega_n = 1.5` rad/s on x and y and `2.0`
+    /// rad/s on theta, so that for the unloaded Slider an error at the steady-state bound
+    /// (0.07 m, 0.4 rad) asks for about half of what the thrusters give on that axis:
+    /// `Kp = 4.528 x 1.5^2 = 10.2` N/m, 0.71 N of 1.4 N; `Kp = 0.1092 x 2^2 = 0.437` N m/rad,
+    /// 0.175 N m of 0.392 N m. The other half is left for the payloads and the reference.
     fn default() -> Self {
         PdConfig {
-            natural_frequency_radps: [0.8, 0.8, 1.5],
+            natural_frequency_radps: [1.5, 1.5, 2.0],
             damping_ratio: [1.0, 1.0, 1.0],
         }
     }
@@ -168,13 +169,16 @@ mod tests {
 
     #[test]
     fn gains_are_the_second_order_design_of_the_unloaded_slider() {
-        // m = 4.528 kg, wn = 0.8: Kp = 4.528 * 0.64 = 2.89792, Kd = 2 * 0.8 * 4.528 = 7.2448.
+        // m = 4.528 kg, wn = 1.5: Kp = 4.528 * 2.25 = 10.188, Kd = 2 * 1.5 * 4.528 = 13.584.
         let cfg = PdConfig::default();
         let (kp, kd) = cfg.gains(4.528, 0.1092);
-        assert!((kp.x - 2.89792).abs() < 1e-12 && (kp.y - 2.89792).abs() < 1e-12);
-        assert!((kd.x - 7.2448).abs() < 1e-12);
-        // Izz = 0.1092, wn = 1.5: Kp = 0.2457, Kd = 2 * 1.5 * 0.1092 = 0.3276.
-        assert!((kp.z - 0.2457).abs() < 1e-12 && (kd.z - 0.3276).abs() < 1e-12);
+        assert!((kp.x - 10.188).abs() < 1e-12 && (kp.y - 10.188).abs() < 1e-12);
+        assert!((kd.x - 13.584).abs() < 1e-12);
+        // Izz = 0.1092, wn = 2: Kp = 0.4368, Kd = 2 * 2 * 0.1092 = 0.4368.
+        assert!((kp.z - 0.4368).abs() < 1e-12 && (kd.z - 0.4368).abs() < 1e-12);
+        // At the steady-state bound: about half of the 1.4 N / 0.392 N m of one axis.
+        assert!((kp.x * 0.07 / 1.4 - 0.5094).abs() < 1e-4);
+        assert!((kp.z * 0.4 / 0.392 - 0.4457).abs() < 1e-4);
     }
 
     #[test]
