@@ -94,6 +94,10 @@ pub struct Metrics {
     pub gains_max: Vec<Option<f64>>,
     /// Gains at the last tick.
     pub gains_final: Vec<Option<f64>>,
+    /// Ticks whose controller input was not usable (zero wrench, gains untouched): counted
+    /// by the controller while the run ran; `None` when the metrics are recomputed from a
+    /// log, which does not record it.
+    pub controller_invalid_inputs: Option<u64>,
 }
 
 fn errors_of(r: &LogRow) -> [f64; 6] {
@@ -192,6 +196,7 @@ pub fn compute(
             .last()
             .map(|r| r.control.gains.to_vec())
             .unwrap_or_default(),
+        controller_invalid_inputs: None,
     }
 }
 
@@ -257,6 +262,9 @@ impl Metrics {
             .map(|g| format!("{g:.3e}"))
             .collect();
         s += &format!("largest adaptive gains: [{}]\n", gm.join(", "));
+        if let Some(n) = self.controller_invalid_inputs.filter(|&n| n > 0) {
+            s += &format!("controller inputs not usable (zero wrench): {n} ticks\n");
+        }
         s
     }
 }

@@ -40,7 +40,8 @@ pub fn run(s: &Scenario, progress: impl FnMut(usize, usize)) -> Result<RunResult
     if let Some(e) = out.error {
         return Err(e.into());
     }
-    let metrics = metrics_of(s, &out.rows);
+    let mut metrics = metrics_of(s, &out.rows);
+    metrics.controller_invalid_inputs = Some(sim.controller_invalid_inputs());
     Ok(RunResult {
         rows: out.rows,
         metrics,
@@ -118,7 +119,8 @@ pub fn run_to_dir_observed(
     if let Some(e) = error {
         return Err(e);
     }
-    let metrics = metrics_of(s, &rows);
+    let mut metrics = metrics_of(s, &rows);
+    metrics.controller_invalid_inputs = Some(sim.controller_invalid_inputs());
     let mpath = out.join("metrics.json");
     std::fs::write(&mpath, metrics.to_json()).map_err(|e| io("write", &mpath, e))?;
     Ok(RunResult { rows, metrics })

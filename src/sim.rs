@@ -204,6 +204,12 @@ impl Sim {
             .apply_impulse_in_world(impulse_n_s, point_in_world_m);
     }
 
+    /// Ticks so far whose controller input was not usable (see
+    /// [`Controller::invalid_input_count`]); 0 in any sound run.
+    pub fn controller_invalid_inputs(&self) -> u64 {
+        self.controller.invalid_input_count()
+    }
+
     /// Runs every remaining tick; `progress(done, total)` is called after each.
     pub fn run(&mut self, mut progress: impl FnMut(usize, usize)) -> RunOutput {
         let mut rows = Vec::with_capacity(self.n_ticks);

@@ -232,3 +232,24 @@ fn the_remedy_bounds_the_gains_that_the_papers_law_lets_grow_under_saturation() 
         "remedy: {g_fixed:e} vs {g_paper:e}"
     );
 }
+
+#[test]
+fn metrics_carry_the_controllers_invalid_input_count_only_when_it_is_known() {
+    // A sound run counts 0 unusable controller inputs; metrics recomputed from a log
+    // cannot know the count and say so (None, `null` in metrics.json).
+    let s = load("assets/scenarios/hold_box.toml");
+    let r = run(&s, |_, _| {}).unwrap();
+    assert_eq!(r.metrics.controller_invalid_inputs, Some(0));
+    assert!(
+        r.metrics
+            .to_json()
+            .contains("\"controller_invalid_inputs\": 0")
+    );
+    let again = slider_twin::run::metrics_of(&s, &r.rows);
+    assert_eq!(again.controller_invalid_inputs, None);
+    assert!(
+        again
+            .to_json()
+            .contains("\"controller_invalid_inputs\": null")
+    );
+}

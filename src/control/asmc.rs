@@ -175,6 +175,9 @@ impl Controller for Asmc {
     fn name(&self) -> &'static str {
         "asmc"
     }
+    fn invalid_input_count(&self) -> u64 {
+        self.invalid_inputs
+    }
     fn reset(&mut self) {
         self.k = self.cfg.k0;
         self.invalid_inputs = 0;

@@ -408,6 +408,9 @@ impl Controller for Blf {
     fn allocation_feedback(&mut self, saturated: bool) {
         self.saturated = saturated;
     }
+    fn invalid_input_count(&self) -> u64 {
+        self.invalid_inputs
+    }
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let gains = self.k.map(Some);
         let barrier_clamped = bound_violations(&input.error, &input.bounds);

@@ -25,6 +25,9 @@ pub trait Controller: Send {
     /// can give (the allocator saturated). Controllers that do not use it ignore it; the
     /// BLF's saturation remedy ([`blf::Remedy`]) uses it on the next tick.
     fn allocation_feedback(&mut self, _saturated: bool) {}
+    /// Ticks since the last reset whose input was not usable (a bug upstream: non-finite
+    /// error, bad bounds or period); each got a zero wrench and left the gains untouched.
+    fn invalid_input_count(&self) -> u64;
 }
 
 /// `sat(s, eps)` of the paper's notation: `s/||s||` when `||s|| >= eps`, else `s/eps`.

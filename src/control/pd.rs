@@ -115,6 +115,9 @@ impl Controller for Pd {
     fn name(&self) -> &'static str {
         "pd"
     }
+    fn invalid_input_count(&self) -> u64 {
+        self.invalid_inputs
+    }
     fn reset(&mut self) {
         self.invalid_inputs = 0;
     }
