@@ -18,6 +18,7 @@ pub mod paper;
 pub mod plant;
 pub mod platform;
 pub mod render;
+pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod sim;

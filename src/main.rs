@@ -92,6 +92,24 @@ enum Command {
     Sweep(SweepArgs),
     /// Join the sweep.csv of shards (`sweep --shard I/N`) into one sweep directory.
     SweepMerge(SweepMergeArgs),
+    /// Run scenarios with every controller and write report.md and report.html (Tables 2 and 3, figures, calibration).
+    Report(ReportArgs),
+}
+
+/// `report`: see `src/report/mod.rs` for what it writes.
+#[derive(clap::Args)]
+struct ReportArgs {
+    /// Scenario files [default: every assets/scenarios/*.toml]
+    scenarios: Vec<PathBuf>,
+    /// Output directory
+    #[arg(long, default_value = "captures/report")]
+    out: PathBuf,
+    /// Calibration file (reasons, sensitivity, remedy demos) [default: assets/report/calibration.toml, skipped when missing]
+    #[arg(long)]
+    calibration: Option<PathBuf>,
+    /// Skip the sensitivity runs (each calibrated parameter halved and doubled)
+    #[arg(long)]
+    no_sensitivity: bool,
 }
 
 /// `sweep`: see `src/sweep/mod.rs` for the sweep file format.
@@ -420,6 +438,57 @@ fn run_one(s: &Scenario, out: Option<PathBuf>) -> Result<slider_twin::metrics::M
     Ok(res.metrics)
 }
 
+fn report_command(a: ReportArgs) -> Result<()> {
+    use slider_twin::report::{
+        CalibrationSource, DEFAULT_CALIBRATION, ReportConfig, default_scenarios, generate,
+    };
+    let scenarios = if a.scenarios.is_empty() {
+        default_scenarios()?
+    } else {
+        a.scenarios
+    };
+    let cfg = ReportConfig {
+        scenarios,
+        out: a.out,
+        calibration: match a.calibration {
+            Some(p) => CalibrationSource::Given(p),
+            None => CalibrationSource::Default(PathBuf::from(DEFAULT_CALIBRATION)),
+        },
+        sensitivity: !a.no_sensitivity,
+    };
+    let pb = std::io::stderr().is_terminal().then(|| {
+        let pb = ProgressBar::new(0).with_message("report");
+        pb.set_style(
+            ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} runs {elapsed_precise}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        pb
+    });
+    let started = Instant::now();
+    let res = generate(&cfg, &|done, total| {
+        if let Some(pb) = &pb {
+            pb.set_length(total as u64);
+            pb.set_position(done as u64);
+        }
+    });
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    let summary = res?;
+    for n in &summary.notes {
+        eprintln!("note: {n}");
+    }
+    eprintln!(
+        "wrote {} and {} ({} runs) in {:.1} s",
+        summary.markdown.display(),
+        summary.html.display(),
+        summary.runs,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match real_main(cli) {
@@ -470,7 +539,7 @@ fn real_main(cli: Cli) -> Result<()> {
             let asmc = with_controller(&s, ControllerKind::Asmc);
             let mb = run_one(&blf, Some(parent.join("blf")))?;
             let ma = run_one(&asmc, Some(parent.join("asmc")))?;
-            print!("{}", compare_table(&mb, &ma));
+            println!("{}", compare_table(&mb, &ma));
         }
         Command::View(args) => slider_twin::viewer::run_cli(&args)?,
         Command::Sweep(a) => {
@@ -483,6 +552,7 @@ fn real_main(cli: Cli) -> Result<()> {
             })?
         }
         Command::SweepMerge(a) => slider_twin::sweep::cli::merge_command(&a.dirs, a.out)?,
+        Command::Report(a) => report_command(a)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
             println!(
