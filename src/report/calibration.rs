@@ -256,3 +256,35 @@ pub fn scenario_with(
     let text = toml::to_string(&t).map_err(|e| format!("cannot write the scenario: {e}"))?;
     Scenario::from_str_at(&text, Some(path)).map_err(|e| e.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_reach_the_parsed_scenario_and_scaling_is_exact() {
+        let path = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/report/short_tracking.toml"
+        ));
+        let table = read_table(path).unwrap();
+        let key = KeyPath::parse("asmc.eps").unwrap();
+        assert_eq!(get(&table, &key), Some(&toml::Value::Float(0.01)));
+        let v = scaled(get(&table, &key).unwrap(), 2.0).unwrap();
+        let s = scenario_with(&table, path, &[(key, v)]).unwrap();
+        assert_eq!(s.file.asmc.eps, 0.02);
+        let arr = KeyPath::parse("bounds.rho_ss").unwrap();
+        let half = scaled(get(&table, &arr).unwrap(), 0.5).unwrap();
+        assert_eq!(half.as_array().unwrap()[0].as_float(), Some(0.035));
+        assert!(scaled(&toml::Value::Integer(3), 0.5).is_err());
+        assert_eq!(
+            scaled(&toml::Value::Integer(4), 0.5).unwrap(),
+            toml::Value::Integer(2)
+        );
+        assert!(scaled(&toml::Value::String("drop".into()), 2.0).is_err());
+        assert_eq!(
+            get(&table, &KeyPath::parse("payloads[1].mass_kg").unwrap()).and_then(|v| v.as_float()),
+            Some(5.0)
+        );
+    }
+}

@@ -181,7 +181,12 @@ impl Doc {
                     for r in rows {
                         s += "<tr>";
                         for c in r {
-                            s += &format!("<td>{}</td>", inline(c));
+                            let numeric = c == "-" || c.trim().parse::<f64>().is_ok();
+                            if numeric {
+                                s += &format!("<td class=\"num\">{}</td>", inline(c));
+                            } else {
+                                s += &format!("<td>{}</td>", inline(c));
+                            }
                         }
                         s += "</tr>\n";
                     }
@@ -214,9 +219,9 @@ impl Doc {
 
 const STYLE: &str = "body { font-family: 'DejaVu Sans', Helvetica, Arial, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; line-height: 1.45; color: #222; }
 table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.9em; }
-th, td { border: 1px solid #bbb; padding: 0.25em 0.55em; text-align: right; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.55em; text-align: left; vertical-align: top; }
 th { background: #eee; }
-td:first-child, th:first-child { text-align: left; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; }
 div.scroll { overflow-x: auto; }
 figure { margin: 1.2em 0; }
 figure img { width: 100%; height: auto; border: 1px solid #ddd; }

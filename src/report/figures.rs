@@ -114,15 +114,6 @@ pub fn pose_figure(name: &str, runs: &[RunView], events: &[(f64, String)]) -> Fi
     let panels = (0..3)
         .map(|i| {
             let mut items = Vec::new();
-            if let Some(r) = runs.first() {
-                items.push(Item::Line {
-                    points: r.records.iter().map(|q| (q.t_s, q.pose_des[i])).collect(),
-                    colour: BLACK_RGB,
-                    width: 2,
-                    dashed: true,
-                    label: Some("reference".into()),
-                });
-            }
             // BLF last, on top (the legend lists them in drawing order)
             for r in runs.iter().rev() {
                 items.push(Item::Line {
@@ -131,6 +122,16 @@ pub fn pose_figure(name: &str, runs: &[RunView], events: &[(f64, String)]) -> Fi
                     width: 2,
                     dashed: false,
                     label: Some(controller_label(r.kind)),
+                });
+            }
+            // the reference on top, dashed, so it shows where the curves follow it
+            if let Some(r) = runs.first() {
+                items.push(Item::Line {
+                    points: r.records.iter().map(|q| (q.t_s, q.pose_des[i])).collect(),
+                    colour: BLACK_RGB,
+                    width: 2,
+                    dashed: true,
+                    label: Some("reference".into()),
                 });
             }
             items.extend(event_lines(events, i == 0));

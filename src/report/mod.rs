@@ -1001,6 +1001,8 @@ fn scenario_section(
                 f4(m.violations.time_fraction),
                 m.allocation.saturated_ticks.to_string(),
                 m.allocation.solver_failures.to_string(),
+                m.controller_invalid_inputs
+                    .map_or("-".into(), |n| n.to_string()),
                 settle(m.settle_time_s.x),
                 settle(m.settle_time_s.y),
                 settle(m.settle_time_s.theta),
@@ -1019,6 +1021,7 @@ fn scenario_section(
             "time fraction",
             "allocation saturated ticks",
             "solver failures",
+            "controller invalid inputs",
             "inside rho_ss x from (s)",
             "y from (s)",
             "theta from (s)",

@@ -143,9 +143,13 @@ pub fn padded(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
 }
 
 /// Draws a figure on any plotters backend; returns every panel's axis transform.
+/// `joined`: draw each solid line as one polyline (SVG; the viewer joins the segments).
+/// The bitmap backend draws a wide polyline with miter joins, which overshoot at the
+/// sharp corners of a noisy signal, so there each segment is drawn on its own.
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     fig: &Figure,
+    joined: bool,
 ) -> Result<Vec<PanelAxes>, String> {
     register_font();
     root.fill(&WHITE).map_err(err)?;
@@ -157,7 +161,7 @@ fn draw<DB: DrawingBackend>(
     let areas = body.split_evenly((rows, cols));
     let mut axes = Vec::with_capacity(fig.panels.len());
     for (p, area) in fig.panels.iter().zip(areas.iter()) {
-        axes.push(draw_panel(area, p)?);
+        axes.push(draw_panel(area, p, joined)?);
     }
     root.present().map_err(err)?;
     Ok(axes)
@@ -281,6 +285,7 @@ fn lin_tick(v: f64) -> String {
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     p: &Panel,
+    joined: bool,
 ) -> Result<PanelAxes, String> {
     let area = area
         .titled(&p.title, (FAMILY, PANEL_TITLE_PX).into_font().color(&BLACK))
@@ -361,9 +366,17 @@ fn draw_panel<DB: DrawingBackend>(
                     chart
                         .draw_series(DashedLineSeries::new(points.iter().copied(), 12, 8, style))
                         .map_err(err)?;
-                } else {
+                } else if joined || *width <= 1 {
                     chart
                         .draw_series(LineSeries::new(points.iter().copied(), style))
+                        .map_err(err)?;
+                } else {
+                    chart
+                        .draw_series(
+                            points
+                                .windows(2)
+                                .map(|w| PathElement::new(vec![w[0], w[1]], style)),
+                        )
                         .map_err(err)?;
                 }
             }
@@ -417,6 +430,7 @@ pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), String> 
     let axes = draw(
         SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area(),
         fig,
+        true,
     )
     .map_err(|e| format!("figure {stem} (SVG): {e}"))?;
     let svg_path = dir.join(format!("{stem}.svg"));
@@ -426,6 +440,7 @@ pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), String> 
     draw(
         BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area(),
         fig,
+        false,
     )
     .map_err(|e| format!("figure {stem} (PNG): {e}"))?;
     let png_path = dir.join(format!("{stem}.png"));
