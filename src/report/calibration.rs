@@ -151,6 +151,26 @@ pub fn scaled(v: &toml::Value, factor: f64) -> Result<toml::Value, String> {
     }
 }
 
+/// `a/b/../c` as `a/c` (lexically, for paths relative to a file that are shown to people).
+pub fn tidy(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir if !out.is_empty() => {}
+            Component::ParentDir if matches!(out.last(), Some(Component::Normal(_))) => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    if out.is_empty() {
+        PathBuf::from(".")
+    } else {
+        out.iter().collect()
+    }
+}
+
 fn read_table(path: &Path) -> Result<toml::Table, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
@@ -177,7 +197,7 @@ impl Calibration {
         let text = std::fs::read_to_string(path).map_err(|e| fail(format!("cannot read: {e}")))?;
         let f: FileText = toml::from_str(&text).map_err(|e| fail(e.to_string()))?;
         let base = path.parent().unwrap_or(Path::new("."));
-        let scenario_path = base.join(&f.scenario);
+        let scenario_path = tidy(&base.join(&f.scenario));
         let scenario =
             Scenario::load(&scenario_path).map_err(|e| fail(format!("`scenario`: {e}")))?;
         let scenario_table = read_table(&scenario_path).map_err(fail)?;
@@ -219,7 +239,7 @@ impl Calibration {
             if demos.iter().any(|o| o.name == d.name) {
                 return Err(fail(format!("demo[{i}].name {:?} is used twice", d.name)));
             }
-            let sp = base.join(&d.scenario);
+            let sp = tidy(&base.join(&d.scenario));
             let table = read_table(&sp).map_err(|e| fail(format!("demo[{i}].scenario: {e}")))?;
             demos.push(Demo {
                 set: overrides(&d.set, &format!("demo[{i}].set")).map_err(fail)?,
@@ -282,6 +302,11 @@ mod tests {
             toml::Value::Integer(2)
         );
         assert!(scaled(&toml::Value::String("drop".into()), 2.0).is_err());
+        assert_eq!(
+            tidy(Path::new("assets/report/../scenarios/./t.toml")),
+            Path::new("assets/scenarios/t.toml")
+        );
+        assert_eq!(tidy(Path::new("../a/../../b")), Path::new("../../b"));
         assert_eq!(
             get(&table, &KeyPath::parse("payloads[1].mass_kg").unwrap()).and_then(|v| v.as_float()),
             Some(5.0)

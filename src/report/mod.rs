@@ -339,7 +339,7 @@ pub fn generate(
         calibration_section(&mut doc, c, sensitivity.as_deref(), cfg.sensitivity);
         remedy_section(&mut doc, c, &demos, &cfg.out);
     }
-    parameters_section(&mut doc, &all);
+    parameters_section(&mut doc, &all, calibration.as_ref(), &demos);
     versions_section(&mut doc, &all);
 
     write_tables(&doc, &cfg.out)?;
@@ -1312,19 +1312,35 @@ fn demo_error_row(what: &str, e: &str) -> Vec<String> {
     r
 }
 
-fn parameters_section(doc: &mut Doc, all: &[ScenarioRuns]) {
+fn parameters_section(
+    doc: &mut Doc,
+    all: &[ScenarioRuns],
+    cal: Option<&Calibration>,
+    demos: &[DemoResult],
+) {
     doc.h(1, "Parameters of every run");
-    doc.p("The resolved `scenario.toml` each run recorded (platform inline, the controller that ran), as in its run directory; it reruns alone with `slider-twin run <dir>/scenario.toml`.");
+    doc.p("The resolved `scenario.toml` each run recorded (platform inline, the controller that ran), as in its run directory; it reruns alone with `slider-twin run <dir>/scenario.toml`. A sensitivity run is the calibration scenario with the one value its row shows.");
+    let mut show = |what: String, dir: &Path| {
+        let p = dir.join("scenario.toml");
+        let text = std::fs::read_to_string(&p)
+            .unwrap_or_else(|e| format!("# cannot read {}: {e}", p.display()));
+        doc.code(what, "toml", text);
+    };
     for sr in all {
         for r in &sr.runs {
-            let p = r.dir.join("scenario.toml");
-            let text = std::fs::read_to_string(&p)
-                .unwrap_or_else(|e| format!("# cannot read {}: {e}", p.display()));
-            doc.code(
+            show(
                 format!("`{}` with {}", sr.name(), controller_label(r.kind)),
-                "toml",
-                text,
+                &r.dir,
             );
+        }
+    }
+    if let Some(c) = cal {
+        for (d, r) in c.demos.iter().zip(demos) {
+            for (what, x) in [("remedy off", &r.off), ("remedy on", &r.on)] {
+                if let Ok((_, run)) = x {
+                    show(format!("demo `{}`, {what}", d.name), &run.dir);
+                }
+            }
         }
     }
 }
