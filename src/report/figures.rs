@@ -203,7 +203,14 @@ pub fn error_figure(name: &str, runs: &[RunView], events: &[(f64, String)], rate
                     items.push(Item::Markers {
                         points: pts,
                         colour: controller_colour(r.kind),
-                        label: (!marked).then(|| "|e| >= b (violation)".to_string()),
+                        label: (!marked).then(|| {
+                            if rates {
+                                "|de| >= b_d (violation)"
+                            } else {
+                                "|e| >= b (violation)"
+                            }
+                            .to_string()
+                        }),
                     });
                     marked = true;
                 }
