@@ -10,6 +10,10 @@ struct Globals {
     // 1 when the target format is sRGB-encoded (colours must be linear), else 0.
     srgb_target: u32,
     _pad: u32,
+    // The frame pixel at the target's top-left corner: (0, 0) unless the target holds
+    // only a part of the frame.
+    origin_px: vec2<f32>,
+    _pad2: vec2<f32>,
 };
 
 @group(0) @binding(0) var<uniform> globals: Globals;
@@ -37,9 +41,10 @@ fn srgb_to_linear(c: vec3<f32>) -> vec3<f32> {
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
     var out: VertexOut;
+    let p = v.pos_px - globals.origin_px;
     let ndc = vec2<f32>(
-        v.pos_px.x / globals.viewport_px.x * 2.0 - 1.0,
-        1.0 - v.pos_px.y / globals.viewport_px.y * 2.0,
+        p.x / globals.viewport_px.x * 2.0 - 1.0,
+        1.0 - p.y / globals.viewport_px.y * 2.0,
     );
     out.clip = vec4<f32>(ndc, 0.0, 1.0);
     out.uv = v.uv;

@@ -57,6 +57,7 @@ fn frame(pose: [f64; 3], desired: [f64; 3], thrust_n: [f64; 8]) -> FrameDesc {
         trail: Vec::new(),
         bound_m: 0.0,
         bound_violated: false,
+        rho_ss_centres_in_world_m: Vec::new(),
         thrust_n: thrust_n.to_vec(),
         attached_payloads: Vec::new(),
         hud_lines: Vec::new(),

@@ -47,6 +47,7 @@ fn embedded_shaders_are_the_files_and_have_the_entry_points_the_pipelines_name()
     for (file, embedded) in [
         ("scene.wgsl", slider_twin::render::SCENE_WGSL),
         ("text.wgsl", slider_twin::render::TEXT_WGSL),
+        ("composite.wgsl", slider_twin::render::COMPOSITE_WGSL),
     ] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("shaders")

@@ -120,6 +120,10 @@ pub struct FrameDesc {
     pub bound_m: f64,
     /// True when the position error is outside `b(t)`: the bound circle turns red.
     pub bound_violated: bool,
+    /// Further centres (world, m) of the dotted steady-state bound circle `rho_ss`,
+    /// besides the desired position now: an overview puts them along the desired path
+    /// (as the paper's Fig. 11 does); empty in a frame of a video.
+    pub rho_ss_centres_in_world_m: Vec<[f64; 2]>,
     /// Thrust each thruster delivered this tick (N), in [`SceneStatic::thrusters`] order;
     /// values are clamped to `[0, thrust_max_n]` for drawing.
     pub thrust_n: Vec<f64>,
@@ -367,6 +371,9 @@ impl FrameDesc {
             )?;
         }
         non_negative(|| "frame.bound_m".into(), self.bound_m)?;
+        for (i, c) in self.rho_ss_centres_in_world_m.iter().enumerate() {
+            finite_all(&format!("frame.rho_ss_centres_in_world_m[{i}]"), c)?;
+        }
         if self.thrust_n.len() != scene.thrusters.len() {
             return Err(InputError::ThrustCount {
                 field: "frame.thrust_n".into(),
@@ -674,6 +681,7 @@ mod tests {
             trail: Vec::new(),
             bound_m: 0.1,
             bound_violated: false,
+            rho_ss_centres_in_world_m: Vec::new(),
             thrust_n: vec![0.0],
             attached_payloads: Vec::new(),
             hud_lines: Vec::new(),

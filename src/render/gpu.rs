@@ -50,6 +50,8 @@ struct Globals {
     viewport_px: [f32; 2],
     srgb_target: u32,
     _pad: u32,
+    origin_px: [f32; 2],
+    _pad2: [f32; 2],
 }
 
 /// What one [`Renderer::draw`] produced.
@@ -59,6 +61,23 @@ pub struct DrawStats {
     pub triangles: u32,
     /// The view the frame was laid out with (size of the target, camera).
     pub view: View,
+}
+
+/// Which part of the frame a target holds: `size_px` pixels from frame pixel `origin_px`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct FramePart {
+    pub origin_px: [u32; 2],
+    pub size_px: [u32; 2],
+}
+
+impl FramePart {
+    /// The whole frame of `view`.
+    pub fn whole(view: &View) -> Self {
+        Self {
+            origin_px: [0, 0],
+            size_px: [view.width_px, view.height_px],
+        }
+    }
 }
 
 /// Draws frames of the Slider scene into texture views of one format and sample count.
@@ -361,18 +380,54 @@ impl Renderer {
         opts: &RenderOptions,
         overlay: &Overlay,
     ) -> Result<DrawStats, RenderError> {
-        scene.validate()?;
         overlay.validate()?;
+        let view = self.check(
+            target_view.texture(),
+            resolve_target.is_some(),
+            scene,
+            frame,
+            opts,
+        )?;
+        build_frame(&mut self.mesh, scene, frame, opts, &view);
+        build_overlay(&mut self.mesh, overlay);
+        let clear = to_wgpu_colour(clear_colour(opts), self.format.is_srgb());
+        // The multisampled texture is only needed until it is resolved.
+        let store = if resolve_target.is_some() {
+            wgpu::StoreOp::Discard
+        } else {
+            wgpu::StoreOp::Store
+        };
+        let triangles = self.encode_mesh(
+            encoder,
+            target_view,
+            resolve_target,
+            wgpu::LoadOp::Clear(clear),
+            store,
+            FramePart::whole(&view),
+        );
+        Ok(DrawStats { triangles, view })
+    }
+
+    /// Validates the input and that `target` (with a resolve target or not) suits this
+    /// renderer; returns the view of a frame of the target's size.
+    pub(crate) fn check(
+        &self,
+        target: &wgpu::Texture,
+        has_resolve: bool,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        opts: &RenderOptions,
+    ) -> Result<View, RenderError> {
+        scene.validate()?;
         frame.validate(scene)?;
         opts.validate()?;
-        let target = target_view.texture();
         if target.sample_count() != self.sample_count {
             return Err(RenderError::TargetSamples {
                 target: target.sample_count(),
                 renderer: self.sample_count,
             });
         }
-        if self.sample_count > 1 && resolve_target.is_none() {
+        if self.sample_count > 1 && !has_resolve {
             return Err(RenderError::MissingResolve(self.sample_count));
         }
         // A view may reinterpret a texture with or without the sRGB suffix.
@@ -383,15 +438,40 @@ impl Renderer {
             });
         }
         let pos = [frame.pose_in_world[0], frame.pose_in_world[1]];
-        let view = View::new(&opts.camera, scene, pos, target.width(), target.height());
-        build_frame(&mut self.mesh, scene, frame, opts, &view);
-        build_overlay(&mut self.mesh, overlay);
+        Ok(View::new(
+            &opts.camera,
+            scene,
+            pos,
+            target.width(),
+            target.height(),
+        ))
+    }
 
-        let srgb = self.format.is_srgb();
+    /// The mesh [`Self::encode_mesh`] draws (laid out by the caller).
+    pub(crate) fn mesh_mut(&mut self) -> &mut Mesh {
+        &mut self.mesh
+    }
+
+    /// Uploads the current mesh and records one render pass drawing it into
+    /// `target_view` (loaded or cleared as `load` says, resolved into `resolve_target`
+    /// if given), which holds `part` of the frame: the shapes in mesh order, then the
+    /// text. Returns the triangle count. The upload happens at the next submit (see the
+    /// module doc), so one mesh per submission.
+    pub(crate) fn encode_mesh(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        target_view: &wgpu::TextureView,
+        resolve_target: Option<&wgpu::TextureView>,
+        load: wgpu::LoadOp<wgpu::Color>,
+        store: wgpu::StoreOp,
+        part: FramePart,
+    ) -> u32 {
         let globals = Globals {
-            viewport_px: [view.width_px as f32, view.height_px as f32],
-            srgb_target: u32::from(srgb),
+            viewport_px: [part.size_px[0] as f32, part.size_px[1] as f32],
+            srgb_target: u32::from(self.format.is_srgb()),
             _pad: 0,
+            origin_px: [part.origin_px[0] as f32, part.origin_px[1] as f32],
+            _pad2: [0.0; 2],
         };
         self.queue
             .write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
@@ -408,22 +488,13 @@ impl Renderer {
             bytemuck::cast_slice(&self.mesh.text),
         );
 
-        let clear = to_wgpu_colour(clear_colour(opts), srgb);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("slider frame"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                 view: target_view,
                 depth_slice: None,
                 resolve_target,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(clear),
-                    // The multisampled texture is only needed until it is resolved.
-                    store: if resolve_target.is_some() {
-                        wgpu::StoreOp::Discard
-                    } else {
-                        wgpu::StoreOp::Store
-                    },
-                },
+                ops: wgpu::Operations { load, store },
             })],
             depth_stencil_attachment: None,
             timestamp_writes: None,
@@ -451,17 +522,13 @@ impl Renderer {
             pass.set_vertex_buffer(0, self.text_vertices.slice(..text_bytes));
             pass.draw(0..text_count, 0..1);
         }
-        drop(pass);
-        Ok(DrawStats {
-            triangles: (count + text_count) / 3,
-            view,
-        })
+        (count + text_count) / 3
     }
 }
 
 /// Writes `bytes` to `buffer`, first growing it (to a power of two) when too small;
 /// returns the byte count.
-fn upload(
+pub(crate) fn upload(
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     buffer: &mut wgpu::Buffer,
@@ -477,7 +544,7 @@ fn upload(
     len
 }
 
-fn to_wgpu_colour(c: Rgba8, srgb_target: bool) -> wgpu::Color {
+pub(crate) fn to_wgpu_colour(c: Rgba8, srgb_target: bool) -> wgpu::Color {
     let ch = |x: u8| {
         if srgb_target {
             srgb_to_linear(x)

@@ -79,6 +79,11 @@ impl Mesh {
         self.text.clear();
     }
 
+    /// No shapes and no text.
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty() && self.text.is_empty()
+    }
+
     /// Splits the triangle list into runs by opacity, in drawing order, appending to
     /// `runs` (cleared first). A triangle is opaque when its three corners have alpha 255.
     pub fn runs(&self, runs: &mut Vec<Run>) {

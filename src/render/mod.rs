@@ -22,6 +22,7 @@
 
 pub mod frame;
 pub mod gpu;
+pub mod layered;
 pub mod mesh;
 pub mod offscreen;
 pub mod replay;
@@ -35,9 +36,10 @@ pub use frame::{
     TrailPoint, View, body_to_world, phase_colour,
 };
 pub use gpu::{DrawStats, RenderError, Renderer, SCENE_WGSL, TEXT_WGSL};
+pub use layered::{COMPOSITE_WGSL, TileMask};
 pub use offscreen::{
     AdapterPreference, AdapterSummary, Gpu, GpuRequest, Offscreen, OffscreenError, OffscreenTarget,
-    create_gpu,
+    StaticCacheStats, create_gpu,
 };
 pub use video::{
     ApngWriter, BackgroundSink, FrameSink, Mp4Writer, PngSequence, VideoError, VideoFormat,

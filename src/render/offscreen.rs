@@ -11,11 +11,16 @@
 //!
 //! [`OffscreenTarget`] keeps its textures and readback buffer across frames: a frame is
 //! drawn into a 4x MSAA texture, resolved into an `Rgba8Unorm` texture, copied into a
-//! buffer with rows padded to 256 bytes, and unpadded into the caller's `Vec<u8>`.
+//! buffer with rows padded to 256 bytes, and unpadded into the caller's `Vec<u8>`. By
+//! default the parts of a frame that stay the same while the view does (table, grid,
+//! desired path, legend, scale bar) are drawn once and each frame draws and resolves only
+//! what changes, over a copy of them (`super::layered`;
+//! [`OffscreenTarget::set_static_cache`] turns that off).
 //! [`Offscreen`] bundles device, renderer and target for the common case.
 
-use super::frame::{FrameDesc, InputError, RenderOptions, SceneStatic};
+use super::frame::{Camera, FrameDesc, InputError, RenderOptions, SceneStatic};
 use super::gpu::{DrawStats, RenderError, Renderer};
+use super::layered::{Layered, TileMask};
 use std::fmt;
 use std::sync::mpsc;
 use thiserror::Error;
@@ -289,6 +294,8 @@ pub struct OffscreenTarget {
     sample_count: u32,
     format: wgpu::TextureFormat,
     msaa_view: Option<wgpu::TextureView>,
+    /// The cached static picture; `None` draws every frame whole.
+    layered: Option<Layered>,
     resolved: wgpu::Texture,
     resolved_view: wgpu::TextureView,
     readback: wgpu::Buffer,
@@ -297,6 +304,18 @@ pub struct OffscreenTarget {
     /// The frame submitted but not read back yet: (which buffer, its submission, its map).
     in_flight: Option<InFlight>,
     padded_row_bytes: u32,
+}
+
+/// What the static cache of an [`OffscreenTarget`] did.
+#[derive(Debug, Clone, Copy)]
+pub struct StaticCacheStats<'a> {
+    /// How often the static picture was drawn (once per change of scene, options or view).
+    pub static_draws: u64,
+    /// The 16 px tiles the changing part of the last frame touched.
+    pub changing_tiles: &'a TileMask,
+    /// The part of the last frame drawn multisampled, `[x0, y0, width, height]` (px);
+    /// `None` without multisampling or when nothing changing was in view.
+    pub multisampled_part_px: Option<[u32; 4]>,
 }
 
 /// A submitted frame whose readback buffer is being mapped.
@@ -380,7 +399,9 @@ impl OffscreenTarget {
         let resolved = make(
             "slider frame",
             1,
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST,
         );
         let resolved_view = resolved.create_view(&Default::default());
         let padded_row_bytes = (width * 4).div_ceil(ROW_ALIGN) * ROW_ALIGN;
@@ -396,12 +417,21 @@ impl OffscreenTarget {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        let layered = Some(Layered::new(
+            device,
+            &gpu.queue,
+            width,
+            height,
+            format,
+            sample_count,
+        )?);
         Ok(Self {
             width,
             height,
             sample_count,
             format,
             msaa_view,
+            layered,
             resolved,
             resolved_view,
             readback,
@@ -422,6 +452,43 @@ impl OffscreenTarget {
     }
     pub fn format(&self) -> wgpu::TextureFormat {
         self.format
+    }
+
+    /// Turns the static cache on (the default) or off. Off, every frame is drawn and
+    /// resolved whole, as [`Renderer::draw`] draws it into a window; on, the pictures
+    /// differ at most by a few levels where an edge of a static part and one of a
+    /// changing part cross in one pixel. A frame pending in a pipelined sequence is not
+    /// affected.
+    pub fn set_static_cache(&mut self, gpu: &Gpu, on: bool) -> Result<(), OffscreenError> {
+        match (on, self.layered.is_some()) {
+            (true, false) => {
+                self.layered = Some(Layered::new(
+                    &gpu.device,
+                    &gpu.queue,
+                    self.width,
+                    self.height,
+                    self.format,
+                    self.sample_count,
+                )?)
+            }
+            (false, true) => self.layered = None,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Whether the static cache is on.
+    pub fn static_cache(&self) -> bool {
+        self.layered.is_some()
+    }
+
+    /// What the static cache did; `None` when it is off.
+    pub fn static_cache_stats(&self) -> Option<StaticCacheStats<'_>> {
+        self.layered.as_ref().map(|l| StaticCacheStats {
+            static_draws: l.rebuilds,
+            changing_tiles: l.last_tiles(),
+            multisampled_part_px: l.last_part(),
+        })
     }
 
     /// Draws one frame and reads it back into `out` as tightly packed RGBA8 rows, top row
@@ -446,7 +513,7 @@ impl OffscreenTarget {
     /// Draws `frame`, copies it into one of the two readback buffers, submits, and starts
     /// mapping that buffer.
     fn submit(
-        &self,
+        &mut self,
         gpu: &Gpu,
         renderer: &mut Renderer,
         scene: &SceneStatic,
@@ -459,8 +526,24 @@ impl OffscreenTarget {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("slider offscreen frame"),
             });
-        let stats = match &self.msaa_view {
-            Some(msaa) => renderer.draw(
+        let follow = matches!(opts.camera, Camera::Follow { .. });
+        let stats = match (&mut self.layered, &self.msaa_view) {
+            (Some(layered), msaa) if !follow => {
+                let (triangles, view) = layered.encode(
+                    &gpu.device,
+                    &gpu.queue,
+                    renderer,
+                    &mut encoder,
+                    msaa.as_ref(),
+                    &self.resolved,
+                    &self.resolved_view,
+                    scene,
+                    frame,
+                    opts,
+                )?;
+                DrawStats { triangles, view }
+            }
+            (_, Some(msaa)) => renderer.draw(
                 &mut encoder,
                 msaa,
                 Some(&self.resolved_view),
@@ -468,7 +551,9 @@ impl OffscreenTarget {
                 frame,
                 opts,
             )?,
-            None => renderer.draw(&mut encoder, &self.resolved_view, None, scene, frame, opts)?,
+            (_, None) => {
+                renderer.draw(&mut encoder, &self.resolved_view, None, scene, frame, opts)?
+            }
         };
         let buffer = if second_buffer {
             &self.readback_next
@@ -570,9 +655,13 @@ impl OffscreenTarget {
                 .map_err(|e| OffscreenError::Map(e.to_string()))?;
             let row = (self.width * 4) as usize;
             out.clear();
-            out.reserve(row * self.height as usize);
-            for chunk in mapped.chunks_exact(self.padded_row_bytes as usize) {
-                out.extend_from_slice(&chunk[..row]);
+            if row == self.padded_row_bytes as usize {
+                out.extend_from_slice(&mapped[..row * self.height as usize]);
+            } else {
+                out.reserve(row * self.height as usize);
+                for chunk in mapped.chunks_exact(self.padded_row_bytes as usize) {
+                    out.extend_from_slice(&chunk[..row]);
+                }
             }
         }
         buffer.unmap();

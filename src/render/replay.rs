@@ -323,6 +323,7 @@ impl Replay {
             trail,
             bound_m: r.b[0],
             bound_violated: violated,
+            rho_ss_centres_in_world_m: Vec::new(),
             thrust_n: r.thrust_n.to_vec(),
             attached_payloads: self.attached[k].clone(),
             hud_lines,

@@ -98,7 +98,9 @@ pub fn clear_colour(opts: &RenderOptions) -> Rgba8 {
 }
 
 /// Lays out the whole frame into `mesh` (which is cleared first), to be drawn over a
-/// target cleared to [`clear_colour`]. Inputs must be validated.
+/// target cleared to [`clear_colour`]. Inputs must be validated. The frame is the three
+/// parts in this order: [`build_under`], [`build_dynamic`], [`build_over`] (text is
+/// drawn after all shapes, see [`Mesh::text`]).
 pub fn build_frame(
     mesh: &mut Mesh,
     scene: &SceneStatic,
@@ -107,15 +109,23 @@ pub fn build_frame(
     view: &View,
 ) {
     mesh.clear();
+    build_under(mesh, scene, opts, view);
+    build_dynamic(mesh, scene, frame, opts, view);
+    build_over(mesh, scene, opts, view);
+}
+
+/// Appends what lies under everything and depends only on the scene, the options and
+/// the view (not on the frame): the background around the table, the grid, the table
+/// edge and the whole desired path. A sequence of frames with one view can draw it once
+/// (`super::layered`).
+pub fn build_under(mesh: &mut Mesh, scene: &SceneStatic, opts: &RenderOptions, view: &View) {
     let w2p = |p: [f64; 2]| f(view.world_to_px(p));
-    let s = view.px_per_m();
-    let layers = opts.layers;
 
     // Table.
     let [tw, th] = [scene.table_size_m[0] * 0.5, scene.table_size_m[1] * 0.5];
     let corners = [[-tw, -th], [tw, -th], [tw, th], [-tw, th]].map(w2p);
     background(mesh, view, corners, opts.colours.background);
-    if layers.grid {
+    if opts.layers.grid {
         grid(mesh, view, tw, th);
     }
     mesh.polyline(&corners, px::TABLE_EDGE, true, |_| ink::TABLE_EDGE);
@@ -128,6 +138,35 @@ pub fn build_frame(
         let closed = (first[0] - last[0]).hypot(first[1] - last[1]) < 1e-9;
         mesh.polyline(&pts, px::DESIRED, closed, |_| ink::DESIRED);
     }
+}
+
+/// Appends what changes from frame to frame, over [`build_under`]: [`build_moving`],
+/// then [`build_hud`] (with the HUD layer).
+pub fn build_dynamic(
+    mesh: &mut Mesh,
+    scene: &SceneStatic,
+    frame: &FrameDesc,
+    opts: &RenderOptions,
+    view: &View,
+) {
+    build_moving(mesh, scene, frame, opts, view);
+    if opts.layers.hud {
+        build_hud(mesh, scene, frame, opts);
+    }
+}
+
+/// Appends the changing drawing on the table: the tint inside `b(t)`, the trail, the
+/// Slider with its plumes and payloads, the bound circles and the desired pose marker.
+pub fn build_moving(
+    mesh: &mut Mesh,
+    scene: &SceneStatic,
+    frame: &FrameDesc,
+    opts: &RenderOptions,
+    view: &View,
+) {
+    let w2p = |p: [f64; 2]| f(view.world_to_px(p));
+    let s = view.px_per_m();
+    let layers = opts.layers;
 
     // The tint inside the bound goes under the trail and the Slider; its circle goes on
     // top further down.
@@ -166,13 +205,20 @@ pub fn build_frame(
         }
         if scene.rho_ss_m > 0.0 {
             let r = (scene.rho_ss_m * s) as f32;
-            mesh.dotted_circle(desired_px, r, px::RHO_SS, 3.0, 3.5, ink::RHO_SS);
+            let centres = std::iter::once(desired_px)
+                .chain(frame.rho_ss_centres_in_world_m.iter().map(|&c| w2p(c)));
+            for c in centres {
+                mesh.dotted_circle(c, r, px::RHO_SS, 3.0, 3.5, ink::RHO_SS);
+            }
         }
     }
     desired_marker(mesh, desired_px, frame.desired_pose_in_world[2]);
+}
 
-    if layers.hud {
-        hud(mesh, scene, frame, opts);
+/// Appends what lies over everything and depends only on the scene, the options and the
+/// view: the legend (with the HUD layer) and the scale bar.
+pub fn build_over(mesh: &mut Mesh, scene: &SceneStatic, opts: &RenderOptions, view: &View) {
+    if opts.layers.hud {
         legend(mesh, scene, opts, view);
     }
     scale_bar(mesh, opts, view);
@@ -443,7 +489,9 @@ pub fn hud_text(scene: &SceneStatic, frame: &FrameDesc) -> Vec<String> {
     lines
 }
 
-fn hud(mesh: &mut Mesh, scene: &SceneStatic, frame: &FrameDesc, opts: &RenderOptions) {
+/// Appends the HUD block (top-left): a panel and text on whole pixels only, so it is the
+/// same picture with or without multisampling.
+pub fn build_hud(mesh: &mut Mesh, scene: &SceneStatic, frame: &FrameDesc, opts: &RenderOptions) {
     let lines = hud_text(scene, frame);
     let sc = opts.text_scale;
     let line_h = (GLYPH_PX * sc) as f32 * 1.45;
@@ -468,14 +516,18 @@ fn hud(mesh: &mut Mesh, scene: &SceneStatic, frame: &FrameDesc, opts: &RenderOpt
     }
 }
 
+/// A panel on whole pixels: the fill, and a 1 px edge on its outermost pixels (so it
+/// looks the same with and without multisampling).
 fn panel(mesh: &mut Mesh, min: P, max: P) {
-    mesh.rect(min, max, ink::PANEL);
-    mesh.polyline(
-        &[min, [max[0], min[1]], max, [min[0], max[1]]],
-        1.0,
-        true,
-        |_| ink::PANEL_EDGE,
+    let (min, max) = (
+        [min[0].round(), min[1].round()],
+        [max[0].round(), max[1].round()],
     );
+    mesh.rect(min, max, ink::PANEL);
+    let (a, b) = ([min[0] + 0.5, min[1] + 0.5], [max[0] - 0.5, max[1] - 0.5]);
+    mesh.polyline(&[a, [b[0], a[1]], b, [a[0], b[1]]], 1.0, true, |_| {
+        ink::PANEL_EDGE
+    });
 }
 
 /// What a legend row shows as its swatch.
@@ -653,6 +705,7 @@ mod tests {
             ],
             bound_m: 1e4,
             bound_violated: true,
+            rho_ss_centres_in_world_m: vec![[0.5, 0.5], [1e6, 0.0]],
             thrust_n: vec![-3.0],
             attached_payloads: vec![0, 0],
             hud_lines: vec!["\u{1F600} unknown glyph".into()],
@@ -722,6 +775,7 @@ mod tests {
             trail: Vec::new(),
             bound_m: 0.1,
             bound_violated: false,
+            rho_ss_centres_in_world_m: Vec::new(),
             thrust_n: vec![0.0],
             attached_payloads: Vec::new(),
             hud_lines: vec!["extra".into()],

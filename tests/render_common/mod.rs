@@ -153,6 +153,7 @@ pub fn frame_at(t_s: f64, thrust_n: [f64; 8], push_out: bool) -> FrameDesc {
         trail,
         bound_m: bound_m(t_s),
         bound_violated: err > bound_m(t_s),
+        rho_ss_centres_in_world_m: Vec::new(),
         thrust_n: thrust_n.to_vec(),
         attached_payloads: attached,
         hud_lines: vec![
