@@ -438,3 +438,148 @@ fn adapter_choice_is_reported_and_a_missing_one_is_a_clear_error() {
     assert!(matches!(err, OffscreenError::NoAdapter { .. }), "{err}");
     assert!(err.to_string().contains("llvmpipe"), "{err}");
 }
+
+/// A made-up 120 s log (no physics): the desired path is a 0.6 m circle, one lap per
+/// 60 s; the Slider spirals from 0.56 m to 0.64 m radius (so its two laps do not overlap);
+/// the position bound is 0.5 m until 48 s and `rho_ss` = 0.07 m from then on; the box is
+/// on 30-60 s and the disk 75-100 s. The scenario (platform, payloads, `rho_ss`) is the
+/// fixture's.
+fn overview_replay() -> slider_twin::render::replay::Replay {
+    use slider_twin::log::LogRecord;
+    use slider_twin::render::replay::{DEFAULT_TABLE_SIZE_M, Replay};
+    let scenario = slider_twin::scenario::Scenario::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/short_run/scenario.toml"),
+    )
+    .unwrap();
+    let on_circle = |r: f64, t: f64| {
+        let a = std::f64::consts::TAU * t / 60.0;
+        [r * a.cos(), r * a.sin(), 0.0]
+    };
+    let records: Vec<LogRecord> = (0..=1200)
+        .map(|k| {
+            let t = k as f64 * 0.1;
+            let des = on_circle(0.6, t);
+            let pose = on_circle(0.56 + 0.08 * t / 120.0, t);
+            let b = if t < 48.0 { 0.5 } else { 0.07 };
+            let payloads = if (30.0..60.0).contains(&t) {
+                vec!["box".to_string()]
+            } else if (75.0..100.0).contains(&t) {
+                vec!["disk".to_string()]
+            } else {
+                Vec::new()
+            };
+            LogRecord {
+                t_s: t,
+                pose,
+                vel: [0.0; 3],
+                pose_des: des,
+                e: [pose[0] - des[0], pose[1] - des[1], 0.0],
+                ed: [0.0; 3],
+                b: [b, b, 0.4],
+                bd: [0.5, 0.5, 0.8],
+                tau: [0.0; 3],
+                wrench_body: [0.0; 3],
+                thrust_n: [0.0; 8],
+                gains: [None; 6],
+                mass_kg: None,
+                payloads,
+            }
+        })
+        .collect();
+    let path = records
+        .iter()
+        .map(|r| [r.pose_des[0], r.pose_des[1]])
+        .collect();
+    let mut replay = Replay::empty(&scenario, path, DEFAULT_TABLE_SIZE_M);
+    for r in records {
+        replay.push(r).unwrap();
+    }
+    replay
+}
+
+fn is_rho_ss_ink(c: [u8; 3]) -> bool {
+    // The dotted circle is dark grey (70, 70, 78), anti-aliased over the table.
+    c.iter().all(|&v| v < 150) && c[0].abs_diff(c[1]) < 25 && c[2].abs_diff(c[0]) < 35
+}
+
+#[test]
+fn overview_draws_dotted_steady_state_circles_along_the_desired_path_once_converged() {
+    let replay = overview_replay();
+    // From 48 s (converged) to 120 s in 12 steps of 6 s = 36 degrees of the circle; the
+    // second pass over the first 108 degrees is skipped, and so is 0 degrees, where the
+    // desired position is at the end (that circle is the frame's own).
+    let centres = replay.overview_rho_ss_centres();
+    assert_eq!(centres.len(), 9, "{centres:?}");
+    let mut degrees: Vec<f64> = centres
+        .iter()
+        .map(|c| {
+            assert!((c[0].hypot(c[1]) - 0.6).abs() < 1e-9, "{c:?} on the path");
+            c[1].atan2(c[0]).to_degrees().rem_euclid(360.0)
+        })
+        .collect();
+    degrees.sort_by(f64::total_cmp);
+    let expected = [36.0, 72.0, 108.0, 144.0, 180.0, 216.0, 252.0, 288.0, 324.0];
+    for (d, e) in degrees.iter().zip(expected) {
+        assert!((d - e).abs() < 1e-6, "{degrees:?}");
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("overview.png");
+    let opts = RenderOptions::default();
+    slider_twin::render::replay::render_overview(&replay, &mut offscreen(opts), &path).unwrap();
+    let img = image::open(&path).unwrap().to_rgba8();
+    let v = View::new(&opts.camera, &replay.scene, [0.0, 0.0], 1280, 720);
+    let ink_share = |c: [f64; 2], r_px: f64| {
+        let [cx, cy] = v.world_to_px(c);
+        let n = 720;
+        let ink = (0..n)
+            .filter(|k| {
+                let a = std::f64::consts::TAU * *k as f64 / n as f64;
+                let p = img.get_pixel(
+                    (cx + r_px * a.cos()).floor() as u32,
+                    (cy - r_px * a.sin()).floor() as u32,
+                );
+                is_rho_ss_ink([p[0], p[1], p[2]])
+            })
+            .count();
+        ink as f64 / n as f64
+    };
+    let r_px = 0.07 * v.px_per_m();
+    // Every centre, and the last desired position, has a dotted circle of radius rho_ss:
+    // dashes about half of the way round, and none at twice the radius.
+    for c in centres.iter().copied().chain([[0.6, 0.0]]) {
+        let on = ink_share(c, r_px);
+        let off = ink_share(c, 2.0 * r_px);
+        assert!(
+            (0.3..0.7).contains(&on),
+            "circle at {c:?}: {:.0} % of its ring is ink",
+            100.0 * on
+        );
+        assert!(
+            off < 0.15,
+            "at {c:?}, twice rho_ss: {:.0} % ink",
+            100.0 * off
+        );
+    }
+    // Half-way between two centres the path has no circle.
+    let between = |deg: f64| {
+        let a = deg.to_radians();
+        [0.6 * a.cos(), 0.6 * a.sin()]
+    };
+    assert!(ink_share(between(18.0), r_px) < 0.15);
+
+    // The trail keeps its load-phase colours: unloaded at 110 s, box at 45 s, disk at 88 s.
+    let trail_at = |t: f64| {
+        let a = std::f64::consts::TAU * t / 60.0;
+        let r = 0.56 + 0.08 * t / 120.0;
+        let [x, y] = v.world_to_px([r * a.cos(), r * a.sin()]);
+        let p = img.get_pixel(x.floor() as u32, y.floor() as u32);
+        [p[0], p[1], p[2]]
+    };
+    let near = |c: [u8; 3], want: [u8; 4]| (0..3).all(|i| c[i].abs_diff(want[i]) < 40);
+    let phase = slider_twin::render::phase_colour;
+    assert!(near(trail_at(110.0), phase(0)), "{:?}", trail_at(110.0));
+    assert!(near(trail_at(45.0), phase(1)), "{:?}", trail_at(45.0));
+    assert!(near(trail_at(88.0), phase(2)), "{:?}", trail_at(88.0));
+}

@@ -25,6 +25,13 @@ use crate::scenario::{Scenario, ScenarioError};
 /// Most frames one video may have (about 93 hours at 30 fps).
 pub const MAX_VIDEO_FRAMES: usize = 10_000_000;
 
+/// Intervals of the converged part of a run at whose ends an overview draws a dotted
+/// steady-state bound circle ([`Replay::overview_rho_ss_centres`]).
+pub const OVERVIEW_RHO_SS_INTERVALS: usize = 12;
+
+/// A position bound counts as converged, for the overview, once `b_x <= 1.1 rho_ss`.
+pub const OVERVIEW_CONVERGED: f64 = 1.1;
+
 /// Table size drawn when nothing else is said (m): the LTU table is a few metres across.
 pub const DEFAULT_TABLE_SIZE_M: [f64; 2] = [4.0, 4.0];
 
@@ -264,7 +271,7 @@ impl Replay {
         } else {
             self.attached[k]
                 .iter()
-                .map(|i| self.records_payload_name(*i))
+                .map(|i| self.payload_names[*i].clone())
                 .collect::<Vec<_>>()
                 .join(" + ")
         };
@@ -277,7 +284,8 @@ impl Replay {
             self.delta_v_before[k] + r.thrust_n.iter().sum::<f64>() * (t - r.t_s).min(tick) / mass;
         let mark = |e: f64, b: f64| if e.abs() >= b { "  OUT" } else { "" };
         let hud_lines = vec![
-            format!("load      {load}, {mass:.3} kg"),
+            format!("load      {load}"),
+            format!("mass      {mass:.3} kg"),
             format!(
                 "e_x   {:+.3} m   |b| {:.3}{}",
                 r.e[0],
@@ -330,8 +338,57 @@ impl Replay {
         })
     }
 
-    fn records_payload_name(&self, i: usize) -> String {
-        self.scene.payloads[i].name.clone()
+    /// Where an overview draws the dotted steady-state bound circle besides the desired
+    /// position at the end, as the paper's Fig. 11 draws several along the desired path:
+    /// at the desired position of [`OVERVIEW_RHO_SS_INTERVALS`] + 1 evenly spaced times
+    /// from the first row whose position bound `b_x` has converged (is at most
+    /// [`OVERVIEW_CONVERGED`] times `rho_ss`) to the last row, skipping a centre within
+    /// `rho_ss` of one already placed or of the last desired position (a lap the path
+    /// repeats, or a hold). Empty when the bound never converges in the log (a short run)
+    /// or `rho_ss` is 0.
+    ///
+    /// Chosen so: before convergence `rho_ss` is not what bounds the error, so circles
+    /// there would mislead; 12 intervals give a circle every 30 degrees of a circle that the
+    /// converged part of the run goes round once, and for the tracking experiment (one lap
+    /// per 60 s, converged from about 90 s to 180 s) one every 45 degrees.
+    pub fn overview_rho_ss_centres(&self) -> Vec<[f64; 2]> {
+        let rho = self.scene.rho_ss_m;
+        let Some(first) = self
+            .records
+            .iter()
+            .position(|r| r.b[0] <= OVERVIEW_CONVERGED * rho)
+        else {
+            return Vec::new();
+        };
+        if rho <= 0.0 {
+            return Vec::new();
+        }
+        let (t0, t1) = (self.records[first].t_s, self.time_range().1);
+        let at = |t: f64| {
+            let k = self.index_at(t);
+            let r = &self.records[k];
+            match self.records.get(k + 1) {
+                Some(n) if n.t_s > r.t_s => {
+                    let u = ((t - r.t_s) / (n.t_s - r.t_s)).clamp(0.0, 1.0);
+                    let p = lerp_pose(r.pose_des, n.pose_des, u);
+                    [p[0], p[1]]
+                }
+                _ => [r.pose_des[0], r.pose_des[1]],
+            }
+        };
+        let mut placed = vec![at(t1)];
+        for k in 0..=OVERVIEW_RHO_SS_INTERVALS {
+            let t = t0 + (t1 - t0) * k as f64 / OVERVIEW_RHO_SS_INTERVALS as f64;
+            let c = at(t);
+            if placed
+                .iter()
+                .all(|q| (q[0] - c[0]).hypot(q[1] - c[1]) >= rho)
+            {
+                placed.push(c);
+            }
+        }
+        placed.remove(0);
+        placed
     }
 
     /// Frame times from `from_s` to `to_s` (both clamped to the log) at `fps`.
@@ -476,8 +533,9 @@ pub fn render_still(
 }
 
 /// Renders one PNG of the whole run, like the paper's Fig. 11: the desired path, the
-/// whole trail coloured by load phase, the steady-state bound and the final pose, with a
-/// summary instead of the live HUD and no plumes.
+/// whole trail coloured by load phase, the dotted steady-state bound along the desired
+/// path once the bound has converged ([`Replay::overview_rho_ss_centres`]), the final
+/// pose and bound, with a summary instead of the live HUD and no plumes.
 pub fn render_overview(
     replay: &Replay,
     offscreen: &mut Offscreen,
@@ -514,8 +572,8 @@ pub fn render_overview(
                 .map(|i| replay.payload_names[*i].clone())
                 .collect();
             phases.push(format!(
-                "{:.0} s {}",
-                replay.records[k].t_s,
+                "{} s {}",
+                (replay.records[k].t_s * 10.0).round() / 10.0,
                 if names.is_empty() {
                     "none".into()
                 } else {
@@ -528,14 +586,16 @@ pub fn render_overview(
         format!("whole run, {:.1} s", t1 - replay.records[0].t_s),
         format!("RMS e_x {:.3} m, e_y {:.3} m", rms(0), rms(1)),
         format!("RMS e_th {:.3} rad", rms(2)),
+        "ticks out of b(t):".to_string(),
         format!(
-            "ticks out of bound x {} y {} th {}",
+            "  x {}, y {}, th {}",
             out_ticks(0),
             out_ticks(1),
             out_ticks(2)
         ),
+        "ticks out of bd(t):".to_string(),
         format!(
-            "rates out of bound x {} y {} th {}",
+            "  x {}, y {}, th {}",
             out_rate_ticks(0),
             out_rate_ticks(1),
             out_rate_ticks(2)
@@ -545,6 +605,7 @@ pub fn render_overview(
     ];
     hud.extend(phases.into_iter().map(|p| format!("  from {p}")));
     frame.hud_lines = hud;
+    frame.rho_ss_centres_in_world_m = replay.overview_rho_ss_centres();
     let mut opts = offscreen.options;
     opts.layers.plumes = false;
     let saved = offscreen.options;

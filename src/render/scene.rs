@@ -67,6 +67,10 @@ mod m {
     pub const PLUME_TIP_HW: f64 = 0.05;
     /// Opacity of the plume root at full thrust.
     pub const PLUME_ALPHA: f64 = 0.92;
+    /// Share of the full plume (length, tip width, opacity) drawn for the smallest thrust:
+    /// at thrust fraction `u > 0` the plume is `PLUME_MIN + (1 - PLUME_MIN) u` of the full
+    /// one, so a valve open for a short part of the tick still shows.
+    pub const PLUME_MIN: f64 = 0.3;
     /// Grid spacing.
     pub const GRID: f64 = 0.5;
 }
@@ -323,6 +327,7 @@ fn slider(
             if u <= 0.0 {
                 continue;
             }
+            let u = m::PLUME_MIN + (1.0 - m::PLUME_MIN) * u;
             let (e, n) = exhaust_axes(t.force_dir_in_body);
             let root = add(t.pos_in_body_m, mul(e, m::NOZZLE_LEN));
             let tip = add(root, mul(e, m::PLUME_LEN * u));
