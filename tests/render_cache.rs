@@ -159,3 +159,45 @@ fn the_legend_stays_on_top_of_a_slider_under_it() {
         }
     }
 }
+
+#[test]
+fn a_frame_leaves_nothing_behind_in_the_next() {
+    // Frames whose changing parts lie in different places and have different sizes (a
+    // large bound early, the Slider elsewhere later, a longer and a shorter HUD): each
+    // one drawn after the others is the same as drawn first.
+    let scene = scene();
+    let mut long_hud = frame_at(40.0, [0.7; 8], false);
+    long_hud
+        .hud_lines
+        .extend((0..8).map(|k| format!("a longer line of the HUD, number {k}")));
+    let mut no_hud = frame_at(80.0, [0.0; 8], false);
+    no_hud.hud_lines.clear();
+    let frames = [
+        frame_at(3.0, [0.7, 0.0, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0], false),
+        long_hud,
+        frame_at(118.0, [0.0, 0.0, 0.0, 0.0, 0.7, 0.0, 0.0, 0.7], true),
+        no_hud,
+        frame_at(3.0, [0.0; 8], false),
+    ];
+    let mut o = offscreen(RenderOptions::default());
+    let gpu = o.gpu.clone();
+    let fresh = |o: &mut slider_twin::render::Offscreen, f| {
+        o.target.set_static_cache(&gpu, false).unwrap();
+        o.target.set_static_cache(&gpu, true).unwrap();
+        o.render_image(&scene, f).unwrap()
+    };
+    let firsts: Vec<_> = frames.iter().map(|f| fresh(&mut o, f)).collect();
+    let mut buf = Vec::new();
+    o.target.set_static_cache(&gpu, false).unwrap();
+    o.target.set_static_cache(&gpu, true).unwrap();
+    for round in 0..2 {
+        for (k, f) in frames.iter().enumerate() {
+            o.render_rgba(&scene, f, &mut buf).unwrap();
+            assert!(
+                buf == *firsts[k].as_raw(),
+                "round {round}: frame {k} differs from the same frame drawn first"
+            );
+        }
+    }
+    assert_eq!(o.target.static_cache_stats().unwrap().static_draws, 1);
+}

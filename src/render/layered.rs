@@ -241,6 +241,9 @@ pub(crate) struct Layered {
     composite: Option<Composite>,
     /// The part of the frame drawn multisampled in the last frame (`None`: nothing).
     last_part: Option<FramePart>,
+    /// Where the frame texture differs from the static picture (`[x0, y0, x1, y1]`
+    /// rectangles); `None` when that is not known (every pixel is restored).
+    frame_dirty: Option<Vec<[u32; 4]>>,
     /// Times the static picture was drawn (for tests).
     pub(crate) rebuilds: u64,
 }
@@ -296,8 +299,14 @@ impl Layered {
             hud_tiles: TileMask::new(width, height),
             composite,
             last_part: None,
+            frame_dirty: None,
             rebuilds: 0,
         })
+    }
+
+    /// The frame texture was drawn into by other means: restore all of it next time.
+    pub(crate) fn forget_frame(&mut self) {
+        self.frame_dirty = None;
     }
 
     /// Tiles the changing part of the last frame touched.
@@ -344,11 +353,37 @@ impl Layered {
                 view,
             });
         }
-        encoder.copy_texture_to_texture(
-            self.background.as_image_copy(),
-            resolved.as_image_copy(),
-            resolved.size(),
-        );
+        // Back to the static picture where the last frame drew.
+        match self.frame_dirty.take() {
+            None => encoder.copy_texture_to_texture(
+                self.background.as_image_copy(),
+                resolved.as_image_copy(),
+                resolved.size(),
+            ),
+            Some(rects) => {
+                for r in rects {
+                    let at = |texture| wgpu::TexelCopyTextureInfo {
+                        texture,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d {
+                            x: r[0],
+                            y: r[1],
+                            z: 0,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    };
+                    encoder.copy_texture_to_texture(
+                        at(&self.background),
+                        at(resolved),
+                        wgpu::Extent3d {
+                            width: r[2] - r[0],
+                            height: r[3] - r[1],
+                            depth_or_array_layers: 1,
+                        },
+                    );
+                }
+            }
+        }
         let whole = FramePart::whole(&view);
 
         let mesh = renderer.mesh_mut();
@@ -367,6 +402,7 @@ impl Layered {
                 self.tiles.union_with(&self.over_tiles);
             }
             self.last_part = None;
+            self.frame_dirty = Some(self.tiles.bounds().into_iter().collect());
             let triangles = renderer.encode_mesh(
                 encoder,
                 resolved_view,
@@ -401,6 +437,13 @@ impl Layered {
 
         let mut triangles = 0;
         self.last_part = None;
+        let dirty: Vec<[u32; 4]> = self
+            .tiles
+            .bounds()
+            .into_iter()
+            .chain(self.hud_tiles.bounds())
+            .collect();
+        self.frame_dirty = Some(dirty);
         if let Some(rect) = self.tiles.bounds() {
             let part = part_for(rect, [view.width_px, view.height_px]);
             let k = comp.part_target(device, part.size_px);
@@ -475,6 +518,7 @@ impl Layered {
         };
         queue.submit([encoder.finish()]);
         self.rebuilds += 1;
+        self.frame_dirty = None;
     }
 }
 

@@ -543,16 +543,28 @@ impl OffscreenTarget {
                 )?;
                 DrawStats { triangles, view }
             }
-            (_, Some(msaa)) => renderer.draw(
-                &mut encoder,
-                msaa,
-                Some(&self.resolved_view),
-                scene,
-                frame,
-                opts,
-            )?,
-            (_, None) => {
-                renderer.draw(&mut encoder, &self.resolved_view, None, scene, frame, opts)?
+            (layered, msaa) => {
+                if let Some(l) = layered {
+                    l.forget_frame();
+                }
+                match msaa {
+                    Some(msaa) => renderer.draw(
+                        &mut encoder,
+                        msaa,
+                        Some(&self.resolved_view),
+                        scene,
+                        frame,
+                        opts,
+                    )?,
+                    None => renderer.draw(
+                        &mut encoder,
+                        &self.resolved_view,
+                        None,
+                        scene,
+                        frame,
+                        opts,
+                    )?,
+                }
             }
         };
         let buffer = if second_buffer {

@@ -501,12 +501,12 @@ pub fn render_frames(
     for (i, t) in times.iter().enumerate() {
         let frame = replay.frame_at(*t).expect("replay has rows");
         if offscreen.render_rgba_pipelined(&replay.scene, &frame, &mut buf)? {
-            sink.write_frame(&buf)?;
+            buf = sink.write_frame_owned(std::mem::take(&mut buf))?;
         }
         progress(i + 1, times.len());
     }
     if offscreen.finish_pipeline(&mut buf)? {
-        sink.write_frame(&buf)?;
+        sink.write_frame_owned(buf)?;
     }
     Ok(sink.finish()?)
 }

@@ -131,6 +131,13 @@ pub fn apng_delay(fps: f64) -> (u16, u16) {
 pub trait FrameSink {
     /// Appends one RGBA8 frame (`width * height * 4` bytes, top row first).
     fn write_frame(&mut self, rgba: &[u8]) -> Result<(), VideoError>;
+    /// The same for a frame the caller gives away; returns a buffer to reuse for the next
+    /// frame (empty or holding old bytes). A sink that keeps frames ([`BackgroundSink`])
+    /// takes this one instead of copying it.
+    fn write_frame_owned(&mut self, rgba: Vec<u8>) -> Result<Vec<u8>, VideoError> {
+        self.write_frame(&rgba)?;
+        Ok(rgba)
+    }
     /// Completes the output; returns the number of frames written.
     fn finish(self: Box<Self>) -> Result<u32, VideoError>;
 }
@@ -202,11 +209,8 @@ impl BackgroundSink {
     }
 }
 
-impl FrameSink for BackgroundSink {
-    fn write_frame(&mut self, rgba: &[u8]) -> Result<(), VideoError> {
-        let mut buf = self.recycled.try_recv().unwrap_or_default();
-        buf.clear();
-        buf.extend_from_slice(rgba);
+impl BackgroundSink {
+    fn send(&mut self, buf: Vec<u8>) -> Result<(), VideoError> {
         let sent = match &self.frames {
             Some(tx) => tx.send(buf).is_ok(),
             None => false,
@@ -217,6 +221,20 @@ impl FrameSink for BackgroundSink {
             // The worker stopped: it failed, so its error is the answer.
             self.join().and(Err(VideoError::WorkerStopped))
         }
+    }
+}
+
+impl FrameSink for BackgroundSink {
+    fn write_frame(&mut self, rgba: &[u8]) -> Result<(), VideoError> {
+        let mut buf = self.recycled.try_recv().unwrap_or_default();
+        buf.clear();
+        buf.extend_from_slice(rgba);
+        self.send(buf)
+    }
+
+    fn write_frame_owned(&mut self, rgba: Vec<u8>) -> Result<Vec<u8>, VideoError> {
+        self.send(rgba)?;
+        Ok(self.recycled.try_recv().unwrap_or_default())
     }
 
     fn finish(mut self: Box<Self>) -> Result<u32, VideoError> {
