@@ -3,8 +3,8 @@
 //! What it does: the parts of a frame that depend only on the scene, the options and the
 //! view ([`build_under`]: background, grid, table edge, desired path; [`build_over`]:
 //! legend, scale bar) are drawn once, with the target's multisampling, into a
-//! single-sampled texture. Each frame then copies that picture into the frame texture;
-//! draws its changing part on the table ([`build_moving`]: tint, trail, Slider, plumes,
+//! single-sampled texture. Each frame then restores the frame texture to that picture
+//! where the previous frame drew (all of it after a change); draws its changing part on the table ([`build_moving`]: tint, trail, Slider, plumes,
 //! bounds, marker) multisampled into a texture that holds only the part of the frame
 //! those triangles touch (the bounding box of the 16 px tiles they reach, rounded up to
 //! 64 px), over transparent black; resolves it; lays it over the frame
@@ -24,8 +24,10 @@
 //!
 //! Limits: laying the resolved changing part over the resolved static picture is the same
 //! as resolving both together except in pixels where an edge of each lies (both only
-//! partly covered): there the static picture counts as uniform over the pixel, a
-//! difference of a few levels along such crossings. The legend and scale bar, which lie
+//! partly covered): there the static picture counts as uniform over the pixel. Such
+//! pixels (the trail over the desired path, say) differ by up to about 60 levels, a few
+//! hundred of them in a frame (mean difference 0.005-0.015 of 255 in
+//! `tests/render_cache.rs`). The legend and scale bar, which lie
 //! over everything, are drawn again over the changing part on frames where it or the HUD
 //! reaches their tiles (the HUD is then multisampled with the rest, in the order of
 //! [`super::scene::build_frame`]). A camera that follows the Slider changes the view every

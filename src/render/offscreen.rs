@@ -456,9 +456,9 @@ impl OffscreenTarget {
 
     /// Turns the static cache on (the default) or off. Off, every frame is drawn and
     /// resolved whole, as [`Renderer::draw`] draws it into a window; on, the pictures
-    /// differ at most by a few levels where an edge of a static part and one of a
-    /// changing part cross in one pixel. A frame pending in a pipelined sequence is not
-    /// affected.
+    /// differ only in pixels where an edge of a static part and one of a changing part
+    /// cross (see `super::layered`); without multisampling they are the same bytes. A
+    /// frame pending in a pipelined sequence is not affected.
     pub fn set_static_cache(&mut self, gpu: &Gpu, on: bool) -> Result<(), OffscreenError> {
         match (on, self.layered.is_some()) {
             (true, false) => {
