@@ -9,6 +9,12 @@
 //! the bound lies inside the footprint), HUD, legend, scale bar. Line widths and marker
 //! sizes are in pixels; geometry of the platform is in metres through the view. No GPU
 //! here, so it is tested on its own.
+//!
+//! The frame is laid out in three parts, [`build_under`] (what depends only on the scene,
+//! options and view and lies under everything), [`build_dynamic`] (what changes) and
+//! [`build_over`] (legend and scale bar), so that a sequence of frames can draw the first
+//! and last once (`super::layered`). Panels and text lie on whole pixels, so they look the
+//! same with and without multisampling.
 
 use super::frame::{
     FrameDesc, Overlay, PayloadShape, RenderOptions, Rgba8, SceneStatic, View, body_to_world,
