@@ -536,7 +536,8 @@ impl Playback {
         std::fs::write(&scen, l.scenario.resolved_toml()).map_err(|e| io("write", &scen, e))?;
         let mpath = out.join("metrics.json");
         if l.stopped.is_none() && !l.rows.is_empty() {
-            let metrics = metrics_of(&l.scenario, &l.rows);
+            let mut metrics = metrics_of(&l.scenario, &l.rows);
+            metrics.controller_invalid_inputs = Some(l.sim.controller_invalid_inputs());
             std::fs::write(&mpath, metrics.to_json()).map_err(|e| io("write", &mpath, e))?;
         } else if mpath.exists() {
             std::fs::remove_file(&mpath).map_err(|e| io("remove stale", &mpath, e))?;
