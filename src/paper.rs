@@ -96,8 +96,8 @@ pub struct Criterion {
     pub what: &'static str,
     /// The measured value, in words with its number.
     pub measured: String,
-    /// The threshold, in words.
-    pub threshold: &'static str,
+    /// The threshold, in words, with the constant of this module it comes from.
+    pub threshold: String,
     pub pass: bool,
 }
 
@@ -128,7 +128,7 @@ pub fn tracking_shape(blf: &Metrics, asmc: &Metrics) -> Vec<Criterion> {
                 "{} ticks with an error at or beyond its bound",
                 blf.violations.ticks
             ),
-            threshold: "0 ticks",
+            threshold: "0 ticks".into(),
             pass: blf.violations.ticks == 0,
         },
         Criterion {
@@ -137,7 +137,7 @@ pub fn tracking_shape(blf: &Metrics, asmc: &Metrics) -> Vec<Criterion> {
                 "x beyond its bound on {} ticks, y on {}",
                 asmc.violations.x.ticks, asmc.violations.y.ticks
             ),
-            threshold: "at least 1 tick",
+            threshold: "at least 1 tick".into(),
             pass: pos_viol >= 1,
         },
         Criterion {
@@ -146,13 +146,19 @@ pub fn tracking_shape(blf: &Metrics, asmc: &Metrics) -> Vec<Criterion> {
                 "BLF {pb:.4} m, ASMC {pa:.4} m: {:.1} % better",
                 improvement_pct(pb, pa)
             ),
-            threshold: "BLF at most 0.7 x ASMC (at least 30 % better)",
+            threshold: format!(
+                "BLF at most {WELL_UNDER} x ASMC (at least {:.0} % better)",
+                100.0 * (1.0 - WELL_UNDER)
+            ),
             pass: pb <= WELL_UNDER * pa,
         },
         Criterion {
             what: "BLF's delta-V of the paper's order (4.65 m/s)",
             measured: format!("{dv:.2} m/s"),
-            threshold: "between 4.65/3 = 1.55 and 4.65 x 3 = 13.95 m/s",
+            threshold: format!(
+                "between {TRACKING_BLF_DELTA_V_MPS}/{DELTA_V_FACTOR} = {lo:.2} and \
+                 {TRACKING_BLF_DELTA_V_MPS} x {DELTA_V_FACTOR} = {hi:.2} m/s"
+            ),
             pass: dv >= lo && dv <= hi,
         },
     ]
@@ -163,8 +169,8 @@ pub fn tracking_shape(blf: &Metrics, asmc: &Metrics) -> Vec<Criterion> {
 pub const SETTLE_SPREAD_S: f64 = 10.0;
 
 /// The holding shape: every load settles inside its steady-state bounds (x, y and
-/// theta, and stays there), and the loads do so "at about the same time": the latest
-/// position settling time (max of x and y) of the loads differ by at most
+/// theta, and stays there), and the loads do so "at about the same time": each load's
+/// settling time (the latest of x, y and theta) differs from the others' by at most
 /// [`SETTLE_SPREAD_S`]. `runs` are the BLF holding runs, one per load.
 pub fn holding_shape(runs: &[&Metrics]) -> Vec<Criterion> {
     let settle = |m: &Metrics| -> Option<f64> {
@@ -191,7 +197,7 @@ pub fn holding_shape(runs: &[&Metrics]) -> Vec<Criterion> {
         Criterion {
             what: "every load settles inside the steady-state bounds (x, y, theta) and stays",
             measured: shown.join(", "),
-            threshold: "a settling time for every load",
+            threshold: "a settling time for every load".into(),
             pass: all && !runs.is_empty(),
         },
         Criterion {
@@ -201,7 +207,7 @@ pub fn holding_shape(runs: &[&Metrics]) -> Vec<Criterion> {
             } else {
                 "not all settle".into()
             },
-            threshold: "spread of the settling times at most 10 s",
+            threshold: format!("spread of the settling times at most {SETTLE_SPREAD_S} s"),
             pass: all && !runs.is_empty() && spread <= SETTLE_SPREAD_S,
         },
     ]

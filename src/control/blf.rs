@@ -33,6 +33,13 @@
 //! `dt >= 0` (forward Euler would need `eta dt < 1`). `1 - exp(-x)` is evaluated with
 //! `exp_m1` so that small `eta dt` loses no digits.
 //!
+//! # Optional remedy for wind-up (off by default)
+//!
+//! With `remedy = "freeze_on_saturation"` ([`Remedy`]) the forcing `||s|| chi_j` of
+//! Eq. (16) is dropped on a tick that follows a saturated allocation (the simulation loop
+//! reports it through [`Controller::allocation_feedback`]); the command law is unchanged.
+//! The default, `"none"`, is the paper's law.
+//!
 //! # At and beyond the bounds
 //!
 //! The barrier terms are singular at `|e_i| = b_i` and meaningless beyond. For each state
@@ -147,8 +154,9 @@ pub enum Remedy {
     /// allocation, the forcing `||s|| chi_j` is switched off and only the leakage
     /// `-eta_j K_j` acts, so the gains stop growing while more gain cannot help and
     /// resume as soon as the thrusters have margin again. The command law (15) is not
-    /// changed. Boundedness: every gain stays below the largest value it reached while
-    /// the allocation was unsaturated.
+    /// changed. Gains grow only on ticks that follow an unsaturated allocation; on the
+    /// others each shrinks by exactly `exp(-eta_j dt)`. This bounds wind-up, not the gains
+    /// themselves: a run that is rarely saturated adapts as with the paper's law.
     FreezeOnSaturation,
 }
 

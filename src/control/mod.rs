@@ -3,7 +3,12 @@
 //! Input: a [`ControlInput`] (errors in the world frame, heading wrapped, and the bounds of
 //! Eq. 6 at this tick). Output: a [`ControlOutput`] with the world-frame wrench `tau`;
 //! the simulation loop rotates it to the body frame (Eq. 2) for allocation.
-//! Controllers never see the plant, the allocator or rapier.
+//! Controllers never see the plant, the allocator or rapier; the only thing that comes
+//! back from downstream is one flag per tick, whether the allocation saturated
+//! ([`Controller::allocation_feedback`]), which only the BLF's optional remedy uses.
+//!
+//! Three laws: the paper's BLF ([`blf`]), the ASMC baseline it compares against
+//! ([`asmc`]) and a fixed-gain PD baseline ([`pd`]).
 
 pub mod asmc;
 pub mod blf;
@@ -14,7 +19,7 @@ use crate::msg::{ControlInput, ControlOutput, Measurement, Reference, TrackingEr
 
 /// A force-and-moment law. `update` is called once per control tick, in time order.
 pub trait Controller: Send {
-    /// Short name used on the command line and in logs (`blf`, `asmc`).
+    /// Short name used on the command line and in logs (`blf`, `asmc`, `pd`).
     fn name(&self) -> &'static str;
     /// Back to the initial adaptive gains, as before the first tick.
     fn reset(&mut self);

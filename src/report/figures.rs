@@ -140,17 +140,14 @@ pub fn pose_figure(name: &str, runs: &[RunView], events: &[(f64, String)]) -> Fi
                     .iter()
                     .flat_map(move |q| [q.pose[i], q.pose_des[i]])
             }));
-            Panel {
-                title: format!("{} against the reference", AXES[i]),
-                x_label: "t (s)".into(),
-                y_label: format!("{} ({})", AXES[i], POSE_UNITS[i]),
-                x_range: tr,
-                y_range: yr,
-                y_log: false,
+            Panel::time_series(
+                format!("{} against the reference", AXES[i]),
+                format!("{} ({})", AXES[i], POSE_UNITS[i]),
+                tr,
+                yr,
+                false,
                 items,
-                legend: true,
-                equal_aspect: false,
-            }
+            )
         })
         .collect();
     Figure {
@@ -226,17 +223,14 @@ pub fn error_figure(name: &str, runs: &[RunView], events: &[(f64, String)], rate
             } else {
                 (format!("e_{}", AXES[i]), POSE_UNITS[i])
             };
-            Panel {
-                title: format!("{sym} and its bound"),
-                x_label: "t (s)".into(),
-                y_label: format!("{sym} ({units})"),
-                x_range: tr,
-                y_range: yr,
-                y_log: false,
+            Panel::time_series(
+                format!("{sym} and its bound"),
+                format!("{sym} ({units})"),
+                tr,
+                yr,
+                false,
                 items,
-                legend: true,
-                equal_aspect: false,
-            }
+            )
         })
         .collect();
     let what = if rates {
@@ -277,17 +271,14 @@ pub fn inputs_figure(name: &str, run: &RunView, events: &[(f64, String)]) -> Fig
                 label: Some(format!("{} (delivered)", controller_label(run.kind))),
             }];
             items.extend(event_lines(events, i == 0));
-            Panel {
-                title: titles[i].into(),
-                x_label: "t (s)".into(),
-                y_label: labels[i].into(),
-                x_range: tr,
-                y_range: value_range(run.records.iter().map(|q| q.wrench_body[i])),
-                y_log: false,
+            Panel::time_series(
+                titles[i].into(),
+                labels[i].into(),
+                tr,
+                value_range(run.records.iter().map(|q| q.wrench_body[i])),
+                false,
                 items,
-                legend: true,
-                equal_aspect: false,
-            }
+            )
         })
         .collect();
     Figure {
@@ -502,17 +493,14 @@ pub fn gains_figure(name: &str, runs: &[RunView], events: &[(f64, String)]) -> O
             }
             let yr = log_range(&items);
             items.extend(event_lines(events, true));
-            Some(Panel {
-                title: format!("{} adaptive gains", controller_label(r.kind)),
-                x_label: "t (s)".into(),
-                y_label: "gain (log scale)".into(),
-                x_range: tr,
-                y_range: yr,
-                y_log: true,
+            Some(Panel::time_series(
+                format!("{} adaptive gains", controller_label(r.kind)),
+                "gain (log scale)".into(),
+                tr,
+                yr,
+                true,
                 items,
-                legend: true,
-                equal_aspect: false,
-            })
+            ))
         })
         .collect();
     if panels.is_empty() {
@@ -553,17 +541,14 @@ pub fn remedy_figure(
     let mut panels = Vec::new();
     for (what, mut items) in [("remedy off", off_items), ("remedy on", on_items)] {
         items.extend(event_lines(events, true));
-        panels.push(Panel {
-            title: format!("adaptive gains, {what}"),
-            x_label: "t (s)".into(),
-            y_label: "gain (log scale)".into(),
-            x_range: tr,
-            y_range: yr,
-            y_log: true,
+        panels.push(Panel::time_series(
+            format!("adaptive gains, {what}"),
+            "gain (log scale)".into(),
+            tr,
+            yr,
+            true,
             items,
-            legend: true,
-            equal_aspect: false,
-        });
+        ));
     }
     let cum = |rows: &[LogRecord]| -> Vec<(f64, f64)> {
         let mut acc = 0.0;
@@ -599,17 +584,14 @@ pub fn remedy_figure(
         },
     ];
     items.extend(event_lines(events, false));
-    panels.push(Panel {
-        title: "cumulative delta-V".into(),
-        x_label: "t (s)".into(),
-        y_label: "delta-V (m/s)".into(),
-        x_range: tr,
-        y_range: yr,
-        y_log: false,
+    panels.push(Panel::time_series(
+        "cumulative delta-V".into(),
+        "delta-V (m/s)".into(),
+        tr,
+        yr,
+        false,
         items,
-        legend: true,
-        equal_aspect: false,
-    });
+    ));
     Figure {
         title: title.to_string(),
         width: WIDTH_PX,

@@ -86,6 +86,30 @@ pub struct Panel {
     pub equal_aspect: bool,
 }
 
+impl Panel {
+    /// A panel against time `t (s)`, with a legend, linear in `y` unless `y_log`.
+    pub fn time_series(
+        title: String,
+        y_label: String,
+        x_range: (f64, f64),
+        y_range: (f64, f64),
+        y_log: bool,
+        items: Vec<Item>,
+    ) -> Self {
+        Panel {
+            title,
+            x_label: "t (s)".into(),
+            y_label,
+            x_range,
+            y_range,
+            y_log,
+            items,
+            legend: true,
+            equal_aspect: false,
+        }
+    }
+}
+
 /// A figure: a title over a grid of panels, `cols` panels per row.
 #[derive(Debug, Clone)]
 pub struct Figure {
