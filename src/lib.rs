@@ -10,6 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod actuation;
+pub mod calibrate;
 pub mod control;
 pub mod log;
 pub mod metrics;

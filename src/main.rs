@@ -94,6 +94,19 @@ enum Command {
     SweepMerge(SweepMergeArgs),
     /// Run scenarios with every controller and write report.md and report.html (Tables 2 and 3, figures, calibration).
     Report(ReportArgs),
+    /// Tune every controller by the written protocol and fit the platform to the paper's Table 2.
+    Calibrate(CalibrateArgs),
+}
+
+/// `calibrate`: see `src/calibrate/mod.rs` for the protocol.
+#[derive(clap::Args)]
+struct CalibrateArgs {
+    /// Calibration file with `[tuning]` and `[platform_fit]`
+    #[arg(long, default_value = "assets/report/calibration.toml")]
+    calibration: PathBuf,
+    /// Result file (JSON) [the shipped one is assets/report/calibration_result.json]
+    #[arg(long, default_value = "captures/calibrate/calibration_result.json")]
+    out: PathBuf,
 }
 
 /// `report`: see `src/report/mod.rs` for what it writes.
@@ -489,6 +502,54 @@ fn report_command(a: ReportArgs) -> Result<()> {
     Ok(())
 }
 
+fn calibrate_command(a: CalibrateArgs) -> Result<()> {
+    use slider_twin::calibrate::{Progress, Protocol, calibrate, result_json};
+    let p = Protocol::load(&a.calibration)?;
+    let started = Instant::now();
+    let pb = if std::io::stderr().is_terminal() {
+        let pb = ProgressBar::new(p.estimated_runs() as u64).with_message("calibrate");
+        pb.set_style(
+            ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/~{len} runs {per_sec} {elapsed}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        Some(pb)
+    } else {
+        None
+    };
+    let on_run = |n: usize| {
+        if let Some(pb) = &pb {
+            pb.set_position(n as u64);
+        } else if n % 500 == 0 {
+            eprintln!("calibrate: {n} runs");
+        }
+    };
+    let progress = Progress::new(&on_run);
+    let result = calibrate(&p, &progress).map_err(|e| anyhow::anyhow!("calibrate: {e}"))?;
+    if let Some(pb) = pb {
+        pb.finish_and_clear();
+    }
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let json = result_json(&p, &result).map_err(|e| anyhow::anyhow!("calibrate: {e}"))?;
+    std::fs::write(&a.out, json).with_context(|| format!("cannot write {}", a.out.display()))?;
+    print!("{}", slider_twin::calibrate::summary_text(&p, &result));
+    eprintln!(
+        "wrote {} ({} runs) in {:.1} s",
+        a.out.display(),
+        result.runs,
+        started.elapsed().as_secs_f64()
+    );
+    if !result.converged() {
+        anyhow::bail!(
+            "a search stopped at its iteration cap before its tolerance (see `converged` in {}); the best points found are written, marked as not converged",
+            a.out.display()
+        );
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match real_main(cli) {
@@ -553,6 +614,7 @@ fn real_main(cli: Cli) -> Result<()> {
         }
         Command::SweepMerge(a) => slider_twin::sweep::cli::merge_command(&a.dirs, a.out)?,
         Command::Report(a) => report_command(a)?,
+        Command::Calibrate(a) => calibrate_command(a)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
             println!(

@@ -40,6 +40,7 @@ fn cfg() -> AllocationConfig {
         thrust_weights: [1.0; N],
         wrench_weights: [1.0; 3],
         solver: SolverChoice::ActiveSet,
+        max_torque_nm: None,
     }
 }
 
@@ -94,6 +95,7 @@ impl Weights {
             thrust_weights: self.r,
             wrench_weights: self.q,
             solver,
+            max_torque_nm: None,
         }
     }
     /// `T^T R T`.
@@ -785,4 +787,53 @@ fn allocators_can_move_to_worker_threads() {
         .join()
         .unwrap();
     assert_thrusts(&cmd, [0.0, 0.0, 0.35, 0.0, 0.35, 0.0, 0.0, 0.0], 1e-12);
+}
+
+#[test]
+fn table_1_geometry_reaches_0_392_n_m_and_the_torque_cap_limits_it() {
+    // Torque authority (the paper's Fig. 12 text lists levels up to 0.196 N m). By Table 1
+    // and PLATFORM.md's layout, T1, T4, T5, T8 each give -0.7 N x 0.14 m = -0.098 N m and
+    // their forces cancel in pairs (T1 -X with T5 +X, T4 +Y with T8 -Y), so a pure torque
+    // of -4 x 0.098 = -0.392 N m is reachable with all four fully open, and +0.392 N m
+    // with T2, T3, T6, T7.
+    let mut a = fast();
+    let cmd = a.allocate(&v([0.0, 0.0, -0.392]));
+    assert!(!cmd.saturated, "0.392 N m is inside the thrusters' reach");
+    assert_thrusts(&cmd, [0.7, 0.0, 0.0, 0.7, 0.7, 0.0, 0.0, 0.7], 1e-9);
+    let cmd = a.allocate(&v([0.0, 0.0, 0.392]));
+    assert_thrusts(&cmd, [0.0, 0.7, 0.7, 0.0, 0.0, 0.7, 0.7, 0.0], 1e-9);
+    // With allocation.max_torque_nm = 0.196 the same demand is clamped to 0.196 N m
+    // (half of each of the four thrusters, minimum norm) and flagged as saturated.
+    let mut capped = Allocator::new(
+        &ltu(),
+        &AllocationConfig {
+            max_torque_nm: Some(0.196),
+            ..cfg()
+        },
+    )
+    .unwrap();
+    let cmd = capped.allocate(&v([0.0, 0.0, 0.392]));
+    assert!(cmd.saturated);
+    assert_thrusts(&cmd, [0.0, 0.35, 0.35, 0.0, 0.0, 0.35, 0.35, 0.0], 1e-9);
+    assert!((cmd.wrench_achieved_in_body.z - 0.196).abs() < 1e-9);
+    // Below the cap nothing changes, byte for byte.
+    let below = v([0.3, -0.2, -0.15]);
+    let (c1, c2) = (capped.allocate(&below), fast().allocate(&below));
+    assert_eq!(c1.thrust_n, c2.thrust_n);
+    assert!(!c1.saturated);
+    // A cap outside (0, 10] N m is refused with the key and the value.
+    for bad in [0.0, -0.1, 11.0, f64::NAN] {
+        let err = Allocator::new(
+            &ltu(),
+            &AllocationConfig {
+                max_torque_nm: Some(bad),
+                ..cfg()
+            },
+        )
+        .err()
+        .expect("refused");
+        let text = err.to_string();
+        assert!(text.contains("allocation.max_torque_nm"), "{text}");
+        assert!(text.contains(&bad.to_string()), "{text}");
+    }
 }

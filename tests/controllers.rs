@@ -57,6 +57,7 @@ fn blf_cfg(eps: f64, barrier_margin: f64) -> BlfConfig {
         eps,
         barrier_margin,
         remedy: Remedy::None,
+        adaptation: true,
     }
 }
 
@@ -230,6 +231,43 @@ fn blf_hand_case_large_eps_linear_branch_distinct_gains() {
             &format!("K_{} after one tick", j + 1),
         );
     }
+}
+
+#[test]
+fn blf_adaptation_off_is_the_non_adaptive_part_of_eq_15() {
+    // The ablation switch must remove exactly the adaptive term K_j chi_j sat(s, eps):
+    // tau_i = -Lambda_i s_i / (z_b,i + 2 z_b,i^2 ed_i^2), written out by hand from the
+    // terms of blf_hand_terms (independent of the code's blf_terms/blf_tau):
+    //   x: -2.0 * 0.625313 / (6.26566 + 2 * 6.26566^2 * 0.0004)   ~ -0.198604
+    //   y: -2.0 * -0.242424 / 6.25                                ~ +0.077576
+    //   theta: -0.3 * 0.026786 / (2.85714 + 2 * 2.85714^2 * 0.01) ~ -0.002660
+    let (zb, s, _chi) = blf_hand_terms();
+    let lambda = [2.0, 2.0, 0.3];
+    let expected: [f64; 3] =
+        std::array::from_fn(|i| -lambda[i] * s[i] / (zb[i] + 2.0 * zb[i] * zb[i] * ED[i] * ED[i]));
+    assert_rel(expected[0], -0.198604, 1e-5, "hand value x");
+    assert_rel(expected[1], 0.077576, 1e-5, "hand value y");
+    assert_rel(expected[2], -0.002660, 1e-3, "hand value theta");
+    // eps and the gains must not matter once adaptation is off: a thin and a wide layer,
+    // and gains far from K(0).
+    for eps in [1e-3, 10.0, 1e8] {
+        let cfg = BlfConfig {
+            adaptation: false,
+            k0: [5.0, 4.0, 3.0, 2.0, 1.0, 0.5],
+            ..blf_cfg(eps, 0.01)
+        };
+        let mut blf = Blf::try_new(cfg).unwrap();
+        for tick in 0..3 {
+            let out = blf.update(&input(E, ED, bounds(B, BD), 0.1));
+            assert_vec_rel(&out.tau_in_world, expected, 1e-12, &format!("tau, eps {eps}, tick {tick}"));
+            assert_eq!(out.gains, [None; 6], "no gain is reported with adaptation off");
+        }
+        assert_eq!(blf.gains(), [5.0, 4.0, 3.0, 2.0, 1.0, 0.5], "no gain is integrated");
+    }
+    // With adaptation on the same input gives a different (stronger) command.
+    let mut on = Blf::new(blf_cfg(10.0, 0.01));
+    let tau_on = on.update(&input(E, ED, bounds(B, BD), 0.1)).tau_in_world;
+    assert!((tau_on[0] - expected[0]).abs() > 1e-3);
 }
 
 #[test]

@@ -46,6 +46,7 @@ fn cfg(solver: SolverChoice) -> AllocationConfig {
         thrust_weights: [1.0; N],
         wrench_weights: [1.0; 3],
         solver,
+        max_torque_nm: None,
     }
 }
 

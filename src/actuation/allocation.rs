@@ -170,6 +170,13 @@ pub struct AllocationConfig {
     /// Solver, default `active-set`.
     #[serde(default)]
     pub solver: SolverChoice,
+    /// Largest body torque the allocation may command (N m), in (0, 10]; absent: no cap
+    /// beyond the thrusters themselves (four thrusters give `4 T_max r`, 0.392 N m on the
+    /// Slider). A demand beyond it is clamped to `+-max_torque_nm` before allocation and
+    /// the command counts as saturated. An ablation of the torque authority: the paper's
+    /// text on Fig. 12 lists torque levels up to 0.196 N m.
+    #[serde(default)]
+    pub max_torque_nm: Option<f64>,
 }
 
 impl Default for AllocationConfig {
@@ -179,6 +186,7 @@ impl Default for AllocationConfig {
             thrust_weights: [1.0; N],
             wrench_weights: [1.0; 3],
             solver: SolverChoice::default(),
+            max_torque_nm: None,
         }
     }
 }
@@ -1474,12 +1482,23 @@ pub struct Allocator {
     fast: Option<FastSolver>,
     reference: ClarabelAllocator,
     stats: AllocStats,
+    /// `allocation.max_torque_nm`.
+    max_torque_nm: Option<f64>,
 }
 
 impl Allocator {
     /// Validates `cfg` (every weight finite and > 0; errors name the key, e.g.
     /// `allocation.thrust_weights[3]`, and the value) and prepares the solvers.
     pub fn new(platform: &Platform, cfg: &AllocationConfig) -> Result<Self, AllocError> {
+        if let Some(c) = cfg.max_torque_nm
+            && !(c.is_finite() && c > 0.0 && c <= 10.0)
+        {
+            return Err(AllocError::Invalid {
+                key: "allocation.max_torque_nm".into(),
+                value: c.to_string(),
+                what: "a torque in (0, 10] N m".into(),
+            });
+        }
         let core = Core::new(platform, cfg)?;
         let fast = match cfg.solver {
             SolverChoice::ActiveSet => FastSolver::new(&core),
@@ -1490,12 +1509,29 @@ impl Allocator {
             fast,
             reference,
             stats: AllocStats::default(),
+            max_torque_nm: cfg.max_torque_nm,
         })
     }
 
     /// Never fails: infeasible commands give the best achievable wrench; solver failures
-    /// are counted in the returned command and give all thrusters off.
+    /// are counted in the returned command and give all thrusters off. With
+    /// `max_torque_nm` the torque demand is clamped first (and the command is saturated).
     pub fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
+        let mut demand = *wrench_in_body;
+        let mut capped = false;
+        if let Some(c) = self.max_torque_nm
+            && demand.z.abs() > c
+        {
+            demand.z = c.copysign(demand.z);
+            capped = true;
+        }
+        let mut cmd = self.allocate_uncapped(&demand);
+        cmd.saturated |= capped;
+        self.stats.record(&cmd);
+        cmd
+    }
+
+    fn allocate_uncapped(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
         let cmd = match self.reference.core.precondition(wrench_in_body) {
             None => self.reference.core.all_off(1),
             Some((w, scaled)) => {
@@ -1513,7 +1549,6 @@ impl Allocator {
                 }
             }
         };
-        self.stats.record(&cmd);
         cmd
     }
 

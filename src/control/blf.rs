@@ -40,6 +40,13 @@
 //! reports it through [`Controller::allocation_feedback`]); the command law is unchanged.
 //! The default, `"none"`, is the paper's law.
 //!
+//! # Ablation: adaptation off
+//!
+//! With `adaptation = false` the command is the non-adaptive part of Eq. (15),
+//! `(z_b + 2 z_b^2 diag(ed)^2)^-1 (-Lambda s)`, the gains are neither integrated nor
+//! reported (the log's gain columns are empty), and `eps`, `k0`, `eta`, `remedy` have no
+//! effect. It is the named switch the report's ablations use.
+//!
 //! # At and beyond the bounds
 //!
 //! The barrier terms are singular at `|e_i| = b_i` and meaningless beyond. For each state
@@ -136,6 +143,15 @@ pub struct BlfConfig {
     /// A remedy for gain growth under saturation; absent: `"none"`, the paper's law.
     #[serde(default)]
     pub remedy: Remedy,
+    /// The adaptive term of Eq. (15); absent: `true`, the paper's law. `false` is the
+    /// ablation "adaptation off": `tau = (z_b + 2 z_b^2 diag(ed)^2)^-1 (-Lambda s)`, the
+    /// non-adaptive part of Eq. (15) alone, and no gain is integrated or logged.
+    #[serde(default = "adaptation_on")]
+    pub adaptation: bool,
+}
+
+fn adaptation_on() -> bool {
+    true
 }
 
 /// `blf.remedy`: what the adaptive law does while the thrusters are saturated.
@@ -420,7 +436,11 @@ impl Controller for Blf {
         self.invalid_inputs
     }
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
-        let gains = self.k.map(Some);
+        let gains = if self.cfg.adaptation {
+            self.k.map(Some)
+        } else {
+            [None; N_GAINS]
+        };
         let barrier_clamped = bound_violations(&input.error, &input.bounds);
         let dt = input.dt_s;
         let terms = match blf_terms(&self.cfg, &input.error, &input.bounds) {
@@ -434,6 +454,13 @@ impl Controller for Blf {
                 };
             }
         };
+        if !self.cfg.adaptation {
+            return ControlOutput {
+                tau_in_world: blf_tau(&self.cfg, &[0.0; N_GAINS], &terms),
+                gains,
+                barrier_clamped,
+            };
+        }
         let tau_in_world = blf_tau(&self.cfg, &self.k, &terms);
         let frozen = self.cfg.remedy == Remedy::FreezeOnSaturation && self.saturated;
         let s_norm = if frozen { 0.0 } else { terms.s.norm() };

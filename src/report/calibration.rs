@@ -38,6 +38,13 @@ struct FileText {
     parameters: Vec<ParameterText>,
     #[serde(default)]
     demo: Vec<DemoText>,
+    /// `[tuning]` and `[platform_fit]`: read by [`crate::calibrate::Protocol`].
+    #[serde(default)]
+    #[allow(dead_code)]
+    tuning: Option<toml::Value>,
+    #[serde(default)]
+    #[allow(dead_code)]
+    platform_fit: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
