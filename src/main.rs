@@ -123,6 +123,9 @@ struct ReportArgs {
     /// Skip the sensitivity runs (each calibrated parameter halved and doubled)
     #[arg(long)]
     no_sensitivity: bool,
+    /// Skip the ablations, sweeps and conclusions
+    #[arg(long)]
+    no_ablations: bool,
 }
 
 /// `sweep`: see `src/sweep/mod.rs` for the sweep file format.
@@ -468,6 +471,7 @@ fn report_command(a: ReportArgs) -> Result<()> {
             None => CalibrationSource::Default(PathBuf::from(DEFAULT_CALIBRATION)),
         },
         sensitivity: !a.no_sensitivity,
+        fidelity: !a.no_ablations,
     };
     let pb = std::io::stderr().is_terminal().then(|| {
         let pb = ProgressBar::new(0).with_message("report");

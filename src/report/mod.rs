@@ -26,6 +26,7 @@
 
 pub mod calibration;
 pub mod doc;
+pub mod fidelity;
 pub mod figures;
 pub mod plot;
 pub mod versions;
@@ -66,6 +67,8 @@ pub struct ReportConfig {
     pub calibration: CalibrationSource,
     /// Run the sensitivity table (each calibrated parameter halved and doubled).
     pub sensitivity: bool,
+    /// Run the ablations and sweeps and write the conclusions ([`fidelity`]).
+    pub fidelity: bool,
 }
 
 /// The default calibration file.
@@ -254,7 +257,13 @@ pub fn generate(
         _ => 0,
     };
     let n_demo = calibration.as_ref().map_or(0, |c| 2 * c.demos.len());
-    let total = n_main + n_sens + n_demo;
+    let n_fid = if cfg.fidelity {
+        // the ablations and sweeps run per scenario; counted from the scenarios alone
+        fidelity::n_runs_for(scenarios.len(), scenarios.iter().filter(|(_, s)| !matches!(s.file.reference, ReferenceSpec::Hold { .. })).count())
+    } else {
+        0
+    };
+    let total = n_main + n_sens + n_demo + n_fid;
     let done = AtomicUsize::new(0);
     let tick = || progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
     progress(0, total);
@@ -282,6 +291,15 @@ pub fn generate(
             runs: results.by_ref().take(n_ctrl).collect(),
         })
         .collect();
+
+    // ablations, sweeps and the calibration result
+    let fid = cfg.fidelity.then(|| {
+        let cal_path = match &cfg.calibration {
+            CalibrationSource::Default(p) | CalibrationSource::Given(p) => Some(p.as_path()),
+            CalibrationSource::Skip => None,
+        };
+        fidelity::run(&all, cal_path, &tick)
+    });
 
     // sensitivity and demonstrations
     let sensitivity = match (&calibration, cfg.sensitivity) {
@@ -332,6 +350,13 @@ pub fn generate(
     intro(&mut doc, &all, &calibration, cfg.sensitivity, &notes);
     table2(&mut doc, &all);
     table3(&mut doc, &all);
+    let mut fid_notes = Vec::new();
+    if let Some(f) = &fid {
+        fidelity::conclusions_section(&mut doc, &all, f);
+        fidelity::protocol_section(&mut doc, f);
+        fidelity::prediction_section(&mut doc, &all);
+        fid_notes = fidelity::ablation_section(&mut doc, &all, f, &cfg.out);
+    }
     for ((sr, figs), ov) in all.iter().zip(&fig_results).zip(&overviews) {
         scenario_section(&mut doc, sr, figs, ov);
     }
@@ -354,6 +379,7 @@ pub fn generate(
     for o in overviews.iter().filter_map(|r| r.as_ref().err()) {
         notes.push(o.clone());
     }
+    notes.extend(fid_notes);
     Ok(ReportSummary {
         markdown: md,
         html,
