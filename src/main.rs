@@ -107,6 +107,9 @@ struct CalibrateArgs {
     /// Result file (JSON) [the shipped one is assets/report/calibration_result.json]
     #[arg(long, default_value = "captures/calibrate/calibration_result.json")]
     out: PathBuf,
+    /// Write the result into every scenario file the protocol names (comments kept), only when every search converged
+    #[arg(long)]
+    apply: bool,
 }
 
 /// `report`: see `src/report/mod.rs` for what it writes.
@@ -513,9 +516,11 @@ fn calibrate_command(a: CalibrateArgs) -> Result<()> {
     let pb = if std::io::stderr().is_terminal() {
         let pb = ProgressBar::new(p.estimated_runs() as u64).with_message("calibrate");
         pb.set_style(
-            ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/~{len} runs {per_sec} {elapsed}")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{msg:>12} [{bar:40}] {pos}/~{len} runs {per_sec} {elapsed}",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
         );
         Some(pb)
     } else {
@@ -547,9 +552,23 @@ fn calibrate_command(a: CalibrateArgs) -> Result<()> {
     );
     if !result.converged() {
         anyhow::bail!(
-            "a search stopped at its iteration cap before its tolerance (see `converged` in {}); the best points found are written, marked as not converged",
+            "a search stopped at its iteration cap before its tolerance (see `converged` in {}); the best points found are written, marked as not converged, and no scenario was changed",
             a.out.display()
         );
+    }
+    if a.apply {
+        let sets = result
+            .final_sets(&p)
+            .map_err(|e| anyhow::anyhow!("calibrate: {e}"))?;
+        for f in p.scenario_files() {
+            let changed = slider_twin::calibrate::apply::apply_to_file(&f, &sets)
+                .map_err(|e| anyhow::anyhow!("calibrate --apply: {e}"))?;
+            eprintln!(
+                "{} {}",
+                if changed { "updated" } else { "unchanged" },
+                f.display()
+            );
+        }
     }
     Ok(())
 }

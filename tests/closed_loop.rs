@@ -204,14 +204,13 @@ fn the_remedy_bounds_the_gains_that_the_papers_law_lets_grow_under_saturation() 
     // tick; with the paper's law K_5 grows past 1e7, with freeze_on_saturation it stays
     // at least 100 times lower, and the remedy is off unless asked for.
     let s = load("assets/scenarios/tracking.toml");
-    let text = s.text.replace("eps = 1e8 ", "eps = 0.5 ");
+    let mut table: toml::Table = toml::from_str(&s.text).unwrap();
+    table["blf"]["eps"] = toml::Value::Float(0.5);
+    let text = toml::to_string(&table).unwrap();
     let at = Some(Path::new("assets/scenarios/tracking.toml"));
     let paper = Scenario::from_str_at(&text, at).unwrap();
-    let fixed = Scenario::from_str_at(
-        &text.replace("[blf]\n", "[blf]\nremedy = \"freeze_on_saturation\"\n"),
-        at,
-    )
-    .unwrap();
+    table["blf"]["remedy"] = toml::Value::String("freeze_on_saturation".into());
+    let fixed = Scenario::from_str_at(&toml::to_string(&table).unwrap(), at).unwrap();
     assert_eq!(
         paper.file.blf.remedy,
         slider_twin::control::blf::Remedy::None

@@ -259,10 +259,22 @@ fn blf_adaptation_off_is_the_non_adaptive_part_of_eq_15() {
         let mut blf = Blf::try_new(cfg).unwrap();
         for tick in 0..3 {
             let out = blf.update(&input(E, ED, bounds(B, BD), 0.1));
-            assert_vec_rel(&out.tau_in_world, expected, 1e-12, &format!("tau, eps {eps}, tick {tick}"));
-            assert_eq!(out.gains, [None; 6], "no gain is reported with adaptation off");
+            assert_vec_rel(
+                &out.tau_in_world,
+                expected,
+                1e-12,
+                &format!("tau, eps {eps}, tick {tick}"),
+            );
+            assert_eq!(
+                out.gains, [None; 6],
+                "no gain is reported with adaptation off"
+            );
         }
-        assert_eq!(blf.gains(), [5.0, 4.0, 3.0, 2.0, 1.0, 0.5], "no gain is integrated");
+        assert_eq!(
+            blf.gains(),
+            [5.0, 4.0, 3.0, 2.0, 1.0, 0.5],
+            "no gain is integrated"
+        );
     }
     // With adaptation on the same input gives a different (stronger) command.
     let mut on = Blf::new(blf_cfg(10.0, 0.01));

@@ -687,3 +687,116 @@ fn the_report_is_deterministic() {
     assert!(texts[0] == texts[1], "two reports of the same input differ");
     assert!(texts[0].0.contains("Skipped (`--no-sensitivity`)."));
 }
+
+/// The cells of a CSV table the report wrote (`tables/<name>.csv`), header first.
+fn csv_rows(dir: &Path, name: &str) -> Vec<Vec<String>> {
+    let p = dir.join("tables").join(format!("{name}.csv"));
+    let mut r = csv::Reader::from_path(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    r.records()
+        .map(|rec| rec.unwrap().iter().map(String::from).collect())
+        .collect()
+}
+
+#[test]
+fn conclusions_numbers_come_from_the_report_runs() {
+    // Every number of the Conclusions is computed from the runs' metrics, none is written
+    // in prose: each cell is rebuilt here from metrics.json and compared as text.
+    let dir = report();
+    let rows = csv_rows(dir, "conclusions");
+    let find = |start: &str| -> Vec<String> {
+        rows.iter()
+            .find(|r| r[0].starts_with(start))
+            .unwrap_or_else(|| panic!("no conclusion row starting {start:?}: {rows:?}"))
+            .clone()
+    };
+    let t = "short-tracking";
+    let b = metrics(dir, t, "blf");
+    let a = metrics(dir, t, "asmc");
+    let pd = metrics(dir, t, "pd");
+    let ticks = |m: &serde_json::Value| m["violations"]["ticks"].as_u64().unwrap();
+    let row = find("The ASMC leaves the bounds");
+    assert!(
+        row[2].starts_with(&format!(
+            "{} ticks ({:.1} % of the run)",
+            ticks(&a),
+            100.0 * a["violations"]["time_fraction"].as_f64().unwrap()
+        )),
+        "{row:?}"
+    );
+    assert_eq!(
+        row[4],
+        if ticks(&a) > 0 {
+            "holds in the twin"
+        } else {
+            "does not hold in the twin"
+        }
+    );
+    let dv = b["delta_v_mps"].as_f64().unwrap();
+    let row = find("The BLF's delta-V");
+    assert_eq!(row[1], "4.65 m/s", "the paper's number (section 5.2)");
+    assert_eq!(
+        row[2],
+        format!(
+            "{dv:.2} m/s (ratio {:.2}); ASMC {:.2} m/s",
+            dv / 4.65,
+            a["delta_v_mps"].as_f64().unwrap()
+        )
+    );
+    let imp = |k: &str| {
+        let (bb, aa) = (b["rms"][k].as_f64().unwrap(), a["rms"][k].as_f64().unwrap());
+        100.0 * (aa - bb) / aa
+    };
+    let row = find("The BLF tracks better than the ASMC");
+    assert_eq!(
+        row[2],
+        format!(
+            "x {:.1} %, y {:.1} %, theta {:.1} %",
+            imp("x"),
+            imp("y"),
+            imp("theta")
+        )
+    );
+    let pos = |m: &serde_json::Value| {
+        m["rms"]["x"]
+            .as_f64()
+            .unwrap()
+            .hypot(m["rms"]["y"].as_f64().unwrap())
+    };
+    let row = find("A non-adaptive controller");
+    assert!(
+        row[2].contains(&format!(
+            "RMS position {:.4} m, {} violation ticks; BLF {:.4} m, {} ticks",
+            pos(&pd),
+            ticks(&pd),
+            pos(&b),
+            ticks(&b)
+        )),
+        "{row:?}"
+    );
+    let row = find("The BLF keeps every error inside its bound");
+    let hold = metrics(dir, "short-hold", "blf");
+    assert!(
+        row[2].contains(&format!("short-hold: {} ticks", ticks(&hold))),
+        "{row:?}"
+    );
+    assert!(
+        row[2].contains(&format!("short-tracking: {} ticks", ticks(&b))),
+        "{row:?}"
+    );
+    // The adaptation-off ablation is a separate run: its row in the ablation table is the
+    // number the conclusion quotes.
+    let abl = csv_rows(dir, &format!("ablations_{t}"));
+    let off = abl
+        .iter()
+        .find(|r| r[0].starts_with("BLF, adaptation off"))
+        .expect("adaptation-off row");
+    let row = find("The adaptive term is what handles");
+    assert!(
+        row[2].contains(&format!("{} m without", off[2])),
+        "{row:?} vs {off:?}"
+    );
+    assert!(
+        row[2].contains(&format!("RMS position {:.4} m with adaptation", pos(&b))),
+        "{row:?}"
+    );
+}

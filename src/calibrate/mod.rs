@@ -20,6 +20,7 @@
 //! Output: a [`CalibrationResult`], written as TOML by the CLI. A search that stops at its
 //! iteration cap says so (`converged = false`) with its best point and cost.
 
+pub mod apply;
 pub mod objective;
 pub mod search;
 
@@ -131,7 +132,8 @@ impl Base {
     fn load(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
-        let table = toml::from_str(&text).map_err(|e| format!("scenario {}: {e}", path.display()))?;
+        let table =
+            toml::from_str(&text).map_err(|e| format!("scenario {}: {e}", path.display()))?;
         Scenario::load(path).map_err(|e| e.to_string())?;
         Ok(Base {
             path: path.to_path_buf(),
@@ -205,7 +207,9 @@ impl Protocol {
             files
                 .iter()
                 .enumerate()
-                .map(|(i, f)| Base::load(&tidy(&base.join(f))).map_err(|e| fail(format!("{what}[{i}]: {e}"))))
+                .map(|(i, f)| {
+                    Base::load(&tidy(&base.join(f))).map_err(|e| fail(format!("{what}[{i}]: {e}")))
+                })
                 .collect()
         };
         let training = load_all(&text.tuning.training, "tuning.training")?;
@@ -237,18 +241,25 @@ impl Protocol {
                 if let Some(s) = p.start
                     && !(s >= p.lo && s <= p.hi)
                 {
-                    return Err(fail(format!("{what}[{i}].start = {s} must lie in [lo, hi]")));
+                    return Err(fail(format!(
+                        "{what}[{i}].start = {s} must lie in [lo, hi]"
+                    )));
                 }
             }
             Ok(())
         };
         for (c, tc) in text.tuning.controllers.iter().enumerate() {
-            check_params(&tc.parameters, &format!("tuning.controllers[{c}].parameters"))?;
+            check_params(
+                &tc.parameters,
+                &format!("tuning.controllers[{c}].parameters"),
+            )?;
         }
         check_params(&text.platform_fit.parameters, "platform_fit.parameters")?;
         for (i, p) in text.platform_fit.parameters.iter().enumerate() {
             if p.start.is_none() {
-                return Err(fail(format!("platform_fit.parameters[{i}]: needs a `start`")));
+                return Err(fail(format!(
+                    "platform_fit.parameters[{i}]: needs a `start`"
+                )));
             }
         }
         let mut fit = Vec::new();
@@ -304,7 +315,13 @@ impl Protocol {
     }
 
     fn start_platform(&self) -> (Vec<toml::Value>, Vec<f64>) {
-        let grid = self.text.platform_fit.grid.iter().map(|g| g.start.clone()).collect();
+        let grid = self
+            .text
+            .platform_fit
+            .grid
+            .iter()
+            .map(|g| g.start.clone())
+            .collect();
         let x = self
             .text
             .platform_fit
@@ -358,9 +375,16 @@ fn run_scenario(
     let s = crate::run::with_controller(&s, kind);
     let b = &s.file.bounds;
     let rho = [
-        b.rho_ss[0], b.rho_ss[1], b.rho_ss[2], b.rho_ss_d[0], b.rho_ss_d[1], b.rho_ss_d[2],
+        b.rho_ss[0],
+        b.rho_ss[1],
+        b.rho_ss[2],
+        b.rho_ss_d[0],
+        b.rho_ss_d[1],
+        b.rho_ss_d[2],
     ];
-    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| crate::run::run(&s, |_, _| {})));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        crate::run::run(&s, |_, _| {})
+    }));
     p.tick();
     match r {
         Ok(Ok(r)) => Ok((r.metrics, rho)),
@@ -463,7 +487,8 @@ fn tune(p: &Protocol, platform: &Sets, progress: &Progress) -> Result<Vec<Tuning
                 .collect();
             costs.iter().sum::<f64>() / costs.len() as f64
         };
-        let r: SearchResult = search(&ranges, &p.text.tuning.search, &cost).map_err(|e| e.to_string())?;
+        let r: SearchResult =
+            search(&ranges, &p.text.tuning.search, &cost).map_err(|e| e.to_string())?;
         out.push(TuningOutcome {
             controller: tc.controller,
             values: r.best.x.clone(),
@@ -489,7 +514,12 @@ fn blf_sets(p: &Protocol, tuned: &[TuningOutcome]) -> Result<Sets, String> {
 }
 
 /// The Table 2 residual of the BLF on a platform (sets applied after `blf`).
-fn fit_residual(p: &Protocol, platform: &Sets, blf: &Sets, progress: &Progress) -> (f64, Vec<ResidualEntry>) {
+fn fit_residual(
+    p: &Protocol,
+    platform: &Sets,
+    blf: &Sets,
+    progress: &Progress,
+) -> (f64, Vec<ResidualEntry>) {
     let mut sets = platform.clone();
     sets.extend(blf.iter().cloned());
     let runs: Vec<(crate::paper::HoldingRow, Option<Metrics>)> = p
@@ -524,7 +554,11 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
     let blf = blf_sets(p, &round1)?;
     let (start_residual, _) = fit_residual(p, &start, &blf, progress);
     let fs = &p.text.platform_fit;
-    let ranges: Vec<LogRange> = fs.parameters.iter().map(|q| LogRange { lo: q.lo, hi: q.hi }).collect();
+    let ranges: Vec<LogRange> = fs
+        .parameters
+        .iter()
+        .map(|q| LogRange { lo: q.lo, hi: q.hi })
+        .collect();
     let combos = cartesian(&fs.grid.iter().map(|g| g.values.clone()).collect::<Vec<_>>());
     let results: Vec<Result<(Vec<toml::Value>, SearchResult), String>> = combos
         .par_iter()
@@ -547,7 +581,10 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
         let (combo, sr) = r?;
         evaluations += sr.evaluations;
         combinations.push((combo.clone(), sr.best.x.clone(), sr.best.cost, sr.converged));
-        if best.as_ref().is_none_or(|(_, b)| sr.best.cost < b.best.cost) {
+        if best
+            .as_ref()
+            .is_none_or(|(_, b)| sr.best.cost < b.best.cost)
+        {
             best = Some((combo, sr));
         }
     }
@@ -597,13 +634,31 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
 }
 
 impl Protocol {
+    /// Every scenario file the protocol names (training, evaluation, fit), once each.
+    pub fn scenario_files(&self) -> Vec<PathBuf> {
+        let mut v: Vec<PathBuf> = Vec::new();
+        for b in self
+            .training
+            .iter()
+            .chain(&self.evaluation)
+            .chain(self.fit.iter().map(|(b, _)| b))
+        {
+            if !v.contains(&b.path) {
+                v.push(b.path.clone());
+            }
+        }
+        v
+    }
+
     /// About how many runs [`calibrate`] makes (grids in full, Nelder-Mead at its cap), for
     /// a progress bar.
     pub fn estimated_runs(&self) -> usize {
         let t = &self.text.tuning;
         let grid_of = |ps: &[ParamSpec], o: &SearchOptions| -> usize {
             ps.iter()
-                .map(|q| search::log_grid(&LogRange { lo: q.lo, hi: q.hi }, o.grid_per_decade).len())
+                .map(|q| {
+                    search::log_grid(&LogRange { lo: q.lo, hi: q.hi }, o.grid_per_decade).len()
+                })
                 .product::<usize>()
                 + (o.max_iterations as usize) * 2
         };
@@ -670,7 +725,13 @@ pub fn summary_text(p: &Protocol, r: &CalibrationResult) -> String {
         }
     }
     let f = &r.fit;
-    let keys: Vec<Vec<String>> = p.text.platform_fit.parameters.iter().map(|q| q.keys.clone()).collect();
+    let keys: Vec<Vec<String>> = p
+        .text
+        .platform_fit
+        .parameters
+        .iter()
+        .map(|q| q.keys.clone())
+        .collect();
     let grid: Vec<String> = p
         .text
         .platform_fit

@@ -38,7 +38,9 @@ impl ObjectiveWeights {
             ("delta_v_weight_per_mps", self.delta_v_weight_per_mps),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`tuning.objective.{k}` = {v} must be a finite number >= 0"));
+                return Err(format!(
+                    "`tuning.objective.{k}` = {v} must be a finite number >= 0"
+                ));
             }
         }
         if self.error_weight + self.violation_weight + self.delta_v_weight_per_mps == 0.0 {
@@ -158,7 +160,17 @@ mod tests {
         let rows = crate::paper::TABLE2;
         let exact: Vec<_> = rows
             .iter()
-            .map(|r| (*r, Some(metrics(r.rms.to_array(), r.peak_after_15s.to_array(), 0.0, 0.0))))
+            .map(|r| {
+                (
+                    *r,
+                    Some(metrics(
+                        r.rms.to_array(),
+                        r.peak_after_15s.to_array(),
+                        0.0,
+                        0.0,
+                    )),
+                )
+            })
             .collect();
         let (r, e) = table2_residual(&exact);
         assert_eq!(e.len(), 36);

@@ -188,14 +188,25 @@ pub fn search(
     }
     for (i, r) in ranges.iter().enumerate() {
         if !(r.lo.is_finite() && r.lo > 0.0) {
-            return Err(invalid(&format!("parameters[{i}].lo"), r.lo, "a finite number greater than zero"));
+            return Err(invalid(
+                &format!("parameters[{i}].lo"),
+                r.lo,
+                "a finite number greater than zero",
+            ));
         }
         if !(r.hi.is_finite() && r.hi >= r.lo) {
-            return Err(invalid(&format!("parameters[{i}].hi"), r.hi, "finite and at least `lo`"));
+            return Err(invalid(
+                &format!("parameters[{i}].hi"),
+                r.hi,
+                "finite and at least `lo`",
+            ));
         }
     }
     // The full-factorial grid, last parameter fastest.
-    let axes: Vec<Vec<f64>> = ranges.iter().map(|r| log_grid(r, opts.grid_per_decade)).collect();
+    let axes: Vec<Vec<f64>> = ranges
+        .iter()
+        .map(|r| log_grid(r, opts.grid_per_decade))
+        .collect();
     let total: usize = axes.iter().map(Vec::len).product();
     if total > 100_000 {
         return Err(invalid("grid points", total as f64, "at most 100000"));
@@ -249,7 +260,11 @@ pub fn search(
         let mut u = u0.clone();
         let step = opts.initial_step_decades;
         // Step inwards when the best grid point is at the top of its range.
-        u[d] = if u0[d] + step <= problem.log_hi[d] { u0[d] + step } else { u0[d] - step };
+        u[d] = if u0[d] + step <= problem.log_hi[d] {
+            u0[d] + step
+        } else {
+            u0[d] - step
+        };
         simplex.push(u);
     }
     // Parameters without room stay where the grid put them (their coordinate never
@@ -267,12 +282,10 @@ pub fn search(
         TerminationStatus::Terminated(argmin::core::TerminationReason::SolverConverged)
     );
     let iterations = state.get_iter();
-    let nm_best = state
-        .get_best_param()
-        .map(|u| Evaluated {
-            x: problem.point(u),
-            cost: state.get_best_cost(),
-        });
+    let nm_best = state.get_best_param().map(|u| Evaluated {
+        x: problem.point(u),
+        cost: state.get_best_cost(),
+    });
     let evaluations = grid.len() + count.load(std::sync::atomic::Ordering::Relaxed);
     if let Some(b) = nm_best
         && b.cost < best.cost
@@ -332,28 +345,45 @@ mod tests {
         let f = |x: &[f64]| {
             (x[0].log10() - 0.7f64.log10()).powi(2) + 2.0 * (x[1].log10() - 4f64.log10()).powi(2)
         };
-        let ranges = [LogRange { lo: 0.1, hi: 10.0 }, LogRange { lo: 0.1, hi: 10.0 }];
+        let ranges = [
+            LogRange { lo: 0.1, hi: 10.0 },
+            LogRange { lo: 0.1, hi: 10.0 },
+        ];
         let r = search(&ranges, &opts(), &f).unwrap();
         assert!((r.best.x[0] / 0.7 - 1.0).abs() < 1e-3, "{:?}", r.best);
         assert!((r.best.x[1] / 4.0 - 1.0).abs() < 1e-3, "{:?}", r.best);
         let g = |x: &[f64]| (x[1].log10() - 3.0).powi(2) + (x[0].log10()).powi(2);
         let r = search(&ranges, &opts(), &g).unwrap();
-        assert!(r.best.x[1] <= 10.0 && (r.best.x[1] - 10.0).abs() < 1e-6, "{:?}", r.best);
+        assert!(
+            r.best.x[1] <= 10.0 && (r.best.x[1] - 10.0).abs() < 1e-6,
+            "{:?}",
+            r.best
+        );
     }
 
     #[test]
     fn a_failed_cost_never_wins_and_a_capped_search_says_it_did_not_converge() {
         let f = |x: &[f64]| if x[0] < 1.0 { f64::NAN } else { x[0] };
-        let r = search(&[LogRange { lo: 0.01, hi: 100.0 }], &opts(), &f).unwrap();
+        let r = search(
+            &[LogRange {
+                lo: 0.01,
+                hi: 100.0,
+            }],
+            &opts(),
+            &f,
+        )
+        .unwrap();
         assert!((r.best.x[0] - 1.0).abs() < 1e-3, "{:?}", r.best);
         assert!(r.grid.iter().any(|g| g.cost == FAILED_COST));
         let capped = SearchOptions {
             max_iterations: 1,
             ..opts()
         };
-        let r = search(&[LogRange { lo: 1e-3, hi: 1e10 }], &capped, &|x: &[f64]| {
-            (x[0].log10() - 3.3).powi(2)
-        })
+        let r = search(
+            &[LogRange { lo: 1e-3, hi: 1e10 }],
+            &capped,
+            &|x: &[f64]| (x[0].log10() - 3.3).powi(2),
+        )
         .unwrap();
         assert!(!r.converged);
     }

@@ -123,7 +123,10 @@ const SWEEPS: [SweepAxis; 3] = [
     },
     SweepAxis {
         kind: ControllerKind::Pd,
-        keys: &["pd.natural_frequency_radps[0]", "pd.natural_frequency_radps[1]"],
+        keys: &[
+            "pd.natural_frequency_radps[0]",
+            "pd.natural_frequency_radps[1]",
+        ],
         label: "omega_n of x and y (rad/s)",
         range: (0.1, 10.0),
         per_decade: 2.0,
@@ -334,7 +337,12 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
                         .join(", ")
                 })
                 .collect();
-            let values: Vec<String> = t["values"].as_array().into_iter().flatten().map(num).collect();
+            let values: Vec<String> = t["values"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(num)
+                .collect();
             rows.push(vec![
                 round.replace("round", "round "),
                 t["controller"].as_str().unwrap_or("?").to_uppercase(),
@@ -352,23 +360,55 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     named_table(
         doc,
         "tuning",
-        ["round", "controller", "values", "J (training)", "evaluations", "converged"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "round",
+            "controller",
+            "values",
+            "J (training)",
+            "evaluations",
+            "converged",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     );
     let fit = &r["fit"];
     let fs = &r["platform_fit"];
     let mut rows = Vec::new();
-    for (g, v) in fs["grid"].as_array().into_iter().flatten().zip(fit["grid_values"].as_array().into_iter().flatten()) {
-        rows.push(vec![format!("`{}`", g["key"].as_str().unwrap_or("?")), "grid".into(), g["values"].to_string(), v.to_string()]);
+    for (g, v) in fs["grid"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .zip(fit["grid_values"].as_array().into_iter().flatten())
+    {
+        rows.push(vec![
+            format!("`{}`", g["key"].as_str().unwrap_or("?")),
+            "grid".into(),
+            g["values"].to_string(),
+            v.to_string(),
+        ]);
     }
-    for (q, v) in fs["parameters"].as_array().into_iter().flatten().zip(fit["values"].as_array().into_iter().flatten()) {
-        let keys: Vec<&str> = q["keys"].as_array().into_iter().flatten().filter_map(|s| s.as_str()).collect();
+    for (q, v) in fs["parameters"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .zip(fit["values"].as_array().into_iter().flatten())
+    {
+        let keys: Vec<&str> = q["keys"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|s| s.as_str())
+            .collect();
         rows.push(vec![
             format!("`{}`", keys.join("`, `")),
             "Nelder-Mead".into(),
-            format!("[{}, {}], start {}", num(&q["lo"]), num(&q["hi"]), num(&q["start"])),
+            format!(
+                "[{}, {}], start {}",
+                num(&q["lo"]),
+                num(&q["hi"]),
+                num(&q["start"])
+            ),
             num(v),
         ]);
     }
@@ -382,7 +422,9 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     named_table(
         doc,
         "platform_fit",
-        ["parameter", "how", "range", "fitted value"].map(String::from).to_vec(),
+        ["parameter", "how", "range", "fitted value"]
+            .map(String::from)
+            .to_vec(),
         rows,
     );
     let rows: Vec<Vec<String>> = fit["entries"]
@@ -404,7 +446,9 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     named_table(
         doc,
         "table2_residuals",
-        ["load", "quantity", "paper", "twin (fit)", "twin / paper"].map(String::from).to_vec(),
+        ["load", "quantity", "paper", "twin (fit)", "twin / paper"]
+            .map(String::from)
+            .to_vec(),
         rows,
     );
 }
@@ -417,9 +461,15 @@ pub(super) fn prediction_section(doc: &mut Doc, all: &[ScenarioRuns]) {
         doc.h(1, format!("Table 3 predicted: `{}`", sr.name()));
         doc.p("Nothing of the tracking run was used to tune a controller or to fit the platform: this table is a prediction. Ratio = twin / paper (1 is a perfect prediction).");
         let mut rows = Vec::new();
-        for (k, pr) in [(ControllerKind::Blf, &paper::TABLE3[0]), (ControllerKind::Asmc, &paper::TABLE3[1])] {
+        for (k, pr) in [
+            (ControllerKind::Blf, &paper::TABLE3[0]),
+            (ControllerKind::Asmc, &paper::TABLE3[1]),
+        ] {
             let Some(m) = sr.metrics(k) else { continue };
-            for (what, t, p) in [("RMS", m.rms, pr.rms), ("peak after 15 s", m.peak, pr.peak_after_15s)] {
+            for (what, t, p) in [
+                ("RMS", m.rms, pr.rms),
+                ("peak after 15 s", m.peak, pr.peak_after_15s),
+            ] {
                 let (t, p) = (t.to_array(), p.to_array());
                 for (i, st) in ["x", "y", "theta", "vx", "vy", "omega"].iter().enumerate() {
                     rows.push(vec![
@@ -444,7 +494,9 @@ pub(super) fn prediction_section(doc: &mut Doc, all: &[ScenarioRuns]) {
         named_table(
             doc,
             &format!("prediction_{}", sr.name()),
-            ["controller", "quantity", "paper", "twin", "twin / paper"].map(String::from).to_vec(),
+            ["controller", "quantity", "paper", "twin", "twin / paper"]
+                .map(String::from)
+                .to_vec(),
             rows,
         );
     }
@@ -461,7 +513,13 @@ fn metric_cells(m: &Result<Metrics, String>) -> Vec<String> {
             m.violations.ticks.to_string(),
             m.allocation.saturated_ticks.to_string(),
         ],
-        Err(e) => vec![format!("failed: {e}"), String::new(), String::new(), String::new(), String::new()],
+        Err(e) => vec![
+            format!("failed: {e}"),
+            String::new(),
+            String::new(),
+            String::new(),
+            String::new(),
+        ],
     }
 }
 
@@ -475,14 +533,25 @@ pub(super) fn ablation_section(
     let mut notes = Vec::new();
     doc.h(1, "Ablations and sweeps");
     doc.p("What each part contributes, per scenario and controller: the shipped run, then one change at a time. Columns: RMS position error `sqrt(rms_x^2 + rms_y^2)` (m), RMS heading error (rad), delta-V (m/s), ticks with any error at or beyond its bound, saturated allocations. The sweeps vary each controller's free parameter over its whole range with everything else as shipped (dashed vertical: the shipped value).");
-    let header: Vec<String> = ["change", "controller", "RMS position (m)", "RMS theta (rad)", "delta-V (m/s)", "violation ticks", "saturated ticks"]
-        .map(String::from)
-        .to_vec();
+    let header: Vec<String> = [
+        "change",
+        "controller",
+        "RMS position (m)",
+        "RMS theta (rad)",
+        "delta-V (m/s)",
+        "violation ticks",
+        "saturated ticks",
+    ]
+    .map(String::from)
+    .to_vec();
     for (i, sr) in all.iter().enumerate() {
         doc.h(2, format!("`{}`", sr.name()));
         let mut rows = Vec::new();
         for r in &sr.runs {
-            let m = r.metrics.clone().ok_or_else(|| r.error.clone().unwrap_or_default());
+            let m = r
+                .metrics
+                .clone()
+                .ok_or_else(|| r.error.clone().unwrap_or_default());
             let mut row = vec!["as shipped".to_string(), controller_label(r.kind)];
             row.extend(metric_cells(&m));
             rows.push(row);
@@ -494,7 +563,12 @@ pub(super) fn ablation_section(
                 rows.push(row);
             }
         }
-        named_table(doc, &format!("ablations_{}", sr.name()), header.clone(), rows);
+        named_table(
+            doc,
+            &format!("ablations_{}", sr.name()),
+            header.clone(),
+            rows,
+        );
         match sweep_figure(sr, i, f) {
             Some(fig) => {
                 let rel = PathBuf::from("figures").join(sr.name());
@@ -600,7 +674,11 @@ fn bounds(v: &[f64]) -> (f64, f64) {
     let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if lo.is_finite() && hi.is_finite() {
-        if hi > lo { (lo, hi) } else { (lo - 1.0, hi + 1.0) }
+        if hi > lo {
+            (lo, hi)
+        } else {
+            (lo - 1.0, hi + 1.0)
+        }
     } else {
         (0.0, 1.0)
     }
@@ -622,10 +700,17 @@ fn verdict(holds: bool, partly: bool) -> &'static str {
 /// Relative change below which an ablation "changes nothing measurable".
 pub const NEGLIGIBLE_CHANGE: f64 = 0.05;
 
-fn ablation<'a>(f: &'a Fidelity, scenario: usize, label_start: &str, kind: ControllerKind) -> Option<&'a Metrics> {
+fn ablation<'a>(
+    f: &'a Fidelity,
+    scenario: usize,
+    label_start: &str,
+    kind: ControllerKind,
+) -> Option<&'a Metrics> {
     f.jobs.iter().find_map(|(j, m)| match (j.what, m) {
         (JobKind::Ablation(v), Ok(m))
-            if j.scenario == scenario && j.kind == kind && f.variants[v].label.starts_with(label_start) =>
+            if j.scenario == scenario
+                && j.kind == kind
+                && f.variants[v].label.starts_with(label_start) =>
         {
             Some(m)
         }
@@ -646,18 +731,28 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
     // 1. BLF keeps every bound.
     let blf_viol: Vec<(String, usize)> = all
         .iter()
-        .filter_map(|s| s.metrics(ControllerKind::Blf).map(|m| (s.name().to_string(), m.violations.ticks)))
+        .filter_map(|s| {
+            s.metrics(ControllerKind::Blf)
+                .map(|m| (s.name().to_string(), m.violations.ticks))
+        })
         .collect();
     let total: usize = blf_viol.iter().map(|v| v.1).sum();
     rows.push(vec![
         "The BLF keeps every error inside its bound (Theorem 1; Tables 2, 3)".into(),
         "no violation".into(),
-        blf_viol.iter().map(|(n, t)| format!("{n}: {t} ticks")).collect::<Vec<_>>().join("; "),
+        blf_viol
+            .iter()
+            .map(|(n, t)| format!("{n}: {t} ticks"))
+            .collect::<Vec<_>>()
+            .join("; "),
         "holds if 0 ticks in every scenario".into(),
         verdict(total == 0, false).into(),
     ]);
     for (ti, tr) in all.iter().enumerate().filter(|(_, s)| !s.is_holding()) {
-        let (Some(b), Some(a)) = (tr.metrics(ControllerKind::Blf), tr.metrics(ControllerKind::Asmc)) else {
+        let (Some(b), Some(a)) = (
+            tr.metrics(ControllerKind::Blf),
+            tr.metrics(ControllerKind::Asmc),
+        ) else {
             continue;
         };
         let n = tr.name();
@@ -665,7 +760,11 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
         rows.push(vec![
             format!("The ASMC leaves the bounds several times (`{n}`)"),
             "\"violates the error bounds by high margins\"".into(),
-            format!("{} ticks ({:.1} % of the run)", a.violations.ticks, 100.0 * a.violations.time_fraction),
+            format!(
+                "{} ticks ({:.1} % of the run)",
+                a.violations.ticks,
+                100.0 * a.violations.time_fraction
+            ),
             "holds if more than 0 ticks".into(),
             verdict(a.violations.ticks > 0, false).into(),
         ]);
@@ -676,7 +775,10 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
         let p = paper::TABLE3_RMS_IMPROVEMENT_PCT;
         rows.push(vec![
             format!("The BLF tracks better than the ASMC (RMS, `{n}`)"),
-            format!("improvement x {:.1} %, y {:.1} %, theta {:.1} %", p.x, p.y, p.theta),
+            format!(
+                "improvement x {:.1} %, y {:.1} %, theta {:.1} %",
+                p.x, p.y, p.theta
+            ),
             format!("x {ix:.1} %, y {iy:.1} %, theta {it:.1} %"),
             "holds if all three > 0; in part if x and y > 0".into(),
             verdict(ix > 0.0 && iy > 0.0 && it > 0.0, ix > 0.0 && iy > 0.0).into(),
@@ -686,7 +788,10 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
         rows.push(vec![
             format!("The BLF's delta-V for the manoeuvre (`{n}`)"),
             format!("{:.2} m/s", paper::TRACKING_BLF_DELTA_V_MPS),
-            format!("{:.2} m/s (ratio {r:.2}); ASMC {:.2} m/s", b.delta_v_mps, a.delta_v_mps),
+            format!(
+                "{:.2} m/s (ratio {r:.2}); ASMC {:.2} m/s",
+                b.delta_v_mps, a.delta_v_mps
+            ),
             "holds if the ratio is within [0.5, 2]".into(),
             verdict((0.5..=2.0).contains(&r), false).into(),
         ]);
@@ -739,19 +844,36 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
     // 8. Holding across loads.
     let hold: Vec<(&str, f64)> = holds_idx
         .iter()
-        .filter_map(|&i| all[i].metrics(ControllerKind::Blf).map(|m| (all[i].name(), rms_pos(m))))
+        .filter_map(|&i| {
+            all[i]
+                .metrics(ControllerKind::Blf)
+                .map(|m| (all[i].name(), rms_pos(m)))
+        })
         .collect();
     if hold.len() >= 2 {
         let lo = hold.iter().map(|h| h.1).fold(f64::INFINITY, f64::min);
         let hi = hold.iter().map(|h| h.1).fold(0.0, f64::max);
-        let pp: Vec<f64> = paper::TABLE2.iter().map(|r| r.rms.x.hypot(r.rms.y)).collect();
-        let (plo, phi) = (pp.iter().copied().fold(f64::INFINITY, f64::min), pp.iter().copied().fold(0.0, f64::max));
+        let pp: Vec<f64> = paper::TABLE2
+            .iter()
+            .map(|r| r.rms.x.hypot(r.rms.y))
+            .collect();
+        let (plo, phi) = (
+            pp.iter().copied().fold(f64::INFINITY, f64::min),
+            pp.iter().copied().fold(0.0, f64::max),
+        );
         rows.push(vec![
-            "Holding: the BLF's performance \"does not deviate much\" across loads (Table 2)".into(),
-            format!("RMS position from {plo:.3} to {phi:.3} m (ratio {:.2})", phi / plo),
+            "Holding: the BLF's performance \"does not deviate much\" across loads (Table 2)"
+                .into(),
+            format!(
+                "RMS position from {plo:.3} to {phi:.3} m (ratio {:.2})",
+                phi / plo
+            ),
             format!(
                 "{} (ratio {:.2})",
-                hold.iter().map(|(n, v)| format!("{n} {v:.3} m")).collect::<Vec<_>>().join(", "),
+                hold.iter()
+                    .map(|(n, v)| format!("{n} {v:.3} m"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 hi / lo
             ),
             "holds if the twin's ratio is at most the paper's".into(),
@@ -761,7 +883,9 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
     named_table(
         doc,
         "conclusions",
-        ["claim of the paper", "paper", "twin", "rule", "verdict"].map(String::from).to_vec(),
+        ["claim of the paper", "paper", "twin", "rule", "verdict"]
+            .map(String::from)
+            .to_vec(),
         rows,
     );
 }

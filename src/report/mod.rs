@@ -259,7 +259,13 @@ pub fn generate(
     let n_demo = calibration.as_ref().map_or(0, |c| 2 * c.demos.len());
     let n_fid = if cfg.fidelity {
         // the ablations and sweeps run per scenario; counted from the scenarios alone
-        fidelity::n_runs_for(scenarios.len(), scenarios.iter().filter(|(_, s)| !matches!(s.file.reference, ReferenceSpec::Hold { .. })).count())
+        fidelity::n_runs_for(
+            scenarios.len(),
+            scenarios
+                .iter()
+                .filter(|(_, s)| !matches!(s.file.reference, ReferenceSpec::Hold { .. }))
+                .count(),
+        )
     } else {
         0
     };
