@@ -30,16 +30,21 @@ use crate::plant::mocap::MotionCapture;
 use crate::scenario::Scenario;
 
 /// One payload event in physics steps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct StepEvent {
     step: u64,
     payload: usize,
     attach: bool,
+    /// `events[].arrival_velocity_in_body_mps` of an attach.
+    arrival_velocity_in_body_mps: Option<[f64; 2]>,
 }
 
 /// A run in progress. Build it with [`Sim::new`], then [`Sim::run`] or [`Sim::tick`].
 pub struct Sim {
     scenario: Scenario,
+    /// The platform the plant and the delivered wrench use: the scenario's, changed by the
+    /// `[actuators]` geometry errors ([`Actuators::as_built`]); allocation keeps the nominal.
+    as_built: crate::platform::Platform,
     plant: Plant,
     controller: Box<dyn Controller>,
     allocator: Allocator,
@@ -93,8 +98,16 @@ impl Sim {
         let f = &scenario.file;
         let dt = f.timing.physics_dt_s;
         let b = |e: &dyn std::fmt::Display| SimError::Build(e.to_string());
-        let plant =
-            Plant::new(&scenario.platform, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
+        let actuators = f
+            .actuators
+            .as_ref()
+            .map(|a| Actuators::new(a, scenario.platform.thrust_max_n, dt, f.seed))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let as_built = actuators
+            .as_ref()
+            .map_or_else(|| scenario.platform.clone(), |a| a.as_built(&scenario.platform));
+        let plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
         let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| b(&e))?;
         let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(|e| b(&e))?;
         let mocap = f
@@ -103,16 +116,10 @@ impl Sim {
             .map(|m| MotionCapture::new(m, dt, f.seed))
             .transpose()
             .map_err(|e| b(&e))?;
-        let actuators = f
-            .actuators
-            .as_ref()
-            .map(|a| Actuators::new(a, scenario.platform.thrust_max_n, dt, f.seed))
-            .transpose()
-            .map_err(|e| b(&e))?;
         let disturbances = f
             .disturbances
             .as_ref()
-            .map(|d| Disturbances::new(d, dt))
+            .map(|d| Disturbances::new(d, dt, f.seed))
             .transpose()
             .map_err(|e| b(&e))?;
         let limits_in_use = allocator.nominal_thrust_limits();
@@ -128,12 +135,14 @@ impl Sim {
                 step: to_step(ev.attach_s),
                 payload,
                 attach: true,
+                arrival_velocity_in_body_mps: ev.arrival_velocity_in_body_mps,
             });
             if let Some(d) = ev.detach_s {
                 events.push(StepEvent {
                     step: to_step(d),
                     payload,
                     attach: false,
+                    arrival_velocity_in_body_mps: None,
                 });
             }
         }
@@ -142,6 +151,7 @@ impl Sim {
         Ok(Sim {
             controller: make_controller(scenario, f.controller),
             scenario: scenario.clone(),
+            as_built,
             plant,
             allocator,
             pwm,
@@ -315,7 +325,7 @@ impl Sim {
         let avg = impulse.map(|i| i / tc);
         let delivered = Delivered {
             thrust_n: avg,
-            wrench_in_body: self.scenario.platform.wrench_in_body(&avg),
+            wrench_in_body: self.as_built.wrench_in_body(&avg),
         };
         let row = LogRow {
             t_s,
@@ -370,7 +380,10 @@ fn apply_due_events(plant: &mut Plant, events: &[StepEvent], next: &mut usize, s
             break;
         }
         if ev.attach {
-            plant.attach(ev.payload)
+            match ev.arrival_velocity_in_body_mps {
+                Some(v) => plant.attach_arriving(ev.payload, v),
+                None => plant.attach(ev.payload),
+            }
         } else {
             plant.detach(ev.payload)
         }

@@ -67,7 +67,7 @@ fn a_tilted_table_accelerates_at_g_sin_angle_whatever_the_load() {
         if loaded {
             p.attach(0);
         }
-        let mut d = Disturbances::new(&cfg, DT).unwrap();
+        let mut d = Disturbances::new(&cfg, DT, 0).unwrap();
         let n = 400;
         coast(&mut p, &mut d, n);
         let s = p.state();
@@ -96,7 +96,7 @@ fn linear_drag_decays_the_velocity_with_time_constant_m_over_c() {
     };
     let v0 = [0.2, -0.1];
     let mut p = plant([v0[0], v0[1], 0.0], &[]);
-    let mut d = Disturbances::new(&cfg, DT).unwrap();
+    let mut d = Disturbances::new(&cfg, DT, 0).unwrap();
     for step in 1..=2000 {
         coast(&mut p, &mut d, 1);
         let decay = (-(step as f64) * DT * c / MASS).exp();
@@ -125,7 +125,7 @@ fn angular_drag_decays_the_rate_with_time_constant_i_over_c() {
         ..Default::default()
     };
     let mut p = plant([0.0, 0.0, 0.5], &[]);
-    let mut d = Disturbances::new(&cfg, DT).unwrap();
+    let mut d = Disturbances::new(&cfg, DT, 0).unwrap();
     coast(&mut p, &mut d, 400);
     let w = p.state().vel_in_world.z;
     let want = 0.5 * (-2.0f64 / 2.0).exp();
@@ -149,7 +149,7 @@ fn a_push_of_f_for_t_gives_delta_v_f_t_over_m() {
             ..Default::default()
         };
         let mut p = plant([0.0; 3], &[]);
-        let mut d = Disturbances::new(&cfg, DT).unwrap();
+        let mut d = Disturbances::new(&cfg, DT, 0).unwrap();
         coast(&mut p, &mut d, 200);
         let v = p.state().vel_in_world;
         for i in 0..2 {
@@ -177,7 +177,7 @@ fn a_push_starts_at_its_first_step_and_not_before() {
         ..Default::default()
     };
     let mut p = plant([0.0; 3], &[]);
-    let mut d = Disturbances::new(&cfg, DT).unwrap();
+    let mut d = Disturbances::new(&cfg, DT, 0).unwrap();
     for k in 0..40 {
         coast(&mut p, &mut d, 1);
         let steps_in = (k + 1).clamp(20, 30) - 20;
@@ -201,7 +201,7 @@ fn an_off_centre_push_also_turns_the_body() {
         ..Default::default()
     };
     let mut p = plant([0.0; 3], &[]);
-    let mut d = Disturbances::new(&cfg, DT).unwrap();
+    let mut d = Disturbances::new(&cfg, DT, 0).unwrap();
     coast(&mut p, &mut d, 10);
     let v = p.state().vel_in_world;
     assert!((v.x - 0.02 / MASS).abs() < 1e-14);
@@ -232,6 +232,7 @@ fn drag_acts_at_the_centre_of_mass_with_a_payload_off_centre() {
             ..Default::default()
         },
         DT,
+        0,
     )
     .unwrap();
     coast(&mut p, &mut d, 600);

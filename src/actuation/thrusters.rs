@@ -23,10 +23,14 @@
 //!    (both after the delays: a stuck valve does not follow commands), `degraded` scales
 //!    its thrust by `fraction`.
 //! 3. **Thrust level.** An open valve drives its thrust towards
-//!    `u = factor_l * fraction * T_max`, a closed one towards 0. `factor_l` is the
-//!    valve's force scatter, drawn once per run: `1 + thrust_scatter_rel_std * z_l`
-//!    (`z_l` standard normal, T1 to T8 in order from the scatter stream of the seed,
-//!    clamped to [0, 2]), or given as `thrust_factors`.
+//!    `u = factor_l * fraction * T_max`, a closed one towards its leakage `leakage_n[l]`
+//!    (0 by default). `factor_l` is the valve's force scatter, drawn once per run:
+//!    `1 + thrust_scatter_rel_std * z_l` (`z_l` standard normal, T1 to T8 in order from
+//!    the scatter stream of the seed, clamped to [0, 2]), or given as `thrust_factors`.
+//!    A stuck-closed valve is a closed one, so it still leaks; an open one (also stuck
+//!    open or degraded) gives its `factor * fraction * T_max`, the leak is not added on
+//!    top. The thrust state starts at the leakage (the valves leaked before the run), so
+//!    all valves closed for `t` deliver exactly `leakage_n[l] * t` whatever the lag.
 //! 4. **Rise and fall.** The thrust `F` follows `u` as a first-order lag,
 //!    `dF/dt = (u - F) / tau`, with `tau = rise_time_constant_s` while `u > F` and
 //!    `fall_time_constant_s` while `u < F` (`u` is constant over a step, so `F` moves
@@ -39,8 +43,16 @@
 //!    instant change (`F = u` within the step).
 //!
 //! With every parameter at its default (factors 1, no delays, zero time constants, no
-//! faults) the delivered thrust is exactly `T_max` for an open valve and 0 otherwise,
-//! what the ideal plant does.
+//! faults, no leakage) the delivered thrust is exactly `T_max` for an open valve and 0
+//! otherwise, what the ideal plant does.
+//!
+//! # As-built geometry
+//! `misalignment_rad` (or `misalignment_std_rad`: `s z_l`, T1 to T8, drawn once per run
+//! from the misalignment stream, clamped to +-0.5 rad) rotates each nozzle's force
+//! direction counter-clockwise about Z_B; `point_offset_in_body_m` moves its point of
+//! application. [`Actuators::as_built`] is the platform with those changes; the plant
+//! applies each thrust along the as-built direction at the as-built point, and the log's
+//! delivered wrench (`fx_body_n` ...) is the as-built wrench about the body origin.
 //!
 //! # What allocation is told
 //! A fault with `allocation_knows = true` changes the bounds allocation plans with, from
@@ -49,7 +61,8 @@
 //! `stuck-open` -> `(T_max, T_max)`: the thruster is a known constant at full thrust and
 //! the others compensate its wrench (the faithful form: allocation plans the wrench the
 //! eight valves really give, at the least effort of the seven it can command). Allocation
-//! never knows the scatter factors (it plans with the nominal `T_max`). With
+//! never knows the scatter factors (it plans with the nominal `T_max`), the leakage or the
+//! as-built geometry (it plans with the nominal platform). With
 //! `allocation_knows = false` the allocator plans as if nothing were wrong and the
 //! controller must cope.
 //!
@@ -59,11 +72,14 @@
 //! - Validation: scatter std in [0, 0.5], factors in [0, 2], delays and time constants in
 //!   [0, 10] s (delays also at most [`MAX_DELAY_STEPS`] physics steps), `thruster` in 1..=8, `fraction` in [0, 1] and only for `degraded`,
 //!   `until_s > at_s`, faults of one thruster may not overlap (the scenario also checks
-//!   that a fault starts inside the run).
+//!   that a fault starts inside the run). Leakage in [0, 0.5 T_max] N, misalignment
+//!   angles and their std in [-0.5, 0.5] and [0, 0.5] rad (`misalignment_rad` and
+//!   `misalignment_std_rad` refused together), point offsets at most 0.05 m per axis.
 
 use serde::Deserialize;
 
 use crate::msg::{N_THRUSTERS, ThrustLimits, ValveState};
+use crate::platform::Platform;
 use crate::scenario::random::{StdNormal, Stream, stream_rng};
 
 /// Largest scatter standard deviation (relative).
@@ -74,6 +90,12 @@ pub const MAX_THRUST_FACTOR: f64 = 2.0;
 pub const MAX_ACTUATOR_TIME_S: f64 = 10.0;
 /// Largest valve delay in physics steps (bounds the per-step command history).
 pub const MAX_DELAY_STEPS: usize = 100_000;
+/// Largest leakage, as a fraction of `T_max`.
+pub const MAX_LEAKAGE_REL: f64 = 0.5;
+/// Largest nozzle misalignment (rad), also the clamp of drawn angles.
+pub const MAX_MISALIGNMENT_RAD: f64 = 0.5;
+/// Largest move of a nozzle's point of application per axis (m).
+pub const MAX_POINT_OFFSET_M: f64 = 0.05;
 
 /// What a faulty valve does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -132,6 +154,19 @@ pub struct ActuatorConfig {
     /// Scheduled faults.
     #[serde(default)]
     pub faults: Vec<FaultSpec>,
+    /// Thrust each valve gives while closed (N), T1 to T8, each in [0, 0.5 T_max].
+    #[serde(default)]
+    pub leakage_n: Option<[f64; N_THRUSTERS]>,
+    /// Each nozzle's force direction rotated counter-clockwise by this (rad), T1 to T8.
+    #[serde(default)]
+    pub misalignment_rad: Option<[f64; N_THRUSTERS]>,
+    /// Std (rad) of misalignment angles drawn once per run; refused together with
+    /// `misalignment_rad`.
+    #[serde(default)]
+    pub misalignment_std_rad: Option<f64>,
+    /// Each nozzle's point of application moved by `[dx m, dy m]`, body frame, T1 to T8.
+    #[serde(default)]
+    pub point_offset_in_body_m: Option<[[f64; 2]; N_THRUSTERS]>,
 }
 
 /// A bad `[actuators]` value.
@@ -194,6 +229,57 @@ impl ActuatorConfig {
                     v.to_string(),
                     format!("in [0, {MAX_ACTUATOR_TIME_S}] s"),
                 );
+            }
+        }
+        if let Some(angles) = &self.misalignment_rad {
+            if let Some(sd) = self.misalignment_std_rad {
+                return bad(
+                    "actuators.misalignment_std_rad".into(),
+                    sd.to_string(),
+                    "absent when actuators.misalignment_rad is given (one or the other)".into(),
+                );
+            }
+            for (l, &a) in angles.iter().enumerate() {
+                if !(a.is_finite() && a.abs() <= MAX_MISALIGNMENT_RAD) {
+                    return bad(
+                        format!("actuators.misalignment_rad[{l}]"),
+                        a.to_string(),
+                        format!("an angle with |angle| <= {MAX_MISALIGNMENT_RAD} rad"),
+                    );
+                }
+            }
+        }
+        if let Some(sd) = self.misalignment_std_rad
+            && !(sd.is_finite() && (0.0..=MAX_MISALIGNMENT_RAD).contains(&sd))
+        {
+            return bad(
+                "actuators.misalignment_std_rad".into(),
+                sd.to_string(),
+                format!("in [0, {MAX_MISALIGNMENT_RAD}] rad"),
+            );
+        }
+        if let Some(offsets) = &self.point_offset_in_body_m {
+            for (l, o) in offsets.iter().enumerate() {
+                for (i, &d) in o.iter().enumerate() {
+                    if !(d.is_finite() && d.abs() <= MAX_POINT_OFFSET_M) {
+                        return bad(
+                            format!("actuators.point_offset_in_body_m[{l}][{i}]"),
+                            d.to_string(),
+                            format!("at most {MAX_POINT_OFFSET_M} m in magnitude"),
+                        );
+                    }
+                }
+            }
+        }
+        if let Some(leak) = &self.leakage_n {
+            for (l, &x) in leak.iter().enumerate() {
+                if !(x.is_finite() && x >= 0.0) {
+                    return bad(
+                        format!("actuators.leakage_n[{l}]"),
+                        x.to_string(),
+                        format!("in [0, {MAX_LEAKAGE_REL} T_max] N"),
+                    );
+                }
             }
         }
         for (k, f) in self.faults.iter().enumerate() {
@@ -287,6 +373,10 @@ pub struct Actuators {
     dt_s: f64,
     thrust_max_n: f64,
     factors: [f64; N_THRUSTERS],
+    /// Thrust of a closed valve (N).
+    leakage_n: [f64; N_THRUSTERS],
+    /// Per nozzle, the rotation of its force direction (rad).
+    misalignment_rad: [f64; N_THRUSTERS],
     open_steps: usize,
     close_steps: usize,
     faults: Vec<StepFault>,
@@ -308,8 +398,8 @@ fn step_at_or_after(t_s: f64, dt_s: f64) -> u64 {
 }
 
 impl Actuators {
-    /// Validates `cfg`, draws the scatter factors from the scenario `seed` and converts
-    /// delays and fault times to physics steps of `physics_dt_s`.
+    /// Validates `cfg`, draws the scatter factors and misalignment angles from the scenario
+    /// `seed` and converts delays and fault times to physics steps of `physics_dt_s`.
     pub fn new(
         cfg: &ActuatorConfig,
         thrust_max_n: f64,
@@ -345,6 +435,31 @@ impl Actuators {
                 }
                 f
             }
+        };
+        let leakage_n = cfg.leakage_n.unwrap_or([0.0; N_THRUSTERS]);
+        for (l, &x) in leakage_n.iter().enumerate() {
+            if x > MAX_LEAKAGE_REL * thrust_max_n {
+                return Err(ActuatorError::Invalid {
+                    key: format!("actuators.leakage_n[{l}]"),
+                    value: x.to_string(),
+                    what: format!(
+                        "in [0, {MAX_LEAKAGE_REL} T_max] = [0, {}] N",
+                        MAX_LEAKAGE_REL * thrust_max_n
+                    ),
+                });
+            }
+        }
+        let misalignment_rad = match (cfg.misalignment_rad, cfg.misalignment_std_rad) {
+            (Some(a), _) => a,
+            (None, Some(sd)) => {
+                // Eight normals, T1 to T8, always drawn (see crate::scenario::random).
+                let mut rng = stream_rng(seed, Stream::Misalignment);
+                let mut normal = StdNormal::new();
+                std::array::from_fn(|_| {
+                    (sd * normal.sample(&mut rng)).clamp(-MAX_MISALIGNMENT_RAD, MAX_MISALIGNMENT_RAD)
+                })
+            }
+            (None, None) => [0.0; N_THRUSTERS],
         };
         let dt = physics_dt_s;
         for (key, d) in [
@@ -386,21 +501,24 @@ impl Actuators {
             dt_s: dt,
             thrust_max_n,
             factors,
+            leakage_n,
+            misalignment_rad,
             open_steps,
             close_steps,
             faults,
             history: vec![0; open_steps.max(close_steps) + 1],
-            thrust_n: [0.0; N_THRUSTERS],
+            thrust_n: leakage_n,
             rise: lag(cfg.rise_time_constant_s),
             fall: lag(cfg.fall_time_constant_s),
             step: 0,
         })
     }
 
-    /// Back to before the first step (the factors stay: they are drawn once per run).
+    /// Back to before the first step (the factors and angles stay: they are drawn once per
+    /// run).
     pub fn reset(&mut self) {
         self.history.fill(0);
-        self.thrust_n = [0.0; N_THRUSTERS];
+        self.thrust_n = self.leakage_n;
         self.step = 0;
     }
 
@@ -412,6 +530,36 @@ impl Actuators {
     /// Each valve's thrust factor (real thrust = factor * T_max when fully open).
     pub fn factors(&self) -> [f64; N_THRUSTERS] {
         self.factors
+    }
+
+    /// Each nozzle's misalignment (rad), given or drawn; zeros without either key.
+    pub fn misalignment_rad(&self) -> [f64; N_THRUSTERS] {
+        self.misalignment_rad
+    }
+
+    /// Each valve's thrust while closed (N).
+    pub fn leakage_n(&self) -> [f64; N_THRUSTERS] {
+        self.leakage_n
+    }
+
+    /// The platform as built: `nominal` with each thruster's direction turned by its
+    /// misalignment and its point moved by its offset (module doc). Without
+    /// `misalignment_rad`, `misalignment_std_rad` and `point_offset_in_body_m` it is
+    /// `nominal` unchanged, bit for bit.
+    pub fn as_built(&self, nominal: &Platform) -> Platform {
+        let mut p = nominal.clone();
+        if self.cfg.misalignment_rad.is_some() || self.cfg.misalignment_std_rad.is_some() {
+            for (t, a) in p.thrusters.iter_mut().zip(self.misalignment_rad) {
+                t.direction_deg += a.to_degrees();
+            }
+        }
+        if let Some(offsets) = &self.cfg.point_offset_in_body_m {
+            for (t, o) in p.thrusters.iter_mut().zip(offsets) {
+                t.position_in_body_m[0] += o[0];
+                t.position_in_body_m[1] += o[1];
+            }
+        }
+        p
     }
 
     /// The first-order lag's thrust state `F` (N) per thruster at the end of the last
@@ -466,7 +614,7 @@ impl Actuators {
             let u = if open {
                 self.factors[l] * self.thrust_max_n * fraction
             } else {
-                0.0
+                self.leakage_n[l]
             };
             let f0 = self.thrust_n[l];
             let lag = if u > f0 { self.rise } else { self.fall };

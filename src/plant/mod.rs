@@ -462,6 +462,26 @@ impl Plant {
         Ok(())
     }
 
+    /// Attaches payload `payload` arriving with the velocity `v_rel_in_body_mps` (m/s, body
+    /// frame) relative to the Slider's velocity at the payload's centre: perfectly
+    /// inelastic docking. After [`Plant::attach`] (which gives the payload the Slider's
+    /// velocity there) the combined body gets the impulse `m_p R(theta) v_rel` at the
+    /// payload's centre, so the linear and angular momentum of Slider plus arriving payload
+    /// are conserved. Ignored like `attach`, and a non-finite velocity adds nothing.
+    pub fn attach_arriving(&mut self, payload: usize, v_rel_in_body_mps: [f64; 2]) {
+        if self.try_attach(payload).is_err() || !v_rel_in_body_mps.iter().all(|v| v.is_finite())
+        {
+            return;
+        }
+        let p = &self.payloads[payload];
+        let m = p.mass_kg;
+        let rb = &mut self.world.bodies[self.body];
+        let rot = *rb.rotation();
+        let impulse = rot.transform_vector(Vector::from(v_rel_in_body_mps) * m);
+        let point = rb.translation() + rot.transform_vector(Vector::from(p.position_in_body_m));
+        rb.apply_impulse_at_point(impulse, point, true);
+    }
+
     /// [`Plant::detach`] that says why nothing happened.
     pub fn try_detach(&mut self, payload: usize) -> Result<(), PlantError> {
         self.check_payload(payload, true)?;

@@ -119,7 +119,18 @@ pub struct PayloadEvent {
     pub attach_s: f64,
     /// Detach time (s); absent = stays on to the end.
     pub detach_s: Option<f64>,
+    /// Velocity `[vx m/s, vy m/s]` (body frame) the payload arrives with relative to the
+    /// Slider's velocity at the payload's centre; at the attach step the combined body
+    /// gets the impulse `mass_kg * v_rel` (rotated to the world) at that centre (perfectly
+    /// inelastic docking, [`crate::plant::Plant::attach_arriving`]). Absent: it is set
+    /// down at the Slider's own velocity. Acts at the attach only.
+    #[serde(default)]
+    pub arrival_velocity_in_body_mps: Option<[f64; 2]>,
 }
+
+/// Largest arrival velocity of a payload per body axis (m/s): twice the tracking
+/// scenario's initial rate bound, far beyond a payload set down by hand.
+pub const MAX_ARRIVAL_SPEED_MPS: f64 = 1.0;
 
 /// The file as written.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -436,7 +447,7 @@ impl Scenario {
             }
         }
         if let Some(d) = &f.disturbances {
-            crate::plant::disturbance::Disturbances::new(d, dt).map_err(
+            crate::plant::disturbance::Disturbances::new(d, dt, f.seed).map_err(
                 |DisturbanceError::Invalid { key, value, what }| self.invalid(key, value, what),
             )?;
             for (k, p) in d.pushes.iter().enumerate() {
@@ -495,6 +506,15 @@ impl Scenario {
                     format!("{:?}", ev.payload),
                     format!("one of the declared payloads {names:?}"),
                 ));
+            }
+            for (i, &v) in ev.arrival_velocity_in_body_mps.iter().flatten().enumerate() {
+                if !(v.is_finite() && v.abs() <= MAX_ARRIVAL_SPEED_MPS) {
+                    return Err(self.invalid(
+                        format!("events[{k}].arrival_velocity_in_body_mps[{i}]"),
+                        v,
+                        format!("at most {MAX_ARRIVAL_SPEED_MPS} m/s in magnitude"),
+                    ));
+                }
             }
             if ev.attach_s < 0.0 || ev.attach_s >= f.duration_s {
                 return Err(self.invalid(

@@ -30,6 +30,15 @@ pub enum Stream {
     MocapDrop = 3,
     /// Thruster force scatter: eight standard normals, T1 to T8, once per run.
     ThrustScatter = 4,
+    /// Ornstein-Uhlenbeck disturbance torque (`[disturbances.torque_ou]`): one standard
+    /// normal per physics step, step 0 first (it starts the process), whatever `std_nm`.
+    TorqueOu = 5,
+    /// Ornstein-Uhlenbeck disturbance force (`[disturbances.force_ou]`): two standard
+    /// normals per physics step (body x, then body y), step 0 first, whatever `std_n`.
+    ForceOu = 6,
+    /// Thruster misalignment (`actuators.misalignment_std_rad`): eight standard normals,
+    /// T1 to T8, once per run, whatever the std.
+    Misalignment = 7,
 }
 
 /// The generator of `stream` for a run with this `seed`.
