@@ -157,7 +157,8 @@ pub struct Delivered {
     pub wrench_in_body: Vec3,
 }
 
-/// The external disturbance of one physics step (table tilt, air-bearing drag, pushes),
+/// The external disturbance of one physics step (table tilt and unevenness, air-bearing
+/// drag, pushes, biases, random force and torque),
 /// reduced to the current centre of mass and averaged over the step; the plant applies it
 /// as the impulse `force dt` at the centre of mass and the angular impulse `torque dt`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -6,8 +6,10 @@
 //! The bracketed stages exist only when the scenario has their table (`[measurement]`,
 //! `[disturbances]`, `[actuators]`); without them the controller sees the true state at
 //! the tick, nothing disturbs the body and an open valve gives exactly `T_max`, the ideal
-//! twin. The motion capture and the disturbances see the true state at the start of every
-//! physics step (after that step's payload events); the controller gets the measurement
+//! twin. With `[actuators]` the plant and the delivered wrench use the as-built thruster
+//! geometry, allocation the nominal one. The motion capture and the disturbances see the
+//! true state at the start of every physics step (after that step's payload events,
+//! an arriving payload's impulse included); the controller gets the measurement
 //! held at the tick's first step. Before each allocation the thrust limits of the faults
 //! allocation is told of (at that step) are passed to the allocator when they changed.
 //!
@@ -104,9 +106,10 @@ impl Sim {
             .map(|a| Actuators::new(a, scenario.platform.thrust_max_n, dt, f.seed))
             .transpose()
             .map_err(|e| b(&e))?;
-        let as_built = actuators
-            .as_ref()
-            .map_or_else(|| scenario.platform.clone(), |a| a.as_built(&scenario.platform));
+        let as_built = actuators.as_ref().map_or_else(
+            || scenario.platform.clone(),
+            |a| a.as_built(&scenario.platform),
+        );
         let plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
         let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| b(&e))?;
         let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(|e| b(&e))?;

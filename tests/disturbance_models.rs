@@ -33,14 +33,7 @@ const IZZ: f64 = 0.1092;
 const TMAX: f64 = 0.7;
 /// PLATFORM.md's thruster table: force direction beta (rad from X_B) and position (m).
 const BETA: [f64; N_THRUSTERS] = [
-    PI,
-    FRAC_PI_2,
-    0.0,
-    FRAC_PI_2,
-    0.0,
-    -FRAC_PI_2,
-    PI,
-    -FRAC_PI_2,
+    PI, FRAC_PI_2, 0.0, FRAC_PI_2, 0.0, -FRAC_PI_2, PI, -FRAC_PI_2,
 ];
 const POS: [[f64; 2]; N_THRUSTERS] = [
     [0.14, -0.14],
@@ -201,7 +194,11 @@ fn a_constant_body_force_bias_accelerates_along_the_rotated_direction() {
 
     // With the box on, the force still acts at the body origin, so one step gives the
     // centre of mass Delta-v = R F dt / m and Delta-omega = ((0 - R c) x R F) dt / I_c.
-    let mut p = plant_at([0.0, 0.0, theta], [0.0; 3], &[boxed(0.7, [0.10, 0.08], 0.0)]);
+    let mut p = plant_at(
+        [0.0, 0.0, theta],
+        [0.0; 3],
+        &[boxed(0.7, [0.10, 0.08], 0.0)],
+    );
     p.attach(0);
     let s0 = p.state();
     let mut d = Disturbances::new(&cfg, DT, 3).unwrap();
@@ -305,7 +302,10 @@ fn the_force_process_draws_x_then_y_from_stream_6_whatever_the_std() {
         for i in 0..2 {
             close(w.force_in_world_n[i], want[i], 1e-12, &format!("step {k}"));
         }
-        assert!(w.torque_about_com_nm.abs() < 1e-15, "no moment about the origin");
+        assert!(
+            w.torque_about_com_nm.abs() < 1e-15,
+            "no moment about the origin"
+        );
         let wy = y_only.update(&state);
         let want_y = rot(theta, [0.0, x[1]]);
         for i in 0..2 {
@@ -449,7 +449,11 @@ fn a_body_at_rest_on_the_uneven_table_accelerates_at_minus_g_grad_h() {
     assert_eq!(s.vel_in_world.z, 0.0);
     // With the box on at heading 0.4 the slope is taken at the centre of mass,
     // p0 + R(0.4) c, and the acceleration is the same whatever the mass.
-    let mut p = plant_at([p0[0], p0[1], 0.4], [0.0; 3], &[boxed(0.7, [0.10, 0.08], 0.0)]);
+    let mut p = plant_at(
+        [p0[0], p0[1], 0.4],
+        [0.0; 3],
+        &[boxed(0.7, [0.10, 0.08], 0.0)],
+    );
     p.attach(0);
     let mut d = Disturbances::new(&cfg, DT, 1).unwrap();
     coast(&mut p, &mut d, 1);
@@ -499,10 +503,7 @@ fn a_misaligned_moved_nozzle_pushes_along_its_actual_direction_at_its_actual_poi
     let thrust = act.update(&open(&[1]));
     assert_eq!(thrust[1], TMAX);
     p.step_thrust(&thrust);
-    let f_body = [
-        TMAX * (BETA[1] + a).cos(),
-        TMAX * (BETA[1] + a).sin(),
-    ];
+    let f_body = [TMAX * (BETA[1] + a).cos(), TMAX * (BETA[1] + a).sin()];
     let r = [POS[1][0] + d[0], POS[1][1] + d[1]];
     let torque = cross(r, f_body);
     let fw = rot(0.3, f_body);
@@ -520,7 +521,12 @@ fn a_misaligned_moved_nozzle_pushes_along_its_actual_direction_at_its_actual_poi
 
 /// A shipped scenario made short: `duration_s` set, peaks from 0 s, `extra` appended.
 fn short(path: &str, duration_s: f64, extra: &str) -> Scenario {
-    short_text(&std::fs::read_to_string(path).unwrap(), path, duration_s, extra)
+    short_text(
+        &std::fs::read_to_string(path).unwrap(),
+        path,
+        duration_s,
+        extra,
+    )
 }
 
 /// [`short`] of the scenario text `text`, read as if at `path`.
@@ -558,7 +564,11 @@ fn the_log_reports_the_as_built_wrench_and_the_nominal_command() {
     // stay the nominal W (PLATFORM.md's table) times the allocated thrusts.
     let mut faults = String::new();
     for th in 1..=8 {
-        let kind = if th == 2 { "stuck-open" } else { "stuck-closed" };
+        let kind = if th == 2 {
+            "stuck-open"
+        } else {
+            "stuck-closed"
+        };
         faults.push_str(&format!(
             "\n[[actuators.faults]]\nthruster = {th}\nat_s = 0.0\nkind = \"{kind}\"\nallocation_knows = false\n"
         ));
@@ -569,10 +579,7 @@ fn the_log_reports_the_as_built_wrench_and_the_nominal_command() {
     );
     let s = short("assets/scenarios/hold_noload.toml", 1.0, &extra);
     let rows = run_rows(&s);
-    let f_body = [
-        TMAX * (BETA[1] + 0.1).cos(),
-        TMAX * (BETA[1] + 0.1).sin(),
-    ];
+    let f_body = [TMAX * (BETA[1] + 0.1).cos(), TMAX * (BETA[1] + 0.1).sin()];
     let torque = cross([0.15, -0.16], f_body);
     let mut commanded = false;
     for r in &rows {
@@ -594,7 +601,12 @@ fn the_log_reports_the_as_built_wrench_and_the_nominal_command() {
         }
         let c = r.cmd.wrench_achieved_in_body;
         for i in 0..3 {
-            assert!((c[i] - nominal[i]).abs() < 1e-12, "cmd {i}: {} vs {}", c[i], nominal[i]);
+            assert!(
+                (c[i] - nominal[i]).abs() < 1e-12,
+                "cmd {i}: {} vs {}",
+                c[i],
+                nominal[i]
+            );
         }
     }
     assert!(commanded, "the controller commanded something");
@@ -650,7 +662,12 @@ fn leakage_integrates_to_leak_times_t_and_moves_a_free_body() {
         }
     }
     for l in 0..N_THRUSTERS {
-        close(impulse[l], leak[l] * n as f64 * DT, 1e-12, &format!("T{}", l + 1));
+        close(
+            impulse[l],
+            leak[l] * n as f64 * DT,
+            1e-12,
+            &format!("T{}", l + 1),
+        );
     }
     // A stuck-closed valve still leaks; an open one gives T_max, not T_max + leak.
     let mut a = Actuators::new(
@@ -745,7 +762,12 @@ fn an_arriving_payload_brings_its_momentum() {
     assert_eq!(arriving.attached(), &[true]);
     let (pl, l) = momentum(&arriving);
     for i in 0..2 {
-        assert!((pl[i] - p_want[i]).abs() < 1e-9, "P{i}: {} vs {}", pl[i], p_want[i]);
+        assert!(
+            (pl[i] - p_want[i]).abs() < 1e-9,
+            "P{i}: {} vs {}",
+            pl[i],
+            p_want[i]
+        );
     }
     assert!((l - l_want).abs() < 1e-9, "L: {l} vs {l_want}");
     // Against a plain attach (the payload set down at the Slider's velocity), the
@@ -812,7 +834,10 @@ fn an_arrival_velocity_changes_the_run_from_its_attach_step_only() {
         assert!(csv(&set_down[k..=k]) == csv(&arriving[k..=k]), "tick {k}");
     }
     assert_eq!(set_down[5].payloads, "box");
-    assert_ne!(set_down[5].state.vel_in_world, arriving[5].state.vel_in_world);
+    assert_ne!(
+        set_down[5].state.vel_in_world,
+        arriving[5].state.vel_in_world
+    );
     assert!(csv(&set_down[5..]) != csv(&arriving[5..]));
 }
 

@@ -456,7 +456,8 @@ impl Actuators {
                 let mut rng = stream_rng(seed, Stream::Misalignment);
                 let mut normal = StdNormal::new();
                 std::array::from_fn(|_| {
-                    (sd * normal.sample(&mut rng)).clamp(-MAX_MISALIGNMENT_RAD, MAX_MISALIGNMENT_RAD)
+                    (sd * normal.sample(&mut rng))
+                        .clamp(-MAX_MISALIGNMENT_RAD, MAX_MISALIGNMENT_RAD)
                 })
             }
             (None, None) => [0.0; N_THRUSTERS],

@@ -10,7 +10,8 @@
 //! disturbance reduced to the current centre of mass, a world-frame force (N) and a torque
 //! about the centre of mass (N m), each the average over the step. The plant applies it
 //! as the impulse `wrench * dt` before the step, like the thruster impulses
-//! ([`crate::plant::Plant::apply_wrench_for_step`]). The stage never sees rapier.
+//! ([`crate::plant::Plant::apply_wrench_for_step`]). The random parts draw from streams of
+//! the scenario seed given to [`Disturbances::new`]. The stage never sees rapier.
 //!
 //! # The model
 //! - **Tilt** (`tilt_rad = [alpha_x, alpha_y]`): gravity's in-plane component on a
@@ -344,7 +345,10 @@ impl DisturbanceConfig {
                     format!("in [{l_lo}, {l_hi}] m"),
                 );
             }
-            for (f, a) in [("direction_rad", w.direction_rad), ("phase_rad", w.phase_rad)] {
+            for (f, a) in [
+                ("direction_rad", w.direction_rad),
+                ("phase_rad", w.phase_rad),
+            ] {
                 if !(a.is_finite() && a.abs() <= tau) {
                     return bad(key(f), a, "an angle with |angle| <= 2 pi".into());
                 }
@@ -599,10 +603,7 @@ impl Disturbances {
         }
         // Uneven table: -m g grad h at the centre of mass's position now.
         if !self.waves.is_empty() {
-            let p = [
-                s.pose_in_world.x + c_rel[0],
-                s.pose_in_world.y + c_rel[1],
-            ];
+            let p = [s.pose_in_world.x + c_rel[0], s.pose_in_world.y + c_rel[1]];
             let slope = self.table_slope(p);
             for i in 0..2 {
                 f[i] -= m * STANDARD_GRAVITY_MPS2 * slope[i];

@@ -13,7 +13,11 @@
 //! - [`Plant::step`] takes the eight valve states of one physics step and returns each
 //!   thruster's delivered thrust (N): `thrust_max_n` for an open valve, 0 for a closed one.
 //! - [`Plant::attach`] / [`Plant::detach`] put a payload on / take it off (a real
-//!   collider with mass parented to the body).
+//!   collider with mass parented to the body); [`Plant::attach_arriving`] puts one on
+//!   that arrives moving relative to the Slider.
+//! - The thruster geometry is the [`Platform`] it is built with: the sim passes the
+//!   as-built one ([`crate::actuation::thrusters::Actuators::as_built`]: misaligned
+//!   directions, moved points) while allocation keeps the nominal.
 //! - [`Plant::step_thrust`] is the same step with any thrust per thruster (N), what an
 //!   actuator model ([`crate::actuation::thrusters`]) delivers.
 //! - [`Plant::apply_impulse_in_world`] is an external push (the `d` of Eq. 1), and
@@ -62,6 +66,10 @@
 //! the payload brings with it.) [`Plant::detach`] is the mirror image: the payload leaves
 //! with the field's velocity at its position, the Slider keeps its velocity field, and the
 //! momentum of the Slider plus the departing payload is conserved.
+//! [`Plant::attach_arriving`] models a payload that docks moving at `v_rel` relative to
+//! that field: after the attach, the impulse `m_p v_rel` at the payload's centre, so the
+//! momentum of Slider plus arriving payload is conserved (a perfectly inelastic docking;
+//! the jolt turns the Slider when the payload is off-centre).
 //!
 //! Attaching an attached payload, detaching a detached one, or naming an index beyond
 //! the payload list is ignored (the scenario validation prevents all three);
@@ -83,8 +91,9 @@
 //! - Payloads are mounted rigidly; the table is unbounded (no walls, no contacts). On its
 //!   own the plant has no drag and a level table, and [`Plant::step`]'s thrust is ideal:
 //!   full `thrust_max_n` for every step a valve is open, no rise time, no plume
-//!   interaction. Tilt, drag and pushes come from [`disturbance`], thrust scatter, valve
-//!   delays, rise and fall and faults from [`crate::actuation::thrusters`]; the motion
+//!   interaction. Tilt, an uneven table, drag, pushes, biases and random force and torque
+//!   come from [`disturbance`], thrust scatter, valve delays, rise and fall, leakage and
+//!   faults from [`crate::actuation::thrusters`]; the motion
 //!   capture ([`mocap`]) reads [`Plant::state`].
 //! - The heading is continuous: after each step it is rapier's angle (in (-pi, pi]) plus
 //!   the multiple of 2 pi closest to the previous value. That is exact while one step
@@ -469,8 +478,7 @@ impl Plant {
     /// payload's centre, so the linear and angular momentum of Slider plus arriving payload
     /// are conserved. Ignored like `attach`, and a non-finite velocity adds nothing.
     pub fn attach_arriving(&mut self, payload: usize, v_rel_in_body_mps: [f64; 2]) {
-        if self.try_attach(payload).is_err() || !v_rel_in_body_mps.iter().all(|v| v.is_finite())
-        {
+        if self.try_attach(payload).is_err() || !v_rel_in_body_mps.iter().all(|v| v.is_finite()) {
             return;
         }
         let p = &self.payloads[payload];

@@ -6,7 +6,8 @@
 //! gains of both controllers, allocation, timing and PWM settings, payloads and their
 //! events, the duration and the seed, and optionally the imperfections of the real table:
 //! `[measurement]` (motion capture), `[actuators]` (valves and faults) and
-//! `[disturbances]` (tilt, drag, pushes), each absent by default, which gives exactly the
+//! `[disturbances]` (tilt, uneven table, drag, pushes, biases, random force and torque),
+//! each absent by default, which gives exactly the
 //! ideal twin. Their random parts draw from separate streams of the seed ([`random`]). [`Scenario::load`] returns either a fully checked
 //! scenario or a [`ScenarioError`] that names the key and the value that were wrong.
 
