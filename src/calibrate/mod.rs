@@ -70,6 +70,10 @@ pub struct TuningSpec {
     pub objective: ObjectiveWeights,
     pub search: SearchOptions,
     pub controllers: Vec<TunedController>,
+    /// Seeds each training scenario runs with (the objective is the mean over scenarios
+    /// and seeds); empty: each scenario's own `seed`.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
 }
 
 /// One discrete platform value tried as an outer grid.
@@ -104,6 +108,10 @@ pub struct FitSpec {
     #[serde(default)]
     pub grid: Vec<GridSpec>,
     pub search: SearchOptions,
+    /// Seeds each fit scenario runs with (the residual pools every seed's 12 numbers);
+    /// empty: each scenario's own `seed`.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
 }
 
 /// The two sections of the calibration file this module reads.
@@ -477,12 +485,18 @@ fn tune(p: &Protocol, platform: &Sets, progress: &Progress) -> Result<Vec<Tuning
                 Ok(s) => sets.extend(s),
                 Err(_) => return f64::NAN,
             }
-            let costs: Vec<f64> = p
-                .training
+            let jobs = with_seeds(&p.training, &p.text.tuning.seeds);
+            let costs: Vec<f64> = jobs
                 .par_iter()
-                .map(|b| match run_scenario(b, &sets, tc.controller, progress) {
-                    Ok((m, rho)) => tuning_cost(&m, &rho, w),
-                    Err(_) => f64::NAN,
+                .map(|(b, seed)| {
+                    let mut sets = sets.clone();
+                    if let Some(seed) = seed {
+                        sets.push((KeyPath::parse("seed").expect("a key"), seed_value(*seed)));
+                    }
+                    match run_scenario(b, &sets, tc.controller, progress) {
+                        Ok((m, rho)) => tuning_cost(&m, &rho, w),
+                        Err(_) => f64::NAN,
+                    }
                 })
                 .collect();
             costs.iter().sum::<f64>() / costs.len() as f64
@@ -522,12 +536,69 @@ fn fit_residual(
 ) -> (f64, Vec<ResidualEntry>) {
     let mut sets = platform.clone();
     sets.extend(blf.iter().cloned());
-    let runs: Vec<(crate::paper::HoldingRow, Option<Metrics>)> = p
+    let seeds: Vec<Option<u64>> = if p.text.platform_fit.seeds.is_empty() {
+        vec![None]
+    } else {
+        p.text.platform_fit.seeds.iter().map(|s| Some(*s)).collect()
+    };
+    let jobs: Vec<(&Base, crate::paper::HoldingRow, Option<u64>)> = p
         .fit
-        .par_iter()
-        .map(|(b, row)| (*row, run_one(b, &sets, ControllerKind::Blf, progress).ok()))
+        .iter()
+        .flat_map(|(b, row)| seeds.iter().map(move |s| (b, *row, *s)))
         .collect();
-    table2_residual(&runs)
+    let runs: Vec<(crate::paper::HoldingRow, Option<Metrics>)> = jobs
+        .par_iter()
+        .map(|(b, row, seed)| {
+            let mut sets = sets.clone();
+            if let Some(seed) = seed {
+                sets.push((KeyPath::parse("seed").expect("a key"), seed_value(*seed)));
+            }
+            (*row, run_one(b, &sets, ControllerKind::Blf, progress).ok())
+        })
+        .collect();
+    let (r, entries) = table2_residual(&runs);
+    (r, mean_entries(&entries))
+}
+
+/// Entries of the same load and quantity averaged (over seeds), in first-seen order; a
+/// missing twin value makes the mean missing.
+fn mean_entries(entries: &[ResidualEntry]) -> Vec<ResidualEntry> {
+    let mut out: Vec<(ResidualEntry, usize)> = Vec::new();
+    for e in entries {
+        match out
+            .iter_mut()
+            .find(|(o, _)| o.load == e.load && o.quantity == e.quantity)
+        {
+            Some((o, n)) => {
+                o.twin = o.twin.zip(e.twin).map(|(a, b)| a + b);
+                *n += 1;
+            }
+            None => out.push((e.clone(), 1)),
+        }
+    }
+    out.into_iter()
+        .map(|(mut e, n)| {
+            e.twin = e.twin.map(|t| t / n as f64);
+            e
+        })
+        .collect()
+}
+
+/// Each scenario with each seed (`None`: its own seed).
+fn with_seeds<'a>(bases: &'a [Base], seeds: &[u64]) -> Vec<(&'a Base, Option<u64>)> {
+    if seeds.is_empty() {
+        bases.iter().map(|b| (b, None)).collect()
+    } else {
+        bases
+            .iter()
+            .flat_map(|b| seeds.iter().map(move |s| (b, Some(*s))))
+            .collect()
+    }
+}
+
+fn seed_value(seed: u64) -> toml::Value {
+    // Scenario seeds are TOML integers; sweeps keep them below 2^63 likewise.
+    toml::Value::Integer((seed & (i64::MAX as u64)) as i64)
 }
 
 fn cartesian(values: &[Vec<toml::Value>]) -> Vec<Vec<toml::Value>> {
@@ -665,11 +736,12 @@ impl Protocol {
         let tune: usize = t
             .controllers
             .iter()
-            .map(|c| grid_of(&c.parameters, &t.search) * self.training.len())
+            .map(|c| grid_of(&c.parameters, &t.search) * self.training.len() * t.seeds.len().max(1))
             .sum();
         let f = &self.text.platform_fit;
         let combos: usize = f.grid.iter().map(|g| g.values.len()).product();
-        let fit = combos * grid_of(&f.parameters, &f.search) * self.fit.len();
+        let fit =
+            combos * grid_of(&f.parameters, &f.search) * self.fit.len() * f.seeds.len().max(1);
         2 * tune + fit + self.evaluation.len() * t.controllers.len()
     }
 }

@@ -1,6 +1,7 @@
 //! The one search every tuned or fitted parameter goes through: a full-factorial grid,
 //! evenly spaced in log10 over each parameter's range, evaluated in parallel, then
-//! Nelder-Mead (argmin) in log10 space started from the best grid point.
+//! Nelder-Mead (argmin) in log10 space started from the best grid point; the best point
+//! is rounded to `significant_digits` and evaluated again, and that is the result.
 //!
 //! Inputs: the parameters' ranges (positive numbers; searched in log10), the options and a
 //! cost function. Output: the best point, every grid point with its cost, the number of
@@ -38,6 +39,25 @@ pub struct SearchOptions {
     pub cost_sd_tolerance: f64,
     /// Size of the initial simplex's edges, in decades.
     pub initial_step_decades: f64,
+    /// The best point is rounded to this many significant digits (kept inside the
+    /// ranges) and evaluated again; that point and its cost are the result.
+    #[serde(default = "default_digits")]
+    pub significant_digits: u32,
+}
+
+fn default_digits() -> u32 {
+    3
+}
+
+/// `x` rounded to `digits` significant digits.
+pub fn round_significant(x: f64, digits: u32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let e = x.abs().log10().floor() as i32 - (digits as i32 - 1);
+    // Through the decimal text, so that the value is the shortest number with those digits.
+    let scaled = (x / 10f64.powi(e)).round();
+    format!("{scaled}e{e}").parse().unwrap_or(x)
 }
 
 /// A point and its cost.
@@ -109,6 +129,13 @@ impl SearchOptions {
                 "a finite number greater than zero",
             ));
         }
+        if !(1..=15).contains(&self.significant_digits) {
+            return Err(invalid(
+                "significant_digits",
+                self.significant_digits as f64,
+                "in 1..=15",
+            ));
+        }
         if !(self.initial_step_decades.is_finite()
             && self.initial_step_decades > 0.0
             && self.initial_step_decades <= 5.0)
@@ -150,6 +177,8 @@ fn finite_or_failed(c: f64) -> f64 {
 
 #[derive(Clone)]
 struct LogProblem<'a> {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
     log_lo: Vec<f64>,
     log_hi: Vec<f64>,
     cost: &'a (dyn Fn(&[f64]) -> f64 + Sync),
@@ -157,10 +186,21 @@ struct LogProblem<'a> {
 }
 
 impl LogProblem<'_> {
+    /// The point of log10 coordinates `u`, clamped into the ranges (an end is the range's
+    /// own number, not a power of ten rounded).
     fn point(&self, u: &[f64]) -> Vec<f64> {
         u.iter()
-            .zip(self.log_lo.iter().zip(&self.log_hi))
-            .map(|(&v, (&lo, &hi))| 10f64.powf(if v.is_nan() { lo } else { v.clamp(lo, hi) }))
+            .enumerate()
+            .map(|(d, &v)| {
+                let (lo, hi) = (self.log_lo[d], self.log_hi[d]);
+                if v.is_nan() || v <= lo {
+                    self.lo[d]
+                } else if v >= hi {
+                    self.hi[d]
+                } else {
+                    10f64.powf(v)
+                }
+            })
             .collect()
     }
 }
@@ -175,7 +215,28 @@ impl CostFunction for LogProblem<'_> {
     }
 }
 
-/// Grid, then Nelder-Mead (see the module doc). `cost` must be safe to call from
+/// `best` rounded to the significant digits (inside the ranges) and its cost there; the
+/// second value is the number of evaluations made (0 when rounding changed nothing).
+fn rounded(
+    best: Evaluated,
+    ranges: &[LogRange],
+    opts: &SearchOptions,
+    cost: &(dyn Fn(&[f64]) -> f64 + Sync),
+) -> (Evaluated, usize) {
+    let x: Vec<f64> = best
+        .x
+        .iter()
+        .zip(ranges)
+        .map(|(&v, r)| round_significant(v, opts.significant_digits).clamp(r.lo, r.hi))
+        .collect();
+    if x == best.x {
+        return (best, 0);
+    }
+    let c = finite_or_failed(cost(&x));
+    (Evaluated { x, cost: c }, 1)
+}
+
+/// Grid, then Nelder-Mead, then rounding (see the module doc). `cost` must be safe to call from
 /// several threads at once.
 pub fn search(
     ranges: &[LogRange],
@@ -236,6 +297,8 @@ pub fn search(
     }
     let count = std::sync::atomic::AtomicUsize::new(0);
     let problem = LogProblem {
+        lo: ranges.iter().map(|r| r.lo).collect(),
+        hi: ranges.iter().map(|r| r.hi).collect(),
         log_lo: ranges.iter().map(|r| r.lo.log10()).collect(),
         log_hi: ranges.iter().map(|r| r.hi.log10()).collect(),
         cost,
@@ -246,9 +309,10 @@ pub fn search(
         .filter(|&d| problem.log_hi[d] > problem.log_lo[d])
         .collect();
     if free.is_empty() || opts.max_iterations == 0 {
+        let (best, extra) = rounded(best, ranges, opts, cost);
         return Ok(SearchResult {
             best,
-            evaluations: grid.len(),
+            evaluations: grid.len() + extra,
             grid,
             iterations: 0,
             converged: free.is_empty(),
@@ -292,10 +356,11 @@ pub fn search(
     {
         best = b;
     }
+    let (best, extra) = rounded(best, ranges, opts, cost);
     Ok(SearchResult {
         best,
         grid,
-        evaluations,
+        evaluations: evaluations + extra,
         iterations,
         converged,
     })
@@ -311,6 +376,7 @@ mod tests {
             max_iterations: 200,
             cost_sd_tolerance: 1e-12,
             initial_step_decades: 0.5,
+            significant_digits: 15,
         }
     }
 
@@ -386,6 +452,23 @@ mod tests {
         )
         .unwrap();
         assert!(!r.converged);
+    }
+
+    #[test]
+    fn the_result_is_rounded_and_evaluated_there() {
+        // 10^3.3 = 1995.26...; with 3 significant digits the result is 2.00e3 exactly and
+        // the cost is the function's value there, (log10 2000 - 3.3)^2 = 1.0615e-6.
+        let f = |x: &[f64]| (x[0].log10() - 3.3).powi(2);
+        let o = SearchOptions {
+            significant_digits: 3,
+            ..opts()
+        };
+        let r = search(&[LogRange { lo: 1e-3, hi: 1e10 }], &o, &f).unwrap();
+        assert_eq!(r.best.x, vec![2000.0]);
+        assert!((r.best.cost - (2000f64.log10() - 3.3).powi(2)).abs() < 1e-15);
+        assert_eq!(round_significant(0.004999999999999999, 3), 0.005);
+        assert_eq!(round_significant(3148088080.4845037, 3), 3.15e9);
+        assert_eq!(round_significant(-0.012345, 2), -0.012);
     }
 
     #[test]
