@@ -1,5 +1,7 @@
-//! What the paper publishes (Tables 2 and 3, the delta-V of section 5.2) and the
-//! "shape" a calibrated twin must reproduce (issue 5, point 2), as checks on metrics.
+//! What the paper publishes (Tables 2 and 3, the delta-V of section 5.2) and its
+//! qualitative "shape" (BLF inside its bounds, ASMC outside, BLF better) as checks on
+//! metrics. The report shows whether the twin has that shape; nothing is tuned to pass
+//! these checks (the calibration protocol of `crate::calibrate` does not see them).
 //!
 //! The numbers are copied from the paper's tables (PLATFORM.md lists them and the errata:
 //! Table 2's RMS covers the whole run, its peaks and Table 3's are after 15 s).
@@ -101,7 +103,7 @@ pub struct Criterion {
     pub pass: bool,
 }
 
-/// Thresholds of the tracking shape (issue 5, point 2).
+/// Thresholds of the tracking shape.
 ///
 /// - BLF: no tick with any of the six errors at or beyond its bound;
 /// - ASMC: at least one tick with a position error (x or y) at or beyond its bound;

@@ -10,11 +10,11 @@ fn bin() -> Command {
 #[test]
 fn bad_scenario_is_refused_without_panic_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    let text = std::fs::read_to_string("assets/scenarios/tracking.toml")
+    let text = std::fs::read_to_string("tests/fixtures/base/tracking.toml")
         .unwrap()
         .replace("min_on_time_s = 0.01", "min_on_time_s = 0.5")
         .replace(
-            "../platform/slider.toml",
+            "../../../assets/platform/slider.toml",
             &format!("{}/assets/platform/slider.toml", env!("CARGO_MANIFEST_DIR")),
         );
     let bad = dir.path().join("bad.toml");

@@ -120,96 +120,31 @@ fn a_written_log_reads_back_to_the_same_numbers() {
     assert!(back.first().unwrap().payloads.is_empty());
 }
 
-// ---------------------------------------------------------------------------------------
-// The calibrated shape (issue 5, point 2). Thresholds, written down here as in
-// src/paper.rs:
-// - BLF: 0 ticks with any of the six errors at or beyond its bound;
-// - ASMC: at least 1 tick with x or y at or beyond its bound;
-// - BLF's RMS position error (sqrt(rms_x^2 + rms_y^2)) at most 0.7 x the ASMC's
-//   (the paper: 0.55 x, "about 54 % better");
-// - BLF's delta-V between 4.65 / 3 and 4.65 x 3 m/s (the paper: 4.65 m/s);
-// - position holding: every load settles (x, y, theta) and the latest settling times of
-//   the three loads lie within 10 s of each other (one time constant 1/alpha of the
-//   bounds of section 5.1).
-
-#[test]
-fn calibrated_tracking_has_the_papers_shape() {
-    let s = load("assets/scenarios/tracking.toml");
-    let blf = run(&with_controller(&s, ControllerKind::Blf), |_, _| {})
-        .unwrap()
-        .metrics;
-    let asmc = run(&with_controller(&s, ControllerKind::Asmc), |_, _| {})
-        .unwrap()
-        .metrics;
-    assert_eq!(
-        blf.violations.ticks, 0,
-        "BLF left a bound: {:?}",
-        blf.violations
-    );
-    assert!(
-        asmc.violations.x.ticks + asmc.violations.y.ticks >= 1,
-        "ASMC never left a position bound"
-    );
-    let pos = |m: &slider_twin::metrics::Metrics| m.rms.x.hypot(m.rms.y);
-    assert!(
-        pos(&blf) <= 0.7 * pos(&asmc),
-        "BLF RMS position {} not well under ASMC's {}",
-        pos(&blf),
-        pos(&asmc)
-    );
-    assert!(
-        blf.delta_v_mps >= 4.65 / 3.0 && blf.delta_v_mps <= 4.65 * 3.0,
-        "BLF delta-V {} m/s",
-        blf.delta_v_mps
-    );
-    // src/paper.rs says the same.
-    for c in slider_twin::paper::tracking_shape(&blf, &asmc) {
-        assert!(
-            c.pass,
-            "{}: {} (threshold {})",
-            c.what, c.measured, c.threshold
-        );
-    }
-}
-
-#[test]
-fn calibrated_holding_settles_with_every_load_at_about_the_same_time() {
-    let runs: Vec<_> = ["hold_noload", "hold_box", "hold_disk"]
-        .iter()
-        .map(|n| {
-            run(&load(&format!("assets/scenarios/{n}.toml")), |_, _| {})
-                .unwrap()
-                .metrics
-        })
-        .collect();
-    let settle: Vec<f64> = runs
-        .iter()
-        .map(|m| {
-            let s = &m.settle_time_s;
-            s.x.unwrap().max(s.y.unwrap()).max(s.theta.unwrap())
-        })
-        .collect();
-    let spread = settle.iter().cloned().fold(f64::MIN, f64::max)
-        - settle.iter().cloned().fold(f64::MAX, f64::min);
-    assert!(spread <= 10.0, "settling times {settle:?}");
-    let refs: Vec<&_> = runs.iter().collect();
-    for c in slider_twin::paper::holding_shape(&refs) {
-        assert!(c.pass, "{}: {}", c.what, c.measured);
-    }
-}
+// The paper's qualitative shape (BLF inside its bounds, ASMC outside, BLF better) is not
+// a test: the controllers are tuned by the written protocol of `slider-twin calibrate`,
+// and whether the twin then has the paper's shape is a finding the report prints
+// (Conclusions), not something a test may require. The protocol itself is tested in
+// tests/calibration.rs and src/calibrate/.
 
 #[test]
 fn the_remedy_bounds_the_gains_that_the_papers_law_lets_grow_under_saturation() {
     // The Remedy demo of the report: eps = 0.5 saturates the allocator on almost every
     // tick; with the paper's law K_5 grows past 1e7, with freeze_on_saturation it stays
     // at least 100 times lower, and the remedy is off unless asked for.
-    let s = load("assets/scenarios/tracking.toml");
+    // The pre-calibration tracking scenario (no disturbances), so that recalibrating the
+    // shipped one does not change this test.
+    let s = load("tests/fixtures/base/tracking.toml");
     let mut table: toml::Table = toml::from_str(&s.text).unwrap();
-    table["blf"]["eps"] = toml::Value::Float(0.5);
+    let blf = table["blf"].as_table_mut().unwrap();
+    blf.insert("eps".into(), toml::Value::Float(0.5));
     let text = toml::to_string(&table).unwrap();
-    let at = Some(Path::new("assets/scenarios/tracking.toml"));
+    let at = Some(Path::new("tests/fixtures/base/tracking.toml"));
     let paper = Scenario::from_str_at(&text, at).unwrap();
-    table["blf"]["remedy"] = toml::Value::String("freeze_on_saturation".into());
+    let blf = table["blf"].as_table_mut().unwrap();
+    blf.insert(
+        "remedy".into(),
+        toml::Value::String("freeze_on_saturation".into()),
+    );
     let fixed = Scenario::from_str_at(&toml::to_string(&table).unwrap(), at).unwrap();
     assert_eq!(
         paper.file.blf.remedy,

@@ -577,7 +577,7 @@ fn the_log_reports_the_as_built_wrench_and_the_nominal_command() {
         "\n[actuators]\nmisalignment_rad = [0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
          point_offset_in_body_m = [[0.0, 0.0], [0.01, -0.02], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]\n{faults}"
     );
-    let s = short("assets/scenarios/hold_noload.toml", 1.0, &extra);
+    let s = short("tests/fixtures/base/hold_noload.toml", 1.0, &extra);
     let rows = run_rows(&s);
     let f_body = [TMAX * (BETA[1] + 0.1).cos(), TMAX * (BETA[1] + 0.1).sin()];
     let torque = cross([0.15, -0.16], f_body);
@@ -787,7 +787,7 @@ fn an_arriving_payload_brings_its_momentum() {
 
 #[test]
 fn each_new_key_changes_the_log_and_zero_values_do_not() {
-    let path = "assets/scenarios/hold_box.toml";
+    let path = "tests/fixtures/base/hold_box.toml";
     let base = csv(&run_rows(&short(path, 2.0, "")));
     let zeros = "\n[disturbances]\nforce_bias_in_body_n = [0.0, 0.0]\ntorque_bias_nm = 0.0\n\
         \n[actuators]\nleakage_n = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
@@ -821,7 +821,7 @@ fn an_arrival_velocity_changes_the_run_from_its_attach_step_only() {
     // hold_box with the box attached at 0.5 s (the first step of tick 5), once set down
     // and once arriving at (0.2, 0) m/s: identical rows before the attach; the events of a
     // tick's first step happen before it is measured, so tick 5's state already differs.
-    let path = "assets/scenarios/hold_box.toml";
+    let path = "tests/fixtures/base/hold_box.toml";
     let text = std::fs::read_to_string(path).unwrap();
     assert!(text.contains("attach_s = 0.0"));
     let make = |arrival: &str| {
@@ -845,7 +845,7 @@ fn an_arrival_velocity_changes_the_run_from_its_attach_step_only() {
 // Bad values are refused with the key named
 
 fn refused(extra: &str, key: &str, value: &str) {
-    let path = "assets/scenarios/hold_noload.toml";
+    let path = "tests/fixtures/base/hold_noload.toml";
     let text = std::fs::read_to_string(path).unwrap();
     let e = Scenario::from_str_at(&format!("{text}\n{extra}"), Some(Path::new(path)))
         .err()
@@ -972,7 +972,7 @@ fn bad_thruster_irregularities_are_refused() {
 
 #[test]
 fn a_bad_arrival_velocity_is_refused() {
-    let path = "assets/scenarios/hold_box.toml";
+    let path = "tests/fixtures/base/hold_box.toml";
     let text = std::fs::read_to_string(path).unwrap().replace(
         "attach_s = 0.0",
         "attach_s = 0.0\narrival_velocity_in_body_mps = [0.0, -1.5]",

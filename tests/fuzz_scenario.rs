@@ -26,7 +26,7 @@ use proptest::test_runner::{Config, RngSeed, TestCaseError, TestError, TestRunne
 use slider_twin::scenario::Scenario;
 use slider_twin::sim::Sim;
 
-const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/scenarios");
+const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/base");
 
 /// Every realism table with all its keys, timed inside the first 2 s.
 const REALISM: &str = r#"

@@ -250,7 +250,7 @@ fn in_the_loop_the_controller_fights_a_tilt() {
     // table, the Slider sits further towards +X on average over the last 30 s, and the
     // thrusters push towards -X on average (the mean body force, the body turned by at
     // most the heading error, is negative in world X).
-    let path = "assets/scenarios/hold_noload.toml";
+    let path = "tests/fixtures/base/hold_noload.toml";
     let text = std::fs::read_to_string(path).unwrap();
     let level = Scenario::from_str_at(&text, Some(Path::new(path))).unwrap();
     let tilted = Scenario::from_str_at(

@@ -404,8 +404,8 @@ fn heading_is_differentiated_on_the_unwrapped_angle() {
 // Through the whole loop
 // ---------------------------------------------------------------------------------------
 
-const HOLD: &str = "assets/scenarios/hold_noload.toml";
-const HOLD_BOX: &str = "assets/scenarios/hold_box.toml";
+const HOLD: &str = "tests/fixtures/base/hold_noload.toml";
+const HOLD_BOX: &str = "tests/fixtures/base/hold_box.toml";
 
 fn scenario(path: &str, extra: &str, duration: f64) -> Scenario {
     let text = common::without_measurement(&std::fs::read_to_string(path).unwrap())

@@ -15,7 +15,7 @@ use slider_twin::run::with_controller;
 use slider_twin::scenario::Scenario;
 use slider_twin::sim::Sim;
 
-const TRACKING: &str = "assets/scenarios/tracking.toml";
+const TRACKING: &str = "tests/fixtures/base/tracking.toml";
 
 fn tracking_text() -> String {
     common::without_measurement(&std::fs::read_to_string(TRACKING).unwrap())

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use slider_twin::scenario::Scenario;
 
-const TRACKING: &str = "assets/scenarios/tracking.toml";
+const TRACKING: &str = "tests/fixtures/base/tracking.toml";
 const SHIPPED: &[&str] = &[
     "assets/scenarios/hold_noload.toml",
     "assets/scenarios/hold_box.toml",
@@ -95,7 +95,7 @@ fn zero_or_negative_masses_inertia_thrust_are_refused() {
     // An inline platform with bad numbers.
     let platform = std::fs::read_to_string("assets/platform/slider.toml").unwrap();
     let inline = |p: &str| {
-        let body = t.replace("platform = \"../platform/slider.toml\"\n", "");
+        let body = t.replace("platform = \"../../../assets/platform/slider.toml\"\n", "");
         // Put the platform table last so its [[thrusters]] do not swallow other keys.
         let p = p.replace("[[thrusters]]", "[[platform.thrusters]]");
         let (head, thrusters) = p.split_once("[[platform.thrusters]]").unwrap();
@@ -342,7 +342,7 @@ fn names_used_in_paths_and_logs_are_plain() {
 /// "did not match any variant of untagged enum" without the key.
 #[test]
 fn issue_inline_platform_errors_name_the_key() {
-    let t = tracking_text().replace("platform = \"../platform/slider.toml\"\n", "");
+    let t = tracking_text().replace("platform = \"../../../assets/platform/slider.toml\"\n", "");
     let platform = std::fs::read_to_string("assets/platform/slider.toml").unwrap();
     let inline = |p: &str| {
         let p = p.replace("[[thrusters]]", "[[platform.thrusters]]");
@@ -363,7 +363,7 @@ fn issue_inline_platform_errors_name_the_key() {
 /// scenario.toml unparsable (debug-formatted strings are not TOML).
 #[test]
 fn issue_resolved_scenario_survives_odd_platform_names() {
-    let t = tracking_text().replace("platform = \"../platform/slider.toml\"\n", "");
+    let t = tracking_text().replace("platform = \"../../../assets/platform/slider.toml\"\n", "");
     let platform = std::fs::read_to_string("assets/platform/slider.toml")
         .unwrap()
         .replace(

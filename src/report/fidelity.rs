@@ -283,12 +283,31 @@ fn f2(x: f64) -> String {
     format!("{x:.2}")
 }
 
+/// A number as people read it: its shortest form when that is short (`2`, `0.1`, `1e-4`),
+/// else 4 significant digits.
 fn num(v: &serde_json::Value) -> String {
     match v.as_f64() {
-        Some(x) if x != 0.0 && (x.abs() >= 1e4 || x.abs() < 1e-2) => format!("{x:.3e}"),
-        Some(x) => format!("{x:.4}"),
+        Some(x) => {
+            let short = format!("{x}");
+            if short.len() <= 7 {
+                short
+            } else if x != 0.0 && (x.abs() >= 1e4 || x.abs() < 1e-2) {
+                format!("{x:.3e}")
+            } else {
+                format!("{x:.4}")
+            }
+        }
         None => v.to_string(),
     }
+}
+
+fn list(v: &serde_json::Value) -> String {
+    v.as_array()
+        .into_iter()
+        .flatten()
+        .map(|x| format!("`{}`", x.as_str().unwrap_or("?")))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 // ---- the protocol and the fit -----------------------------------------------------------
@@ -309,9 +328,10 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     let p = &r["protocol"];
     let w = &p["objective"];
     doc.p(format!(
-        "Every controller's free parameters are chosen by one rule, written in the calibration file before any search ran, on the training scenarios only ({}); the evaluation scenario ({}) is never run by the search. Objective, averaged over the training runs: `J = {} mean_i(RMS_i / rho_ss_i) + {} f_viol + {} delta-V/(m/s)` (six states, RMS over the whole run relative to the steady-state bound; f_viol the share of ticks with any error at or beyond its bound). Search, the same for every controller: a log10 grid of {} points per decade, then Nelder-Mead (argmin) in log10 from the best grid point (at most {} iterations, stop when the costs at the simplex vertices have a standard deviation below {}). The PD is designed from the unloaded mass and inertia (critically damped, only its natural frequencies are free); the BLF and the ASMC know neither (the paper's Assumption 1). Protocol: tune (round 1) on the platform at its start values, fit the platform to Table 2 with the BLF at its round-1 value, tune again (round 2) on the fitted platform; the shipped scenarios carry round 2 and the fitted platform. All searches converged: {}. Runs: {}.",
-        p["training"],
-        p["evaluation"],
+        "Every controller's free parameters are chosen by one rule, written in the calibration file before any search ran, on the training scenarios only ({}, each run with the seeds {}); the evaluation scenario ({}) is never run by the search. Objective, averaged over the training runs: `J = {} mean_i(RMS_i / rho_ss_i) + {} f_viol + {} delta-V/(m/s)` (six states, RMS over the whole run relative to the steady-state bound; f_viol the share of ticks with any error at or beyond its bound). Search, the same for every controller: a log10 grid of {} points per decade, then Nelder-Mead (argmin) in log10 from the best grid point (at most {} iterations, stop when the costs at the simplex vertices have a standard deviation below {}). The PD is designed from the unloaded mass and inertia (critically damped, only its natural frequencies are free); the BLF and the ASMC know neither (the paper's Assumption 1). Protocol: tune (round 1) on the platform at its start values, fit the platform to Table 2 with the BLF at its round-1 value, tune again (round 2) on the fitted platform; the shipped scenarios carry round 2 and the fitted platform. All searches converged: {}. Runs: {}.",
+        list(&p["training"]),
+        p["seeds"],
+        list(&p["evaluation"]),
         num(&w["error_weight"]),
         num(&w["violation_weight"]),
         num(&w["delta_v_weight_per_mps"]),

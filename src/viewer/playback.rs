@@ -620,7 +620,7 @@ mod tests {
     use crate::log::write_csv;
 
     fn short(duration_s: f64) -> Scenario {
-        let path = Path::new("assets/scenarios/hold_noload.toml");
+        let path = Path::new("tests/fixtures/base/hold_noload.toml");
         let text = std::fs::read_to_string(path)
             .unwrap()
             .replace("duration_s = 60.0", &format!("duration_s = {duration_s}"))
