@@ -529,7 +529,7 @@ fn calibrate_command(a: CalibrateArgs) -> Result<()> {
     let on_run = |n: usize| {
         if let Some(pb) = &pb {
             pb.set_position(n as u64);
-        } else if n % 500 == 0 {
+        } else if n.is_multiple_of(500) {
             eprintln!("calibrate: {n} runs");
         }
     };

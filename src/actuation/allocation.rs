@@ -1532,7 +1532,7 @@ impl Allocator {
     }
 
     fn allocate_uncapped(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
-        let cmd = match self.reference.core.precondition(wrench_in_body) {
+        match self.reference.core.precondition(wrench_in_body) {
             None => self.reference.core.all_off(1),
             Some((w, scaled)) => {
                 self.stats.preconditioned += u64::from(scaled);
@@ -1548,8 +1548,7 @@ impl Allocator {
                     }
                 }
             }
-        };
-        cmd
+        }
     }
 
     /// Counters since `new` or `reset`.

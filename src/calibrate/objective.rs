@@ -1,8 +1,8 @@
 //! The two objectives of the calibration, written once and used for every controller.
 //!
 //! - [`tuning_cost`]: how well a controller did on one training run,
-//!   `J = error_weight * mean_i(RMS_i / rho_ss_i) + violation_weight * f_viol
-//!   + delta_v_weight_per_mps * delta-V`, over the six states (x, y, theta and their
+//!   `J = error_weight * mean_i(RMS_i / rho_ss_i) + violation_weight * f_viol +
+//!   delta_v_weight_per_mps * delta-V`, over the six states (x, y, theta and their
 //!   rates, each RMS over the whole run divided by its steady-state bound, the accuracy the
 //!   paper asks for), `f_viol` the share of ticks with any error at or beyond its bound,
 //!   delta-V in m/s. Lower is better; the protocol averages it over the training runs.
