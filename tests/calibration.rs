@@ -181,3 +181,87 @@ fn calibrate_runs_the_protocol_and_applies_its_result_to_the_scenarios() {
     }
     assert!(stderr.contains("updated"), "{stderr}");
 }
+
+#[test]
+fn a_search_that_does_not_converge_says_so_and_changes_no_scenario() {
+    // One Nelder-Mead iteration with a tolerance no simplex meets: the command must write
+    // the best point marked `converged = false`, exit with code 2 naming the cause, and
+    // leave the scenario files as they were even with --apply.
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("tests/fixtures/report");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(tmp.path().join("assets/platform")).unwrap();
+    std::fs::copy(
+        "assets/platform/slider.toml",
+        tmp.path().join("assets/platform/slider.toml"),
+    )
+    .unwrap();
+    for f in ["short_hold.toml", "short_tracking.toml"] {
+        std::fs::copy(Path::new("tests/fixtures/report").join(f), dir.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string("tests/fixtures/calibrate/protocol.toml")
+        .unwrap()
+        .replace("\"../report/", "\"")
+        .replace(
+            "max_iterations = 10, cost_sd_tolerance = 1.0",
+            "max_iterations = 1, cost_sd_tolerance = 1e-300",
+        );
+    let p = dir.join("protocol.toml");
+    std::fs::write(&p, text).unwrap();
+    let before: Vec<String> = ["short_hold.toml", "short_tracking.toml"]
+        .iter()
+        .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
+        .collect();
+    let out = dir.join("result.json");
+    let run = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .args([
+            "calibrate",
+            "--calibration",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--apply",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("iteration cap") && stderr.contains("no scenario was changed"),
+        "{stderr}"
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(r["converged"], serde_json::Value::Bool(false));
+    // A flat cost converges at once (its simplex has no spread); at least one search hit
+    // the cap and says so, and every best point is still written.
+    let searches: Vec<&serde_json::Value> = r["round1"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(r["round2"].as_array().unwrap())
+        .chain(std::iter::once(&r["fit"]))
+        .collect();
+    assert!(
+        searches
+            .iter()
+            .any(|t| t["converged"] == serde_json::Value::Bool(false))
+    );
+    for t in &searches {
+        let cost = t.get("cost").or_else(|| t.get("residual")).unwrap();
+        assert!(
+            cost.as_f64().unwrap().is_finite(),
+            "the best point is still written: {t}"
+        );
+    }
+    for (f, b) in ["short_hold.toml", "short_tracking.toml"]
+        .iter()
+        .zip(&before)
+    {
+        assert_eq!(
+            &std::fs::read_to_string(dir.join(f)).unwrap(),
+            b,
+            "{f} changed"
+        );
+    }
+}

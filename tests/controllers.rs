@@ -810,7 +810,7 @@ fn asmc_config_validation_names_key_and_value() {
 }
 
 // ---------------------------------------------------------------------------------------
-// The saturation remedy (issue 5): conditional adaptation, off by default.
+// The saturation remedy: conditional adaptation, off by default.
 
 #[test]
 fn remedy_freezes_the_forcing_only_after_a_saturated_allocation() {

@@ -1,4 +1,4 @@
-//! The disturbance models the paper names (issue 10, point 3): the unknown `d` of Eq. (1)
+//! The disturbance models the paper names: the unknown `d` of Eq. (1)
 //! as constant and Ornstein-Uhlenbeck force and torque, an uneven table
 //! (`[disturbances]`, src/plant/disturbance.rs); irregular thruster outputs as valve
 //! leakage, nozzle misalignment and moved nozzle points (`[actuators]`,

@@ -279,6 +279,11 @@ fn rms_pos(m: &Metrics) -> f64 {
     paper::rms_position_m(m)
 }
 
+/// A table header from its column names.
+fn header(cols: &[&str]) -> Vec<String> {
+    cols.iter().map(|c| c.to_string()).collect()
+}
+
 fn f2(x: f64) -> String {
     format!("{x:.2}")
 }
@@ -380,16 +385,14 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     named_table(
         doc,
         "tuning",
-        [
+        header(&[
             "round",
             "controller",
             "values",
             "J (training)",
             "evaluations",
             "converged",
-        ]
-        .map(String::from)
-        .to_vec(),
+        ]),
         rows,
     );
     let fit = &r["fit"];
@@ -442,9 +445,7 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     named_table(
         doc,
         "platform_fit",
-        ["parameter", "how", "range", "fitted value"]
-            .map(String::from)
-            .to_vec(),
+        header(&["parameter", "how", "range", "fitted value"]),
         rows,
     );
     let rows: Vec<Vec<String>> = fit["entries"]
@@ -466,9 +467,7 @@ pub(super) fn protocol_section(doc: &mut Doc, f: &Fidelity) {
     named_table(
         doc,
         "table2_residuals",
-        ["load", "quantity", "paper", "twin (fit)", "twin / paper"]
-            .map(String::from)
-            .to_vec(),
+        header(&["load", "quantity", "paper", "twin (fit)", "twin / paper"]),
         rows,
     );
 }
@@ -514,9 +513,7 @@ pub(super) fn prediction_section(doc: &mut Doc, all: &[ScenarioRuns]) {
         named_table(
             doc,
             &format!("prediction_{}", sr.name()),
-            ["controller", "quantity", "paper", "twin", "twin / paper"]
-                .map(String::from)
-                .to_vec(),
+            header(&["controller", "quantity", "paper", "twin", "twin / paper"]),
             rows,
         );
     }
@@ -553,7 +550,7 @@ pub(super) fn ablation_section(
     let mut notes = Vec::new();
     doc.h(1, "Ablations and sweeps");
     doc.p("What each part contributes, per scenario and controller: the shipped run, then one change at a time. Columns: RMS position error `sqrt(rms_x^2 + rms_y^2)` (m), RMS heading error (rad), delta-V (m/s), ticks with any error at or beyond its bound, saturated allocations. The sweeps vary each controller's free parameter over its whole range with everything else as shipped (dashed vertical: the shipped value).");
-    let header: Vec<String> = [
+    let header: Vec<String> = header(&[
         "change",
         "controller",
         "RMS position (m)",
@@ -561,9 +558,7 @@ pub(super) fn ablation_section(
         "delta-V (m/s)",
         "violation ticks",
         "saturated ticks",
-    ]
-    .map(String::from)
-    .to_vec();
+    ]);
     for (i, sr) in all.iter().enumerate() {
         doc.h(2, format!("`{}`", sr.name()));
         let mut rows = Vec::new();
@@ -903,9 +898,7 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
     named_table(
         doc,
         "conclusions",
-        ["claim of the paper", "paper", "twin", "rule", "verdict"]
-            .map(String::from)
-            .to_vec(),
+        header(&["claim of the paper", "paper", "twin", "rule", "verdict"]),
         rows,
     );
 }
