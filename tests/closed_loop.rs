@@ -101,20 +101,125 @@ fn same_scenario_same_bytes() {
 
 #[test]
 fn a_written_log_reads_back_to_the_same_numbers() {
+    // Every column is checked by its header name against the row it came from (a writer
+    // that put `bd` under `b_x_m` fails here), and every field of the reader's record
+    // against the row (a reader that swapped two columns fails too).
     let mut s = load("assets/scenarios/tracking.toml");
     s.file.duration_s = 45.0; // the box goes on at 40 s
     let r = run(&s, |_, _| {}).unwrap();
     let mut out = Vec::new();
     write_csv(&mut out, &r.rows).unwrap();
-    let back = slider_twin::log::read_csv(std::str::from_utf8(&out).unwrap(), "mem").unwrap();
+    let text = std::str::from_utf8(&out).unwrap();
+
+    let mut csv = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
+    let records: Vec<csv::StringRecord> = csv.records().map(|r| r.unwrap()).collect();
+    assert_eq!(records.len(), r.rows.len());
+    for (row, rec) in r.rows.iter().zip(&records) {
+        let cell = |name: &str| -> &str {
+            let k = header
+                .iter()
+                .position(|h| h == name)
+                .unwrap_or_else(|| panic!("no column {name}"));
+            &rec[k]
+        };
+        let num =
+            |name: &str| -> f64 { cell(name).parse().unwrap_or_else(|e| panic!("{name}: {e}")) };
+        let v3 = |names: [&str; 3], v: &slider_twin::msg::Vec3| {
+            for (n, x) in names.iter().zip(v.iter()) {
+                assert_eq!(
+                    num(n).to_bits(),
+                    x.to_bits(),
+                    "column {n} at t = {}",
+                    row.t_s
+                );
+            }
+        };
+        assert_eq!(num("t_s"), row.t_s);
+        v3(["x_m", "y_m", "theta_rad"], &row.state.pose_in_world);
+        v3(["vx_mps", "vy_mps", "omega_radps"], &row.state.vel_in_world);
+        v3(
+            ["x_des_m", "y_des_m", "theta_des_rad"],
+            &row.reference.pose_in_world,
+        );
+        v3(["e_x_m", "e_y_m", "e_theta_rad"], &row.error.e);
+        v3(["ed_x_mps", "ed_y_mps", "ed_theta_radps"], &row.error.ed);
+        v3(["b_x_m", "b_y_m", "b_theta_rad"], &row.bounds.b);
+        v3(["bd_x_mps", "bd_y_mps", "bd_theta_radps"], &row.bounds.bd);
+        v3(
+            ["tau_x_n", "tau_y_n", "tau_theta_nm"],
+            &row.control.tau_in_world,
+        );
+        v3(
+            ["fx_body_n", "fy_body_n", "tz_body_nm"],
+            &row.delivered.wrench_in_body,
+        );
+        v3(
+            ["cmd_fx_body_n", "cmd_fy_body_n", "cmd_tz_body_nm"],
+            &row.cmd.wrench_achieved_in_body,
+        );
+        v3(
+            ["meas_x_m", "meas_y_m", "meas_theta_rad"],
+            &row.measurement.pose_in_world,
+        );
+        v3(
+            ["meas_vx_mps", "meas_vy_mps", "meas_omega_radps"],
+            &row.measurement.vel_in_world,
+        );
+        assert_eq!(num("meas_t_s"), row.measurement.t_s);
+        for l in 0..8 {
+            assert_eq!(num(&format!("thr{}", l + 1)), row.delivered.thrust_n[l]);
+        }
+        for j in 0..6 {
+            let c = cell(&format!("gain{}", j + 1));
+            match row.control.gains[j] {
+                Some(g) => assert_eq!(c.parse::<f64>().unwrap(), g),
+                None => assert_eq!(c, ""),
+            }
+        }
+        assert_eq!(num("mass_kg"), row.state.mass_kg);
+        assert_eq!(num("izz_com_kgm2"), row.state.izz_com_kgm2);
+        assert_eq!(num("com_x_body_m"), row.state.com_in_body_m[0]);
+        assert_eq!(num("com_y_body_m"), row.state.com_in_body_m[1]);
+        assert_eq!(cell("payloads"), row.payloads);
+        assert_eq!(
+            cell("alloc_saturated"),
+            if row.cmd.saturated { "1" } else { "0" }
+        );
+        assert_eq!(num("alloc_failures") as u32, row.cmd.solver_failures);
+        let clamped: String = row
+            .control
+            .barrier_clamped
+            .iter()
+            .map(|c| if *c { '1' } else { '0' })
+            .collect();
+        assert_eq!(cell("barrier_clamped"), clamped);
+    }
+    // No column the test does not know of: a new column must be added here.
+    assert_eq!(header.len(), 60, "{header:?}");
+
+    let back = slider_twin::log::read_csv(text, "mem").unwrap();
     assert_eq!(back.len(), r.rows.len());
     for (a, b) in r.rows.iter().zip(&back) {
         assert_eq!(a.t_s, b.t_s);
         assert_eq!(a.state.pose_in_world.as_slice(), &b.pose[..]);
+        assert_eq!(a.state.vel_in_world.as_slice(), &b.vel[..]);
+        assert_eq!(a.reference.pose_in_world.as_slice(), &b.pose_des[..]);
+        assert_eq!(a.error.e.as_slice(), &b.e[..]);
         assert_eq!(a.error.ed.as_slice(), &b.ed[..]);
+        assert_eq!(a.bounds.b.as_slice(), &b.b[..]);
+        assert_eq!(a.bounds.bd.as_slice(), &b.bd[..]);
+        assert_eq!(a.control.tau_in_world.as_slice(), &b.tau[..]);
+        assert_eq!(a.delivered.wrench_in_body.as_slice(), &b.wrench_body[..]);
         assert_eq!(a.delivered.thrust_n, b.thrust_n);
         assert_eq!(a.control.gains, b.gains);
         assert_eq!(Some(a.state.mass_kg), b.mass_kg);
+        let names: Vec<String> = if a.payloads == "none" {
+            vec![]
+        } else {
+            a.payloads.split('+').map(String::from).collect()
+        };
+        assert_eq!(names, b.payloads);
     }
     assert_eq!(back.last().unwrap().payloads, vec!["box".to_string()]);
     assert!(back.first().unwrap().payloads.is_empty());
