@@ -177,13 +177,30 @@ fn report_writes_every_table_and_figure_file() {
             "{p}"
         );
     }
-    // the renderer's overview: a PNG, or the report says why there is none
+    // the renderer's overview: Mesa's software adapter is always there (.ci/run installs
+    // it), so a missing overview is a failure, not a note; and it is a real picture (a
+    // blank or one-colour image would pass a file check)
     let md = read(&dir.join("report.md"));
+    assert!(
+        !md.contains("No renderer overview"),
+        "the overview failed: see report.md"
+    );
     for s in SCENARIOS {
         let ov = dir.join(format!("figures/{s}/overview.png"));
+        let img = image::open(&ov)
+            .unwrap_or_else(|e| panic!("{}: {e}", ov.display()))
+            .to_rgba8();
+        let colours: std::collections::HashSet<[u8; 4]> = img.pixels().map(|p| p.0).collect();
         assert!(
-            ov.is_file() || md.contains("No renderer overview"),
-            "no overview for {s} and no note"
+            img.width() >= 640 && img.height() >= 360,
+            "{s}: {}x{}",
+            img.width(),
+            img.height()
+        );
+        assert!(
+            colours.len() > 50,
+            "{s}: overview has only {} colours",
+            colours.len()
         );
     }
     // the sections that apply

@@ -527,3 +527,134 @@ fn shipped_sweeps_load_and_every_case_validates() {
     }
     assert_eq!(n, 4);
 }
+
+/// Numbers of one markdown table row (cells after the first `skip`), parsed as f64.
+fn md_numbers(md: &str, section: &str, first: &[&str]) -> Vec<String> {
+    let mut lines = md.lines().skip_while(|l| *l != section);
+    assert!(lines.next().is_some(), "no section {section:?}");
+    for l in lines.take_while(|l| !l.starts_with("## ")) {
+        let cells: Vec<String> = l
+            .trim()
+            .trim_matches('|')
+            .split(" | ")
+            .map(|c| c.trim().to_string())
+            .collect();
+        if cells.len() >= first.len() && cells.iter().zip(first).all(|(c, f)| c == f) {
+            return cells;
+        }
+    }
+    panic!("no row {first:?} in {section:?}");
+}
+
+/// Type-7 percentile (R's and NumPy's default), written out independently of the code.
+fn pct(sorted: &[f64], p: f64) -> f64 {
+    let h = (sorted.len() - 1) as f64 * p;
+    let (lo, hi) = (
+        h.floor() as usize,
+        (h.floor() as usize + 1).min(sorted.len() - 1),
+    );
+    sorted[lo] + (h - h.floor()) * (sorted[hi] - sorted[lo])
+}
+
+fn close4(cell: &str, want: f64, what: &str) {
+    // The summary prints 4 significant digits.
+    let got: f64 = cell
+        .parse()
+        .unwrap_or_else(|e| panic!("{what}: {cell:?}: {e}"));
+    assert!(
+        (got - want).abs() <= 5e-4 * want.abs().max(1e-12) + 1e-15,
+        "{what}: summary {got}, recomputed from sweep.csv {want}"
+    );
+}
+
+#[test]
+fn summary_numbers_are_recomputed_from_sweep_csv() {
+    // Means, percentiles, violation rates and the per-level table of summary.md are
+    // recomputed here from sweep.csv's rows (read by column name), not taken from the
+    // code that wrote them.
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), &small_sweep());
+    let out = dir.path().join("o");
+    ok(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let md = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    let mut rdr = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
+    let h: Vec<String> = rdr.headers().unwrap().iter().map(String::from).collect();
+    let col = |n: &str| {
+        h.iter()
+            .position(|c| c == n)
+            .unwrap_or_else(|| panic!("no {n}"))
+    };
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
+    let num = |r: &csv::StringRecord, n: &str| -> f64 { r[col(n)].parse().unwrap() };
+    for c in ["blf", "asmc"] {
+        let mine: Vec<&csv::StringRecord> =
+            rows.iter().filter(|r| &r[col("controller")] == c).collect();
+        let okr: Vec<&&csv::StringRecord> =
+            mine.iter().filter(|r| &r[col("status")] == "ok").collect();
+        assert!(okr.len() >= 2, "{c}: {} ok runs", okr.len());
+        let viol = okr
+            .iter()
+            .filter(|r| num(r, "violation_ticks") > 0.0)
+            .count();
+        let pos: Vec<f64> = okr
+            .iter()
+            .map(|r| num(r, "rms_x_m").hypot(num(r, "rms_y_m")))
+            .collect();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let row = md_numbers(&md, "## Per controller", &[c]);
+        assert_eq!(row[1], mine.len().to_string(), "{c} runs");
+        assert_eq!(row[2], okr.len().to_string(), "{c} ok");
+        assert_eq!(
+            row[5],
+            format!(
+                "{:.1}% ({viol}/{})",
+                100.0 * viol as f64 / okr.len() as f64,
+                okr.len()
+            ),
+            "{c} violation rate"
+        );
+        close4(&row[7], mean(&pos), &format!("{c} RMS position mean"));
+        let dv: Vec<f64> = okr.iter().map(|r| num(r, "delta_v_mps")).collect();
+        close4(&row[11], mean(&dv), &format!("{c} delta-V mean"));
+        // The distribution row of RMS position: mean, min, p5, median, p95, max.
+        let section = format!("## `{c}`: distributions over {} ok runs", okr.len());
+        let d = md_numbers(&md, &section, &["RMS position error", "m"]);
+        let mut s = pos.clone();
+        s.sort_by(f64::total_cmp);
+        for (k, (what, v)) in [
+            ("mean", mean(&pos)),
+            ("min", s[0]),
+            ("p5", pct(&s, 0.05)),
+            ("median", pct(&s, 0.5)),
+            ("p95", pct(&s, 0.95)),
+            ("max", s[s.len() - 1]),
+        ]
+        .iter()
+        .enumerate()
+        {
+            close4(&d[2 + k], *v, &format!("{c} RMS position {what}"));
+        }
+        // The per-level table: the 0.7 kg level's RMS position mean and ok count.
+        let lvl: Vec<&&csv::StringRecord> = mine
+            .iter()
+            .filter(|r| &r[col("mass_kg")] == "0.7")
+            .collect();
+        let lvl_ok: Vec<f64> = lvl
+            .iter()
+            .filter(|r| &r[col("status")] == "ok")
+            .map(|r| num(r, "rms_x_m").hypot(num(r, "rms_y_m")))
+            .collect();
+        let row = md_numbers(&md, "## By `mass_kg`", &["0.7", c]);
+        assert_eq!(row[2], format!("{}/{}", lvl_ok.len(), lvl.len()));
+        close4(
+            &row[5],
+            mean(&lvl_ok),
+            &format!("{c} 0.7 kg RMS position mean"),
+        );
+    }
+}
