@@ -403,14 +403,16 @@ mod tests {
                 [-0.04, 0.0, 0.6, 0.0, 0.0, 0.0],
                 b,
                 [0.7, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                5.0,
+                8.0,
                 2.0,
             ),
+            // Every row's own mass divides its thrust: a delta-V taken with the first
+            // row's mass (0.56 m/s) or the last row's (0.28 m/s) fails below.
             row(
                 2.0,
                 [0.03, 0.0, 0.0, 0.0, 0.0, -0.1],
                 b,
-                [0.0; 8],
+                [0.0, 0.0, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0],
                 10.0,
                 0.5,
             ),
@@ -422,8 +424,9 @@ mod tests {
         // peaks from t >= 1 s only: |x| max(0.04, 0.03)
         assert_eq!(m.peak.x, 0.04);
         assert_eq!(m.peak.omega, 0.1);
-        // delta-V = (0.7 * 1 / 5) + (1.4 * 1 / 5) + 0 = 0.42 m/s
-        assert!((m.delta_v_mps - 0.42).abs() < 1e-15);
+        // delta-V = sum over ticks of (sum of thrusts) dt / m = 0.7/5 + 1.4/8 + 0.7/10
+        //         = 0.14 + 0.175 + 0.07 = 0.385 m/s
+        assert!((m.delta_v_mps - 0.385).abs() < 1e-15, "{}", m.delta_v_mps);
         // violations: tick 0 (x 0.3 >= 0.1), tick 1 (theta 0.6 >= 0.5)
         assert_eq!(m.violations.ticks, 2);
         assert_eq!(m.violations.x.ticks, 1);
