@@ -814,20 +814,28 @@ fn asmc_config_validation_names_key_and_value() {
 
 #[test]
 fn remedy_freezes_the_forcing_only_after_a_saturated_allocation() {
-    let b = bounds([0.07, 0.07, 0.4], [0.15, 0.15, 0.25]);
-    let inp = input([0.03, -0.02, 0.1], [0.01, 0.0, -0.05], b, 0.1);
+    // Expected gains from the hand evaluation of Eqs. (7), (14) at (E, ED, B, BD)
+    // (blf_hand_terms), not from the code's blf_terms.
+    let (_zb, s, chi) = blf_hand_terms();
+    let s_norm = norm3(s);
+    let inp = input(E, ED, bounds(B, BD), 0.1);
     let mut cfg = blf_cfg(0.5, 0.01);
     cfg.remedy = Remedy::FreezeOnSaturation;
-    let terms = blf_terms(&cfg, &inp.error, &inp.bounds).unwrap();
-    let s_norm = terms.s.norm();
     let decay = (-0.1f64 * 0.1).exp();
+    let paper_step: Vec<f64> = (0..6)
+        .map(|j| 0.1 * decay + s_norm * chi[j] * (1.0 - decay) / 0.1)
+        .collect();
     // Unsaturated: the paper's ZOH step K e^{-eta dt} + ||s|| chi (1 - e^{-eta dt}) / eta.
     let mut blf = Blf::try_new(cfg.clone()).unwrap();
     blf.allocation_feedback(false);
     blf.update(&inp);
     for (j, k) in blf.gains().iter().enumerate() {
-        let want = 0.1 * decay + s_norm * terms.chi[j] * (1.0 - decay) / 0.1;
-        assert!((k - want).abs() <= 1e-9 * want, "gain {j}: {k} vs {want}");
+        assert_rel(
+            *k,
+            paper_step[j],
+            1e-12,
+            &format!("remedy, unsaturated, K_{}", j + 1),
+        );
     }
     // Saturated: only the leak acts, the gains shrink by exactly e^{-eta dt}.
     let mut blf = Blf::try_new(cfg.clone()).unwrap();
@@ -841,6 +849,18 @@ fn remedy_freezes_the_forcing_only_after_a_saturated_allocation() {
     paper.allocation_feedback(true);
     let out_paper = paper.update(&inp);
     assert_eq!(out.tau_in_world, out_paper.tau_in_world);
-    // Without the remedy, saturation feedback changes nothing.
-    assert!(paper.gains()[1] > 0.1);
+    // Without the remedy, saturation feedback changes nothing: all six gains take the
+    // paper's step whether the allocation saturated or not.
+    for (j, k) in paper.gains().iter().enumerate() {
+        assert_rel(
+            *k,
+            paper_step[j],
+            1e-12,
+            &format!("paper's law, saturated, K_{}", j + 1),
+        );
+    }
+    let mut unsat = Blf::try_new(blf_cfg(0.5, 0.01)).unwrap();
+    unsat.allocation_feedback(false);
+    unsat.update(&inp);
+    assert_eq!(paper.gains(), unsat.gains());
 }
