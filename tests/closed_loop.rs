@@ -292,3 +292,28 @@ fn metrics_carry_the_controllers_invalid_input_count_only_when_it_is_known() {
             .contains("\"controller_invalid_inputs\": null")
     );
 }
+
+#[test]
+fn the_fixture_log_re_simulates_to_the_same_bytes_in_another_process() {
+    // Determinism across processes (not only within one): the committed render fixture was
+    // written by `slider-twin run tests/fixtures/short_run/source.toml`; running that
+    // command again in a child process must give the same bytes for every file. A change
+    // that alters the physics, the controller or the log format fails here (and then the
+    // fixture and the goldens must be regenerated on purpose, see source.toml).
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .args([
+            "run",
+            "tests/fixtures/short_run/source.toml",
+            "--out",
+            dir.path().to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["log.csv", "metrics.json", "scenario.toml"] {
+        let a = std::fs::read(dir.path().join(f)).unwrap();
+        let b = std::fs::read(Path::new("tests/fixtures/short_run").join(f)).unwrap();
+        assert!(a == b, "{f} differs from the committed fixture");
+    }
+}
