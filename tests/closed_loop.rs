@@ -310,7 +310,11 @@ fn the_fixture_log_re_simulates_to_the_same_bytes_in_another_process() {
         ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for f in ["log.csv", "metrics.json", "scenario.toml"] {
         let a = std::fs::read(dir.path().join(f)).unwrap();
         let b = std::fs::read(Path::new("tests/fixtures/short_run").join(f)).unwrap();

@@ -195,6 +195,50 @@ mod tests {
     }
 
     #[test]
+    fn clockwise_circle_with_tangent_heading_by_hand() {
+        // Radius 1 about the origin, 4 s per lap, clockwise from phase 0, tangent heading
+        // with a 0.1 rad offset. At t = 1 s a clockwise lap has gone a quarter turn: the
+        // point is (0, -1), moving at 2 pi / 4 = pi/2 m/s towards -X, so the heading
+        // (direction of travel, unwrapped from -pi/2 at t = 0) is -pi + 0.1 and turns at
+        // -pi/2 rad/s; the acceleration (pi/2)^2 points to the centre, +Y.
+        let c = ReferenceSpec::Circle {
+            center_m: [0.0, 0.0],
+            radius_m: 1.0,
+            period_s: 4.0,
+            phase_rad: 0.0,
+            direction: Direction::Cw,
+            heading: HeadingSpec::Tangent { offset_rad: 0.1 },
+        };
+        let q = std::f64::consts::FRAC_PI_2;
+        let r = c.at(1.0);
+        let near =
+            |a: f64, b: f64, what: &str| assert!((a - b).abs() < 1e-12, "{what}: {a} vs {b}");
+        near(r.pose_in_world.x, 0.0, "x");
+        near(r.pose_in_world.y, -1.0, "y");
+        near(r.pose_in_world.z, -std::f64::consts::PI + 0.1, "heading");
+        near(r.vel_in_world.x, -q, "vx");
+        near(r.vel_in_world.y, 0.0, "vy");
+        near(r.vel_in_world.z, -q, "heading rate");
+        near(r.acc_in_world.x, 0.0, "ax");
+        near(r.acc_in_world.y, q * q, "ay");
+        // At t = 0 the clockwise start (1, 0) moves towards -Y: heading -pi/2 + 0.1.
+        let r0 = c.at(0.0);
+        near(r0.pose_in_world.z, -q + 0.1, "heading at 0");
+        near(r0.vel_in_world.y, -q, "vy at 0");
+        // Counter-clockwise, the same start moves towards +Y, heading +pi/2 + 0.1.
+        let ccw = ReferenceSpec::Circle {
+            center_m: [0.0, 0.0],
+            radius_m: 1.0,
+            period_s: 4.0,
+            phase_rad: 0.0,
+            direction: Direction::Ccw,
+            heading: HeadingSpec::Tangent { offset_rad: 0.1 },
+        };
+        near(ccw.at(0.0).pose_in_world.z, q + 0.1, "ccw heading at 0");
+        near(ccw.at(1.0).pose_in_world.y, 1.0, "ccw y at 1 s");
+    }
+
+    #[test]
     fn waypoints_are_smooth_and_hit_their_poses() {
         let w = ReferenceSpec::Waypoints {
             points: vec![[0.0, 0.0, 0.0, 0.0], [10.0, 1.0, -1.0, 0.5]],
