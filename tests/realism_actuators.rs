@@ -414,9 +414,21 @@ fn logged_thrust_is_what_the_valves_delivered() {
             );
             fired[l] += usize::from(steps.round() > 0.0);
         }
-        // The logged body wrench is that of the delivered thrusts.
-        let w = Platform::ltu_slider().wrench_in_body(&row.delivered.thrust_n);
-        assert!((w - row.delivered.wrench_in_body).norm() < 1e-12);
+        // The logged body wrench is that of the delivered thrusts, by PLATFORM.md's table
+        // (direction, and tau_z per newton), written out here rather than through the
+        // Platform code the simulation uses.
+        const DIR_X: [f64; 8] = [-1.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0];
+        const DIR_Y: [f64; 8] = [0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, -1.0];
+        const TZ_PER_N: [f64; 8] = [-0.14, 0.14, 0.14, -0.14, -0.14, 0.14, 0.14, -0.14];
+        let t = &row.delivered.thrust_n;
+        let fx: f64 = (0..8).map(|l| DIR_X[l] * t[l]).sum();
+        let fy: f64 = (0..8).map(|l| DIR_Y[l] * t[l]).sum();
+        let tz: f64 = (0..8).map(|l| TZ_PER_N[l] * t[l]).sum();
+        let w = row.delivered.wrench_in_body;
+        assert!(
+            (w.x - fx).abs() < 1e-12 && (w.y - fy).abs() < 1e-12 && (w.z - tz).abs() < 1e-12,
+            "logged {w:?} vs by hand ({fx}, {fy}, {tz})"
+        );
     }
     assert!(fired[1] > 0, "T2 fired at some tick");
 }
