@@ -114,10 +114,45 @@ fn run_writes_log_metrics_and_resolved_scenario() {
 }
 
 #[test]
-fn help_lists_the_commands() {
+fn help_lists_exactly_the_commands_the_readme_documents() {
+    // The commands are the `Commands:` lines of --help, matched as whole words (not as
+    // substrings of the text), and compared with the set the README shows as
+    // `cargo run --release -- <command>`: a command added, removed or renamed without the
+    // manual following fails here. Each command's own --help must work too.
     let out = bin().arg("--help").output().unwrap();
+    assert!(out.status.success());
     let stdout = String::from_utf8_lossy(&out.stdout);
-    for cmd in ["run", "compare", "validate"] {
-        assert!(stdout.contains(cmd), "{stdout}");
+    let listed: std::collections::BTreeSet<String> = stdout
+        .lines()
+        .skip_while(|l| l.trim() != "Commands:")
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .filter_map(|l| l.split_whitespace().next().map(String::from))
+        .filter(|c| c != "help")
+        .collect();
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let documented: std::collections::BTreeSet<String> = readme
+        .match_indices("cargo run --release -- ")
+        .filter_map(|(i, m)| {
+            readme[i + m.len()..]
+                .split(|c: char| c.is_whitespace() || c == '`')
+                .next()
+                .map(String::from)
+        })
+        .filter(|c| !c.is_empty() && !c.starts_with('-'))
+        .collect();
+    assert_eq!(listed, documented, "--help commands vs README commands");
+    assert!(listed.len() >= 9, "{listed:?}");
+    for c in &listed {
+        let o = bin().args([c.as_str(), "--help"]).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{c} --help: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&o.stdout).contains("Usage: slider-twin"),
+            "{c}"
+        );
     }
 }
