@@ -227,6 +227,15 @@ fn bases() -> Vec<Base> {
         "kind = \"waypoints\"\npoints = [[0.0, 0.45, -0.40, 0.5], [1.0, 0.3, -0.2, 0.3], [2.5, 0.0, 0.0, 0.0]]",
     );
     assert!(waypoints.contains("waypoints"));
+    // The tracking run with its payload events moved from 40-150 s into the first 2 s,
+    // which is as far as a shortened run goes: mutations then reach the attach and
+    // detach code (at 40 s and later they never would).
+    let early = read("tracking.toml")
+        .replace("attach_s = 40.0", "attach_s = 0.4")
+        .replace("detach_s = 87.0", "detach_s = 0.9")
+        .replace("attach_s = 102.0", "attach_s = 1.1")
+        .replace("detach_s = 150.0", "detach_s = 1.5");
+    assert!(early.contains("attach_s = 1.1") && early.contains("detach_s = 1.5"));
     let resolved = common::without_measurement(
         &Scenario::load(&at("hold_box.toml"))
             .unwrap()
@@ -244,6 +253,12 @@ fn bases() -> Vec<Base> {
         (
             "tracking+realism",
             read("tracking.toml") + REALISM,
+            at("tracking.toml"),
+        ),
+        ("tracking+early-events", early.clone(), at("tracking.toml")),
+        (
+            "tracking+early-events+realism",
+            early + REALISM,
             at("tracking.toml"),
         ),
         (
@@ -697,6 +712,8 @@ struct Tally {
     accepted_ran: u64,
     accepted_too_slow: u64,
     ticks: u64,
+    /// Accepted runs whose shortened run went past a payload event (attach or detach).
+    events_reached: u64,
     /// Refusals by the key they name (or the kind of error).
     why: BTreeMap<String, u64>,
     /// Accepted inputs hitting a known finding (see `KNOWN`), by finding.
@@ -811,6 +828,14 @@ fn check_inner(text: &str, path: &Path, tally: &mut Tally) -> Result<(), TestCas
     }
     tally.accepted_ran += 1;
     tally.ticks += k as u64;
+    let ran_s = k as f64 * s.file.timing.control_period_s;
+    if s.file
+        .events
+        .iter()
+        .any(|e| e.attach_s < ran_s || e.detach_s.is_some_and(|d| d < ran_s))
+    {
+        tally.events_reached += 1;
+    }
     Ok(())
 }
 
@@ -852,6 +877,7 @@ fn fuzz(cases: u64, seed: u64, threads: u64) -> Tally {
                 tot.accepted_ran += mine.accepted_ran;
                 tot.accepted_too_slow += mine.accepted_too_slow;
                 tot.ticks += mine.ticks;
+                tot.events_reached += mine.events_reached;
                 for (k, v) in mine.why {
                     *tot.why.entry(k).or_default() += v;
                 }
@@ -888,8 +914,8 @@ fn fuzz(cases: u64, seed: u64, threads: u64) -> Tally {
     });
     let t = total.into_inner().unwrap();
     eprintln!(
-        "fuzz_scenario: {} inputs (seed {seed}, {threads} runners): {} refused with a message, {} accepted and ran ({} ticks), {} accepted but not run here (> {MAX_STEPS} physics steps per tick)",
-        t.inputs, t.refused, t.accepted_ran, t.ticks, t.accepted_too_slow
+        "fuzz_scenario: {} inputs (seed {seed}, {threads} runners): {} refused with a message, {} accepted and ran ({} ticks, {} past a payload event), {} accepted but not run here (> {MAX_STEPS} physics steps per tick)",
+        t.inputs, t.refused, t.accepted_ran, t.ticks, t.events_reached, t.accepted_too_slow
     );
     let mut why: Vec<(&String, &u64)> = t.why.iter().collect();
     why.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
@@ -902,6 +928,13 @@ fn fuzz(cases: u64, seed: u64, threads: u64) -> Tally {
     for (class, (n, example)) in &t.explore {
         eprintln!("FINDING x{n}: {class}\n  example:\n{example}\n");
     }
+    // FUZZ_EXPLORE=1 collects every finding instead of stopping at the first; it never
+    // turns a finding into a pass.
+    assert!(
+        t.explore.is_empty(),
+        "{} classes of findings (printed above)",
+        t.explore.len()
+    );
     if !t.known.is_empty() {
         eprintln!("accepted inputs hitting known findings: {:?}", t.known);
     }
@@ -918,6 +951,8 @@ fn fuzz_scenario_short() {
     // the mutations reach both sides
     assert!(t.refused > t.inputs / 10, "{t:?}");
     assert!(t.accepted_ran > t.inputs / 20, "{t:?}");
+    // and accepted runs reach payload events (the early-events bases)
+    assert!(t.events_reached > t.inputs / 50, "{t:?}");
 }
 
 #[test]
