@@ -624,8 +624,14 @@ fn fuzz(cases: u64, seed: u64, threads: u64) -> Tally {
     );
     for (class, (n, example)) in &t.explore {
         eprintln!("FINDING x{n}: {class}\n  example:\n{example}\n");
-        let _ = example;
     }
+    // FUZZ_EXPLORE=1 collects every finding instead of stopping at the first; it never
+    // turns a finding into a pass.
+    assert!(
+        t.explore.is_empty(),
+        "{} classes of findings (printed above)",
+        t.explore.len()
+    );
     if !t.known.is_empty() {
         eprintln!(
             "accepted logs hitting known findings (see tests/fuzz_regressions.rs): {:?}",
