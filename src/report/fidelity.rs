@@ -814,17 +814,28 @@ pub(super) fn conclusions_section(doc: &mut Doc, all: &[ScenarioRuns], f: &Fidel
         if let Some(off) = ablation(f, ti, "BLF, adaptation off", ControllerKind::Blf) {
             let (on_p, off_p) = (rms_pos(b), rms_pos(off));
             let change = (off_p - on_p) / on_p;
+            let (on_t, off_t) = (b.rms.theta, off.rms.theta);
+            let change_t = (off_t - on_t) / on_t;
+            let more_viol = off.violations.ticks > b.violations.ticks;
             rows.push(vec![
                 format!("The adaptive term is what handles the unknown payloads (Remark 4, `{n}`)"),
                 "adaptive gains \"adapt quickly to match up for the variation in the dynamics\"".into(),
                 format!(
-                    "RMS position {on_p:.4} m with adaptation, {off_p:.4} m without ({:+.1} %); violation ticks {} and {}",
+                    "RMS position {on_p:.4} m with adaptation, {off_p:.4} m without ({:+.1} %); RMS theta {on_t:.4} and {off_t:.4} rad ({:+.1} %); violation ticks {} and {}",
                     100.0 * change,
+                    100.0 * change_t,
                     b.violations.ticks,
                     off.violations.ticks
                 ),
-                format!("holds if switching adaptation off worsens RMS position by more than {:.0} % or adds violations", 100.0 * NEGLIGIBLE_CHANGE),
-                verdict(change > NEGLIGIBLE_CHANGE || off.violations.ticks > b.violations.ticks, false).into(),
+                format!(
+                    "holds if switching adaptation off worsens RMS position and RMS theta by more than {0:.0} % or adds violations; in part if only one worsens by more than {0:.0} %",
+                    100.0 * NEGLIGIBLE_CHANGE
+                ),
+                verdict(
+                    (change > NEGLIGIBLE_CHANGE && change_t > NEGLIGIBLE_CHANGE) || more_viol,
+                    change > NEGLIGIBLE_CHANGE || change_t > NEGLIGIBLE_CHANGE,
+                )
+                .into(),
             ]);
         }
         // 6. Payloads matter for the BLF.
