@@ -692,49 +692,6 @@ fn stats_count_paths_saturation_and_failures() {
     assert_eq!(a.stats().solves, 0);
 }
 
-// ---------------------------------------------------------------------------------------
-// Speed (printed, not asserted): cargo test --release --test allocation -- --ignored --nocapture
-// ---------------------------------------------------------------------------------------
-
-#[test]
-#[ignore]
-fn timing_report() {
-    use std::time::Instant;
-    let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let feasible: Vec<[f64; 3]> = (0..20_000)
-        .map(|_| wrench_of(&random_box_thrusts(&mut rng)))
-        .collect();
-    let saturated: Vec<[f64; 3]> = (0..20_000).map(|_| random_infeasible(&mut rng)).collect();
-    for (name, ws) in [("feasible", &feasible), ("saturated", &saturated)] {
-        let mut a = fast();
-        let t0 = Instant::now();
-        let mut sink = 0.0;
-        for w in ws.iter() {
-            sink += a.allocate(&v(*w)).thrust_n[2];
-        }
-        let fast_us = t0.elapsed().as_secs_f64() * 1e6 / ws.len() as f64;
-        let mut c = reference();
-        let n_c = 2000;
-        let t0 = Instant::now();
-        for w in ws.iter().take(n_c) {
-            sink += c.allocate(&v(*w)).thrust_n[2];
-        }
-        let clarabel_us = t0.elapsed().as_secs_f64() * 1e6 / n_c as f64;
-        let mut raw = reference();
-        raw.set_polish(false);
-        let t0 = Instant::now();
-        for w in ws.iter().take(n_c) {
-            sink += raw.allocate(&v(*w)).thrust_n[2];
-        }
-        let raw_us = t0.elapsed().as_secs_f64() * 1e6 / n_c as f64;
-        println!(
-            "{name}: active set {fast_us:.2} us/solve, clarabel {clarabel_us:.1} us/solve \
-             (raw {raw_us:.1}), fallbacks {} (checksum {sink:.3})",
-            a.stats().active_set_rejected
-        );
-    }
-}
-
 #[test]
 fn wrenches_of_box_corners_are_met_on_the_edge() {
     // W T for T in {0, Tmax/2, Tmax}^8: many of these lie exactly on the boundary of what

@@ -6,7 +6,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slider_twin::control::asmc::{Asmc, AsmcConfig, AsmcConfigError};
-use slider_twin::control::blf::{Blf, BlfConfig, BlfConfigError, GAIN_CAP, Remedy, blf_terms};
+use slider_twin::control::blf::{Blf, BlfConfig, BlfConfigError, GAIN_CAP, Remedy};
 use slider_twin::control::{Controller, tracking_error};
 use slider_twin::msg::{
     BoundsNow, ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3,
