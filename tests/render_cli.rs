@@ -1,6 +1,9 @@
 //! The `render` command on a real run directory: frame counts and sizes of every output
 //! (numbered PNGs, APNG, MP4 read back with ffprobe), `--still`, `--overview`, `run
-//! --render`, and clear refusals.
+//! --render`, and clear refusals. A missing ffmpeg or ffprobe fails the MP4 test
+//! (`system_tools`).
+
+mod system_tools;
 
 use std::path::Path;
 use std::process::Command;
@@ -107,8 +110,10 @@ fn apng_and_png_frames_have_the_right_count_and_size() {
 
 #[test]
 fn mp4_has_the_right_frame_count_and_size() {
-    if Command::new("ffprobe").arg("-version").output().is_err() {
-        eprintln!("ffprobe not installed: MP4 check skipped (.ci/run installs ffmpeg)");
+    if !system_tools::require(
+        "mp4_has_the_right_frame_count_and_size",
+        &["ffmpeg", "ffprobe"],
+    ) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

@@ -1,11 +1,12 @@
 //! The video paths: numbered PNG files, an animated PNG (frame count, size and delay read
-//! back with the png crate), an MP4 (frame count and size through ffprobe; skipped with a
-//! note when ffmpeg or ffprobe is missing), and the error when ffmpeg is not on PATH.
+//! back with the png crate), an MP4 (frame count and size through ffprobe; a missing ffmpeg
+//! or ffprobe fails the test, see `system_tools`), and the error when ffmpeg is not on PATH.
 //!
 //! `measure_fps` (ignored) prints frames per second at 1280x720 with 4x MSAA:
 //! `cargo test --release --test render_video -- --ignored --nocapture measure_fps`.
 
 mod render_common;
+mod system_tools;
 
 use render_common::{frame_at, offscreen, scene};
 use slider_twin::render::{
@@ -125,13 +126,6 @@ fn apng_refuses_a_wrong_frame_count() {
     }
 }
 
-fn have(program: &str) -> bool {
-    Command::new(program)
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 /// `(frames, width, height)` of the first video stream, counted by decoding.
 fn ffprobe(path: &Path) -> (u32, u32, u32) {
     let out = Command::new("ffprobe")
@@ -166,8 +160,7 @@ fn ffprobe(path: &Path) -> (u32, u32, u32) {
 
 #[test]
 fn mp4_has_the_frame_count_and_size() {
-    if !have("ffmpeg") || !have("ffprobe") {
-        eprintln!("NOTE: ffmpeg/ffprobe not on PATH; MP4 test skipped (apt-get install ffmpeg)");
+    if !system_tools::require("mp4_has_the_frame_count_and_size", &["ffmpeg", "ffprobe"]) {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -177,6 +170,38 @@ fn mp4_has_the_frame_count_and_size() {
     render_frames(n, 100.0, small(), |rgba| mp4.write(rgba).unwrap());
     assert_eq!(mp4.finish().unwrap(), n as u32);
     assert_eq!(ffprobe(&path), (n as u32, W, H));
+}
+
+#[test]
+fn a_missing_tool_fails_naming_it_and_only_the_variable_skips() {
+    // Why: a test that returned early without its program passed without checking anything.
+    let none = |_: &str| false;
+    let all = |_: &str| true;
+    let e = std::panic::catch_unwind(|| system_tools::require_with("t", &["ffprobe"], false, none))
+        .expect_err("a missing program fails the test");
+    let msg = e.downcast_ref::<String>().cloned().unwrap_or_default();
+    assert!(
+        msg.contains("`ffprobe`") && msg.contains(system_tools::INSTALL),
+        "{msg}"
+    );
+    assert!(!system_tools::require_with("t", &["ffprobe"], true, none));
+    assert!(system_tools::require_with(
+        "t",
+        &["ffmpeg", "ffprobe"],
+        false,
+        all
+    ));
+    // Only the exact value 1 of the one variable allows the skip.
+    for (value, allowed) in [
+        (Some("1"), true),
+        (Some("0"), false),
+        (Some("true"), false),
+        (Some("yes"), false),
+        (Some(""), false),
+        (None, false),
+    ] {
+        assert_eq!(system_tools::allows_skip(value), allowed, "{value:?}");
+    }
 }
 
 #[test]
@@ -273,7 +298,7 @@ fn measure_fps() {
         render_frames(n, 30.0, opts, |rgba| sink.write_frame(rgba).unwrap());
         Box::new(sink).finish().unwrap();
     });
-    if have("ffmpeg") {
+    if system_tools::require("measure_fps", &["ffmpeg"]) {
         time("to MP4, background", &mut || {
             let inner =
                 open_sink(VideoFormat::Mp4, &dir.path().join("run.mp4"), w, h, 30.0, 0).unwrap();
@@ -287,8 +312,6 @@ fn measure_fps() {
             render_frames(n, 30.0, opts, |rgba| sink.write_frame(rgba).unwrap());
             sink.finish().unwrap();
         });
-    } else {
-        eprintln!("NOTE: ffmpeg not on PATH; MP4 not measured");
     }
     for name in ["run.png", "run.mp4"] {
         if let Ok(m) = std::fs::metadata(dir.path().join(name)) {

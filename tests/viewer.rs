@@ -4,9 +4,12 @@
 //! scale factor of 2, a live run whose log equals `run`'s byte for byte, a push by
 //! mouse, and the frame rate at 1280x720 on the software adapter.
 //!
-//! The Xvfb tests print a note and pass when `Xvfb` is not installed (`.ci/run`
-//! installs it: `apt-get install xvfb x11-apps imagemagick`). They run one at a time (a
-//! lock), each on its own display that Xvfb chooses (`-displayfd`).
+//! The Xvfb tests fail when `Xvfb` is not installed (`.ci/run` installs it; the message
+//! names the install command), unless `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1` makes that a
+//! printed skip (`system_tools`). They run one at a time (a lock), each on its own
+//! display that Xvfb chooses (`-displayfd`).
+
+mod system_tools;
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -66,13 +69,11 @@ struct Xvfb {
 }
 
 impl Xvfb {
-    /// `None` (with a note) when Xvfb is not installed.
-    fn start() -> Option<Self> {
-        let found = std::env::var_os("PATH")
-            .map(|p| std::env::split_paths(&p).any(|d| d.join("Xvfb").is_file()))
-            .unwrap_or(false);
-        if !found {
-            eprintln!("note: Xvfb is not installed; skipping (apt-get install xvfb)");
+    /// A new display for `test`. Without Xvfb on PATH the test fails
+    /// ([`system_tools::require`]); `None` only when `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1`
+    /// made that a skip.
+    fn start(test: &str) -> Option<Self> {
+        if !system_tools::require(test, &["Xvfb"]) {
             return None;
         }
         let mut child = Command::new("Xvfb")
@@ -299,7 +300,11 @@ fn without_a_display_view_says_so_in_one_line_and_exits_2() {
 #[test]
 fn replay_screenshots_show_the_slider_where_the_log_says_and_the_offscreen_pixels() {
     let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(x) = Xvfb::start() else { return };
+    let Some(x) = Xvfb::start(
+        "replay_screenshots_show_the_slider_where_the_log_says_and_the_offscreen_pixels",
+    ) else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let (_, s) = short_scenario(dir.path(), 4.0);
     let run = dir.path().join("run");
@@ -384,7 +389,11 @@ fn replay_screenshots_show_the_slider_where_the_log_says_and_the_offscreen_pixel
 #[test]
 fn resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place() {
     let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(x) = Xvfb::start() else { return };
+    let Some(x) =
+        Xvfb::start("resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place")
+    else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let (_, s) = short_scenario(dir.path(), 2.0);
     let run = dir.path().join("run");
@@ -440,7 +449,11 @@ fn resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place() {
 #[test]
 fn live_run_without_keys_writes_the_log_run_writes_and_a_push_changes_it() {
     let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(x) = Xvfb::start() else { return };
+    let Some(x) =
+        Xvfb::start("live_run_without_keys_writes_the_log_run_writes_and_a_push_changes_it")
+    else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let (scen, s) = short_scenario(dir.path(), 4.0);
     let reference = dir.path().join("reference");
@@ -512,7 +525,9 @@ fn live_run_without_keys_writes_the_log_run_writes_and_a_push_changes_it() {
 #[test]
 fn frame_rate_at_1280x720_on_the_software_adapter() {
     let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
-    let Some(x) = Xvfb::start() else { return };
+    let Some(x) = Xvfb::start("frame_rate_at_1280x720_on_the_software_adapter") else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let (_, s) = short_scenario(dir.path(), 4.0);
     let run = dir.path().join("run");
