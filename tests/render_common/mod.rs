@@ -192,6 +192,8 @@ pub struct Difference {
     pub max: u8,
     /// Pixels whose difference is over 16.
     pub over_16: usize,
+    /// Per pixel, row by row, the largest channel difference (0..255).
+    pub per_pixel: Vec<u8>,
     pub diff_image: image::RgbaImage,
 }
 
@@ -200,9 +202,11 @@ pub fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> Difference {
     let mut sum = 0u64;
     let mut max = 0u8;
     let mut over_16 = 0;
+    let mut per_pixel = Vec::with_capacity(a.pixels().len());
     let mut diff_image = image::RgbaImage::new(a.width(), a.height());
     for ((pa, pb), pd) in a.pixels().zip(b.pixels()).zip(diff_image.pixels_mut()) {
         let d = (0..4).map(|c| pa[c].abs_diff(pb[c])).max().unwrap_or(0);
+        per_pixel.push(d);
         sum += u64::from(d);
         max = max.max(d);
         if d > 16 {
@@ -220,66 +224,107 @@ pub fn difference(a: &image::RgbaImage, b: &image::RgbaImage) -> Difference {
         mean: sum as f64 / (a.width() as f64 * a.height() as f64),
         max,
         over_16,
+        per_pixel,
         diff_image,
     }
 }
 
-/// Mean per-pixel difference allowed against a golden image (0..255 scale).
-pub const GOLDEN_MEAN_TOL: f64 = 0.35;
-/// Largest per-pixel difference allowed.
-pub const GOLDEN_MAX_TOL: u8 = 96;
+/// A pixel whose largest channel difference from the reference is over this (of 255) is
+/// "off".
+pub const GOLDEN_PIXEL_TOL: u8 = 24;
+/// At most this many pixels of a golden may be off. Measured on this machine (Mesa
+/// 22.3.6, `measure_golden_differences`): GL/llvmpipe run to run and Vulkan/lavapipe
+/// against the GL references differ in 0 pixels (max difference 0). The smallest real
+/// break measured on the 2.5 s frame makes 124 pixels off (one HUD glyph changed; the
+/// grid missing), a payload missing 761, the Slider 1 px away 827, the bound at 0.98 b
+/// 3014: 64 is half the smallest, room for a few dozen edge pixels of another driver build.
+pub const GOLDEN_MAX_PIXELS_OVER: usize = 64;
+/// Mean over pixels of the per-pixel difference allowed (0..255 scale). Measured 0.0000
+/// between runs and backends; the grid missing, whose lines differ from the table by
+/// less than 24, moves the mean by 0.27, so 0.1 sees it.
+pub const GOLDEN_MEAN_TOL: f64 = 0.1;
 
-/// Compares `actual` with `tests/golden/<name>.png`. With `UPDATE_GOLDEN=1` it writes
-/// the reference instead. On failure it writes `<name>-actual.png` and `<name>-diff.png`
-/// beside the reference and panics with the numbers.
-pub fn check_golden(name: &str, actual: &image::RgbaImage) {
+/// Compares each `(name, actual)` with `tests/golden/<name>.png`: at most
+/// [`GOLDEN_MAX_PIXELS_OVER`] pixels more than [`GOLDEN_PIXEL_TOL`] off and a mean
+/// difference of at most [`GOLDEN_MEAN_TOL`]. On failure it writes `<name>-actual.png`
+/// and `<name>-diff.png` beside the reference and panics with the numbers of every
+/// picture that failed.
+///
+/// With `UPDATE_GOLDEN=1` it writes every reference instead and then fails, saying so: a
+/// run that rewrote the references compared nothing, so it must not pass.
+pub fn check_goldens(items: &[(&str, &image::RgbaImage)]) {
     let dir = golden_dir();
-    let reference = dir.join(format!("{name}.png"));
-    let actual_path = dir.join(format!("{name}-actual.png"));
-    let diff_path = dir.join(format!("{name}-diff.png"));
-    if std::env::var("UPDATE_GOLDEN").is_ok_and(|v| v == "1") {
-        std::fs::create_dir_all(&dir).unwrap();
-        actual.save(&reference).unwrap();
-        let _ = std::fs::remove_file(&actual_path);
-        let _ = std::fs::remove_file(&diff_path);
-        eprintln!("updated {}", reference.display());
-        return;
-    }
-    let expected = match image::open(&reference) {
-        Ok(i) => i.to_rgba8(),
-        Err(e) => {
-            actual.save(&actual_path).unwrap();
-            panic!(
-                "no golden image {} ({e}); wrote {}; run with UPDATE_GOLDEN=1 to accept it",
-                reference.display(),
-                actual_path.display()
-            );
-        }
+    let paths = |name: &str| {
+        (
+            dir.join(format!("{name}.png")),
+            dir.join(format!("{name}-actual.png")),
+            dir.join(format!("{name}-diff.png")),
+        )
     };
-    assert_eq!(
-        expected.dimensions(),
-        actual.dimensions(),
-        "{name}: size changed"
-    );
-    let d = difference(&expected, actual);
-    eprintln!(
-        "{name}: mean diff {:.4}, max diff {}, {} pixels over 16",
-        d.mean, d.max, d.over_16
-    );
-    if d.mean > GOLDEN_MEAN_TOL || d.max > GOLDEN_MAX_TOL {
-        actual.save(&actual_path).unwrap();
-        d.diff_image.save(&diff_path).unwrap();
+    if std::env::var_os("UPDATE_GOLDEN").is_some_and(|v| v == "1") {
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut written = Vec::new();
+        for (name, actual) in items {
+            let (reference, actual_path, diff_path) = paths(name);
+            actual.save(&reference).unwrap();
+            let _ = std::fs::remove_file(&actual_path);
+            let _ = std::fs::remove_file(&diff_path);
+            written.push(reference.display().to_string());
+        }
         panic!(
-            "{name}: differs from {} (mean {:.4} > {GOLDEN_MEAN_TOL} or max {} > {GOLDEN_MAX_TOL}); \
-             wrote {} and {}",
-            reference.display(),
-            d.mean,
-            d.max,
-            actual_path.display(),
-            diff_path.display()
+            "UPDATE_GOLDEN=1: wrote {} and compared nothing; look at the new pictures, then \
+             run the tests again without UPDATE_GOLDEN",
+            written.join(", ")
         );
-    } else {
-        let _ = std::fs::remove_file(&actual_path);
-        let _ = std::fs::remove_file(&diff_path);
     }
+    let mut failures = Vec::new();
+    for (name, actual) in items {
+        let (reference, actual_path, diff_path) = paths(name);
+        let expected = match image::open(&reference) {
+            Ok(i) => i.to_rgba8(),
+            Err(e) => {
+                actual.save(&actual_path).unwrap();
+                failures.push(format!(
+                    "no golden image {} ({e}); wrote {}; run with UPDATE_GOLDEN=1 to accept it",
+                    reference.display(),
+                    actual_path.display()
+                ));
+                continue;
+            }
+        };
+        if expected.dimensions() != actual.dimensions() {
+            failures.push(format!(
+                "{name}: size {:?}, the reference's {:?}",
+                actual.dimensions(),
+                expected.dimensions()
+            ));
+            continue;
+        }
+        let d = difference(&expected, actual);
+        let off = d
+            .per_pixel
+            .iter()
+            .filter(|&&p| p > GOLDEN_PIXEL_TOL)
+            .count();
+        eprintln!(
+            "{name}: mean diff {:.4}, max diff {}, {off} pixels over {GOLDEN_PIXEL_TOL}",
+            d.mean, d.max
+        );
+        if d.mean > GOLDEN_MEAN_TOL || off > GOLDEN_MAX_PIXELS_OVER {
+            actual.save(&actual_path).unwrap();
+            d.diff_image.save(&diff_path).unwrap();
+            failures.push(format!(
+                "{name}: differs from {}: {off} pixels over {GOLDEN_PIXEL_TOL}/255 (at most \
+                 {GOLDEN_MAX_PIXELS_OVER}), mean {:.4} (at most {GOLDEN_MEAN_TOL}); wrote {} and {}",
+                reference.display(),
+                d.mean,
+                actual_path.display(),
+                diff_path.display()
+            ));
+        } else {
+            let _ = std::fs::remove_file(&actual_path);
+            let _ = std::fs::remove_file(&diff_path);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
