@@ -2,9 +2,11 @@
 //! report of the paper's experiments (`report.md`, `report.html`), with Table 2 (position
 //! holding) and Table 3 (tracking) next to the paper's numbers ([`crate::paper`]), the
 //! shape criteria, per-run metrics (RMS, peaks, delta-V, violations per state,
-//! allocation saturation), the figures of the paper (PNG and SVG), the calibration with
-//! its sensitivity table and the remedy demonstrations (from `calibration.toml`, see
-//! [`calibration`]), every run's parameters and the software versions.
+//! allocation saturation), the figures of the paper (PNG and SVG), the conclusions, the
+//! tuning protocol and platform fit, Table 3 as a prediction, ablations and free-parameter
+//! sweeps ([`fidelity`]), the calibration with its sensitivity table and the remedy
+//! demonstrations (from `calibration.toml`, see [`calibration`]), every run's parameters
+//! and the software versions.
 //!
 //! Inputs: scenario files, an output directory, optionally a calibration file. Outputs,
 //! in the directory:
