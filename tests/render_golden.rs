@@ -13,6 +13,14 @@
 //! is a frame of the hand-made scene of `render_common` with the error outside `b(t)`
 //! (the red bound circle, which the short log never shows).
 //!
+//! Every golden also has its pixel facts checked (`pixel_facts`), computed from the
+//! fixture's `log.csv` read here as CSV, its `scenario.toml` and the scene's documented
+//! geometry and colours, not from the references: the bound circle at `b_x` times the
+//! scale along rays from the desired position (within 1.5 px), a plume on each thruster
+//! the row opens and none on the others, the payload's colour where an attached payload
+//! is and not where a detached one would be, grid lines at whole and half metres and none
+//! between. A picture that changes with its reference still has to show these.
+//!
 //! To accept a deliberate change of the pictures, regenerate the references with
 //! `UPDATE_GOLDEN=1 cargo test --test render_golden` (which then fails: it compared
 //! nothing), look at them, and run the test again without the variable.
@@ -245,4 +253,659 @@ fn measure_golden_differences() {
             over(24)
         );
     }
+}
+
+// ---------------------------------------------------------------------------------------
+// Pixel facts of every golden, from the fixture's log (read here as CSV) and the scene's
+// documented geometry and colours; nothing here comes from the references or from the
+// renderer's own layout code, so a picture that drifts with its reference still fails.
+
+/// The camera of every golden, from the documented default `Camera::FitTable { margin_px:
+/// 24, left_panel_px: 400 }` on a 1280x720 frame and the 4 m x 4 m table: the table gets
+/// the height less two margins (672 px for 4 m: 168 px/m) and is centred in the 880 px
+/// right of the 400 px panel. Pixel x east, pixel y south, (0, 0) the top-left corner.
+const PX_PER_M: f64 = (720.0 - 2.0 * 24.0) / 4.0;
+const TABLE_CENTRE_PX: [f64; 2] = [400.0 + (1280.0 - 400.0) / 2.0, 720.0 / 2.0];
+const TABLE_HALF_M: f64 = 2.0;
+/// The table colour (`Colours::default().table`).
+const TABLE_RGB: [u8; 3] = [252, 252, 250];
+/// Slider footprint half-size (m), `assets/platform/slider.toml`.
+const FOOTPRINT_HALF_M: f64 = 0.2;
+
+fn to_px(p: [f64; 2]) -> [f64; 2] {
+    [
+        TABLE_CENTRE_PX[0] + p[0] * PX_PER_M,
+        TABLE_CENTRE_PX[1] - p[1] * PX_PER_M,
+    ]
+}
+
+fn rgb_at(img: &image::RgbaImage, p_px: [f64; 2]) -> Option<[u8; 3]> {
+    let (x, y) = (p_px[0].floor(), p_px[1].floor());
+    if x < 0.0 || y < 0.0 || x >= f64::from(img.width()) || y >= f64::from(img.height()) {
+        return None;
+    }
+    let p = img.get_pixel(x as u32, y as u32).0;
+    Some([p[0], p[1], p[2]])
+}
+
+fn body_to_world_m(pose: [f64; 3], q: [f64; 2]) -> [f64; 2] {
+    let (s, c) = pose[2].sin_cos();
+    [pose[0] + c * q[0] - s * q[1], pose[1] + s * q[0] + c * q[1]]
+}
+
+fn world_to_body_m(pose: [f64; 3], p: [f64; 2]) -> [f64; 2] {
+    let (s, c) = pose[2].sin_cos();
+    let (dx, dy) = (p[0] - pose[0], p[1] - pose[1]);
+    [c * dx + s * dy, -s * dx + c * dy]
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let l2 = d[0] * d[0] + d[1] * d[1];
+    let u = if l2 > 0.0 {
+        (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, [a[0] + u * d[0], a[1] + u * d[1]])
+}
+
+/// One row of `log.csv`, the columns the pictures show.
+struct Row {
+    t_s: f64,
+    pose: [f64; 3],
+    des: [f64; 3],
+    b_x_m: f64,
+    thrust_n: [f64; 8],
+    payloads: Vec<String>,
+}
+
+fn fixture_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/short_run")
+}
+
+/// The fixture's `log.csv`, read with the csv crate by column name.
+fn log_rows() -> Vec<Row> {
+    let mut rd = csv::Reader::from_path(fixture_dir().join("log.csv")).unwrap();
+    let header = rd.headers().unwrap().clone();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("log.csv has no column {name}"))
+    };
+    let idx = |names: &[&str]| names.iter().map(|n| col(n)).collect::<Vec<_>>();
+    let pose = idx(&["x_m", "y_m", "theta_rad"]);
+    let des = idx(&["x_des_m", "y_des_m", "theta_des_rad"]);
+    let thr = idx(&[
+        "thr1", "thr2", "thr3", "thr4", "thr5", "thr6", "thr7", "thr8",
+    ]);
+    let (t, b_x, payloads) = (col("t_s"), col("b_x_m"), col("payloads"));
+    rd.records()
+        .map(|r| {
+            let r = r.unwrap();
+            let num = |i: usize| -> f64 { r[i].parse().unwrap() };
+            Row {
+                t_s: num(t),
+                pose: [num(pose[0]), num(pose[1]), num(pose[2])],
+                des: [num(des[0]), num(des[1]), num(des[2])],
+                b_x_m: num(b_x),
+                thrust_n: std::array::from_fn(|l| num(thr[l])),
+                payloads: match &r[payloads] {
+                    "none" => Vec::new(),
+                    s => s.split('+').map(str::to_string).collect(),
+                },
+            }
+        })
+        .collect()
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Shape {
+    Box { size_m: [f64; 2] },
+    Disk { radius_m: f64 },
+}
+
+/// A payload as it should look: shape and place in the body frame, fill colour.
+#[derive(Clone, Debug)]
+struct PayloadLook {
+    name: String,
+    shape: Shape,
+    pos_in_body_m: [f64; 2],
+    angle_rad: f64,
+    fill: [u8; 3],
+}
+
+/// Fill of payload k (0-based): the load phase colour k + 1 of the paper's Fig. 11
+/// (green [30, 150, 60], red [210, 40, 40]) moved 30 % towards white, as the scene
+/// documents (`lighten(colour, 0.3)`).
+const PAYLOAD_FILLS: [[u8; 3]; 2] = [[97, 181, 118], [224, 104, 104]];
+
+impl PayloadLook {
+    /// How far a body point lies inside the shape (m); negative outside.
+    fn inside_m(&self, q_body: [f64; 2]) -> f64 {
+        let (s, c) = self.angle_rad.sin_cos();
+        let d = [
+            q_body[0] - self.pos_in_body_m[0],
+            q_body[1] - self.pos_in_body_m[1],
+        ];
+        let l = [c * d[0] + s * d[1], -s * d[0] + c * d[1]];
+        match self.shape {
+            Shape::Box { size_m } => {
+                (0.5 * size_m[0] - l[0].abs()).min(0.5 * size_m[1] - l[1].abs())
+            }
+            Shape::Disk { radius_m } => radius_m - l[0].hypot(l[1]),
+        }
+    }
+}
+
+/// The payloads of the fixture's `scenario.toml`, read with the toml crate.
+fn fixture_payloads() -> Vec<PayloadLook> {
+    let text = std::fs::read_to_string(fixture_dir().join("scenario.toml")).unwrap();
+    let v: toml::Value = toml::from_str(&text).unwrap();
+    let f = |x: &toml::Value| {
+        x.as_float()
+            .unwrap_or_else(|| x.as_integer().unwrap() as f64)
+    };
+    v["payloads"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let shape = &p["shape"];
+            PayloadLook {
+                name: p["name"].as_str().unwrap().to_string(),
+                shape: match shape["kind"].as_str().unwrap() {
+                    "box" => Shape::Box {
+                        size_m: [f(&shape["size_m"][0]), f(&shape["size_m"][1])],
+                    },
+                    "disk" => Shape::Disk {
+                        radius_m: f(&shape["radius_m"]),
+                    },
+                    other => panic!("payload shape {other}"),
+                },
+                pos_in_body_m: [
+                    f(&p["position_in_body_m"][0]),
+                    f(&p["position_in_body_m"][1]),
+                ],
+                angle_rad: f(&p["angle_rad"]),
+                fill: PAYLOAD_FILLS[k],
+            }
+        })
+        .collect()
+}
+
+/// What one golden picture must show.
+struct Expect {
+    label: String,
+    pose: [f64; 3],
+    desired: [f64; 2],
+    /// Desired heading (rad): the desired pose marker's tick points this way.
+    desired_heading: f64,
+    bound_m: f64,
+    violated: bool,
+    /// Thrusters with a plume drawn (the row opens them and plumes are drawn).
+    plume: [bool; 8],
+    /// Every payload with whether it is attached.
+    payloads: Vec<(PayloadLook, bool)>,
+    /// Lines drawn on the table (trail, desired path), world points.
+    polylines: Vec<Vec<[f64; 2]>>,
+}
+
+/// `a (1 - u) + b u`, the heading the short way round.
+fn lerp3(a: [f64; 3], b: [f64; 3], u: f64) -> [f64; 3] {
+    let mut d = b[2] - a[2];
+    while d > std::f64::consts::PI {
+        d -= std::f64::consts::TAU;
+    }
+    while d < -std::f64::consts::PI {
+        d += std::f64::consts::TAU;
+    }
+    [
+        a[0] * (1.0 - u) + b[0] * u,
+        a[1] * (1.0 - u) + b[1] * u,
+        a[2] + d * u,
+    ]
+}
+
+/// The fixture at `t_s` as the README documents the replay: poses interpolated between
+/// the two rows around `t_s`, thrusts, bound and payloads those of the last row at or
+/// before `t_s`; the trail the rows so far, the desired path every row's desired position.
+fn expect_from_log(label: &str, t_s: f64, plumes_drawn: bool) -> Expect {
+    let rows = log_rows();
+    let k = rows
+        .iter()
+        .rposition(|r| r.t_s <= t_s)
+        .expect("a row at or before t");
+    let r = &rows[k];
+    let (pose, des) = match rows.get(k + 1) {
+        Some(n) => {
+            let u = (t_s - r.t_s) / (n.t_s - r.t_s);
+            (lerp3(r.pose, n.pose, u), lerp3(r.des, n.des, u))
+        }
+        None => (r.pose, r.des),
+    };
+    let mut trail: Vec<[f64; 2]> = rows[..=k].iter().map(|q| [q.pose[0], q.pose[1]]).collect();
+    trail.push([pose[0], pose[1]]);
+    let path = rows.iter().map(|q| [q.des[0], q.des[1]]).collect();
+    Expect {
+        label: format!("{label} (row t = {} s)", r.t_s),
+        pose,
+        desired: [des[0], des[1]],
+        desired_heading: des[2],
+        bound_m: r.b_x_m,
+        violated: false,
+        plume: std::array::from_fn(|l| plumes_drawn && r.thrust_n[l] > 0.0),
+        payloads: fixture_payloads()
+            .into_iter()
+            .map(|p| {
+                let on = r.payloads.contains(&p.name);
+                (p, on)
+            })
+            .collect(),
+        polylines: vec![trail, path],
+    }
+}
+
+/// The hand-made violated scene from `render_common`'s own data (its frame and scene are
+/// made by the test code, not the renderer).
+fn expect_violated() -> Expect {
+    let f = violated_frame();
+    let s = scene();
+    let looks = s.payloads.iter().map(|p| PayloadLook {
+        name: p.name.clone(),
+        shape: match p.shape {
+            slider_twin::render::PayloadShape::Box { size_m } => Shape::Box { size_m },
+            slider_twin::render::PayloadShape::Disk { radius_m } => Shape::Disk { radius_m },
+        },
+        pos_in_body_m: p.pos_in_body_m,
+        angle_rad: p.angle_in_body_rad,
+        fill: PAYLOAD_FILLS[usize::from(p.colour_index) - 1],
+    });
+    Expect {
+        label: "render_disk_violated".into(),
+        pose: f.pose_in_world,
+        desired: [f.desired_pose_in_world[0], f.desired_pose_in_world[1]],
+        desired_heading: f.desired_pose_in_world[2],
+        bound_m: render_common::bound_m(f.t_s),
+        violated: true,
+        plume: std::array::from_fn(|l| f.thrust_n[l] > 0.0),
+        payloads: looks
+            .enumerate()
+            .map(|(k, p)| (p, f.attached_payloads.contains(&k)))
+            .collect(),
+        polylines: vec![
+            f.trail.iter().map(|p| p.pos_in_world_m).collect(),
+            s.desired_path_m.clone(),
+        ],
+    }
+}
+
+/// Thruster l: (force direction, nozzle position) in the body frame (PLATFORM.md).
+fn thruster(l: usize) -> ([f64; 2], [f64; 2]) {
+    render_common::LAYOUT[l]
+}
+
+/// What a probe looks for, which decides what else must not be near it.
+#[derive(Clone, Copy, PartialEq)]
+enum Probe {
+    /// Grid lines, lighter than anything else: nothing else may be near, the Slider's
+    /// whole footprint included.
+    Grid,
+    /// The teal bound circle, green-channel ink over 80: inside the footprint only the
+    /// translucent body (lighter) is clear, not its edge, nozzles, heading arrow or
+    /// attached payloads (the disk's fill is as dark), nor the trail and desired path,
+    /// which show through the body.
+    TealBound,
+    /// The red bound circle, green-channel ink over 170: darker than a payload fill and
+    /// than the trail or path seen through the body, so inside the footprint only the
+    /// edge, nozzles, arrow and payload outlines count.
+    RedBound,
+}
+
+/// Whether a world point lies within `margin_px` of something drawn that `probe` could
+/// mistake for what it looks for: the Slider, an open plume, the trail, the desired path.
+fn near_drawn(e: &Expect, p: [f64; 2], margin_px: f64, probe: Probe) -> bool {
+    let m = margin_px / PX_PER_M;
+    let line_m = 2.0 / PX_PER_M;
+    let q = world_to_body_m(e.pose, p);
+    let inside_fp = (FOOTPRINT_HALF_M - q[0].abs()).min(FOOTPRINT_HALF_M - q[1].abs());
+    if probe == Probe::Grid {
+        if inside_fp > -(m + line_m) {
+            return true;
+        }
+    } else {
+        let on_body_part = inside_fp.abs() < m + line_m
+            || (0..8).any(|l| {
+                let (force, pos) = thruster(l);
+                let end = [pos[0] - force[0] * 0.035, pos[1] - force[1] * 0.035];
+                dist_to_segment(q, pos, end) < 0.012 + m
+            })
+            || dist_to_segment(q, [0.0, 0.0], [0.15, 0.0]) < 0.026 + m
+            || e.payloads.iter().any(|(look, on)| {
+                let d = look.inside_m(q);
+                *on && if probe == Probe::RedBound {
+                    d.abs() < m + line_m
+                } else {
+                    d > -(m + line_m)
+                }
+            });
+        if on_body_part {
+            return true;
+        }
+    }
+    for l in (0..8).filter(|&l| e.plume[l]) {
+        let (force, pos) = thruster(l);
+        let tip = [pos[0] - force[0] * 0.37, pos[1] - force[1] * 0.37];
+        if dist_to_segment(q, pos, tip) < 0.06 + m {
+            return true;
+        }
+    }
+    let under_body = inside_fp > m + line_m;
+    if probe == Probe::RedBound && under_body {
+        return false;
+    }
+    e.polylines.iter().any(|line| {
+        line.windows(2)
+            .any(|w| dist_to_segment(p, w[0], w[1]) < m + line_m)
+    })
+}
+
+/// Every fact `e` states about `img`; the failures, empty when all hold.
+fn pixel_facts(img: &image::RgbaImage, e: &Expect) -> Vec<String> {
+    let mut bad = Vec::new();
+    let label = &e.label;
+
+    // 1. The bound circle: along rays from the desired position, the circle's ink (how
+    // much darker than the table its green channel is) is centred at b * scale. The red
+    // circle of a violated bound is darker in green (24) than a payload fill (104 and
+    // more), so it is looked for over payloads too, with a higher ink threshold.
+    let r_px = e.bound_m * PX_PER_M;
+    let (ink_min, probe) = if e.violated {
+        (170.0, Probe::RedBound)
+    } else {
+        (80.0, Probe::TealBound)
+    };
+    let mut rays = 0;
+    let mut worst_px: f64 = 0.0;
+    for k in 0..48 {
+        let a = std::f64::consts::TAU * k as f64 / 48.0;
+        let dir_m = [a.cos(), a.sin()];
+        let at_m = |d_px: f64| {
+            [
+                e.desired[0] + dir_m[0] * d_px / PX_PER_M,
+                e.desired[1] + dir_m[1] * d_px / PX_PER_M,
+            ]
+        };
+        // The desired pose marker's tick runs 5-26 px along the desired heading.
+        let tick = [e.desired_heading.cos(), e.desired_heading.sin()];
+        let off_tick = |d_px: f64| {
+            let w = at_m(d_px);
+            let d = [
+                (w[0] - e.desired[0]) * PX_PER_M,
+                (w[1] - e.desired[1]) * PX_PER_M,
+            ];
+            let along = d[0] * tick[0] + d[1] * tick[1];
+            let across = (d[0] * tick[1] - d[1] * tick[0]).abs();
+            !(along > 0.0 && along < 30.0 && across < 5.0)
+        };
+        // The window searched: 8 px either side, less for a small circle so that the
+        // 5 px desired marker stays out; it and `pad` px more must be clear of other ink
+        // within `margin` px (the red circle's ink is so dark that only a few things are
+        // as dark, and a small circle has no room for more).
+        let half = 8.0f64.min(r_px - 8.0);
+        let (pad, margin) = if probe == Probe::RedBound {
+            (1.0, 1.0)
+        } else {
+            (2.0, 3.0)
+        };
+        let clear = (0..=(4.0 * (half + pad)) as i32).all(|i| {
+            let d = r_px - half - pad + 0.5 * f64::from(i);
+            off_tick(d) && !near_drawn(e, at_m(d), margin, probe)
+        });
+        if !clear {
+            continue;
+        }
+        rays += 1;
+        let (mut sw, mut swd, mut darkest) = (0.0, 0.0, (0.0, [0u8; 3]));
+        let mut d = r_px - half;
+        while d <= r_px + half {
+            let px = rgb_at(img, to_px(at_m(d))).unwrap_or(TABLE_RGB);
+            let ink = f64::from(TABLE_RGB[1]) - f64::from(px[1]);
+            if ink > ink_min {
+                sw += ink;
+                swd += ink * d;
+                if ink > darkest.0 {
+                    darkest = (ink, px);
+                }
+            }
+            d += 0.25;
+        }
+        if sw == 0.0 {
+            bad.push(format!(
+                "{label}: ray at {:.0} deg: no bound ink within {half:.0} px of b * scale = {r_px:.1} px",
+                a.to_degrees()
+            ));
+            continue;
+        }
+        let found = swd / sw;
+        worst_px = worst_px.max((found - r_px).abs());
+        if (found - r_px).abs() > 1.5 {
+            bad.push(format!(
+                "{label}: ray at {:.0} deg: bound circle at {found:.2} px, b * scale = {r_px:.2} px",
+                a.to_degrees()
+            ));
+        }
+        let c = darkest.1.map(i32::from);
+        // Red: the dotted steady-state circle crosses it at this small radius, so its
+        // darkest pixel may be a blend of the two, still far redder than green or blue.
+        let colour_ok = if e.violated {
+            c[0] - c[1] > 60 && c[0] - c[2] > 60
+        } else {
+            c[1] - c[0] > 60 && c[2] - c[0] > 50
+        };
+        if !colour_ok {
+            bad.push(format!(
+                "{label}: ray at {:.0} deg: bound colour {:?} is not {}",
+                a.to_degrees(),
+                darkest.1,
+                if e.violated { "red" } else { "teal" }
+            ));
+        }
+    }
+    eprintln!(
+        "{label}: bound radius {r_px:.2} px checked on {rays} of 48 rays, worst {worst_px:.2} px off"
+    );
+    if rays < 6 {
+        bad.push(format!(
+            "{label}: only {rays} clear rays to the bound circle"
+        ));
+    }
+
+    // 2. Plumes: on the exhaust axis of each nozzle, 0.012-0.03 m beyond the footprint
+    // edge (inside even the shortest plume, 30 % of 0.3 m past the 0.035 m nozzle), the
+    // plume's orange (red and green both above blue) where the row opens the thruster
+    // and nothing orange where it does not.
+    let mut oranges = Vec::new();
+    for l in 0..8 {
+        let (force, pos) = thruster(l);
+        let orange = (0..=6)
+            .filter_map(|i| {
+                let d = 0.072 + 0.003 * f64::from(i);
+                let q = [pos[0] - force[0] * d, pos[1] - force[1] * d];
+                let c = rgb_at(img, to_px(body_to_world_m(e.pose, q)))?.map(i32::from);
+                Some((c[0] - c[2]).min(c[1] - c[2]))
+            })
+            .max()
+            .unwrap_or(0);
+        oranges.push(format!(
+            "T{}{} {orange}",
+            l + 1,
+            if e.plume[l] { " open" } else { "" }
+        ));
+        if e.plume[l] && orange < 12 {
+            bad.push(format!(
+                "{label}: T{} is open but has no plume (orange {orange})",
+                l + 1
+            ));
+        }
+        if !e.plume[l] && orange > 5 {
+            bad.push(format!(
+                "{label}: T{} is closed but shows a plume (orange {orange})",
+                l + 1
+            ));
+        }
+    }
+
+    eprintln!("{label}: plume orange {}", oranges.join(", "));
+
+    // 3. Payloads: inside an attached payload's outline its fill colour; inside a
+    // detached one's (away from any attached one) not.
+    let nozzles: Vec<[f64; 2]> = (0..8).map(|l| thruster(l).1).collect();
+    for (look, attached) in &e.payloads {
+        let (mut n, mut hits) = (0, 0);
+        for i in -30..=30 {
+            for j in -30..=30 {
+                let q = [f64::from(i) * 0.01, f64::from(j) * 0.01];
+                let clear = look.inside_m(q) >= 0.02
+                    && q[0].abs() <= FOOTPRINT_HALF_M - 0.015
+                    && q[1].abs() <= FOOTPRINT_HALF_M - 0.015
+                    // the heading arrow and the centre mark
+                    && !(q[1].abs() < 0.035 && (-0.03..0.17).contains(&q[0]))
+                    && nozzles.iter().all(|&z| dist(q, z) > 0.045)
+                    && e.payloads
+                        .iter()
+                        .filter(|(o, on)| *on && o.name != look.name)
+                        .all(|(o, _)| o.inside_m(q) < -0.01);
+                if !clear {
+                    continue;
+                }
+                let w = body_to_world_m(e.pose, q);
+                // the bound circle, the steady-state circle and the desired marker on top
+                if (dist(w, e.desired) - e.bound_m).abs() < 6.0 / PX_PER_M
+                    || dist(w, e.desired) < 30.0 / PX_PER_M
+                {
+                    continue;
+                }
+                let Some(c) = rgb_at(img, to_px(w)) else {
+                    continue;
+                };
+                n += 1;
+                if c.iter().zip(look.fill).all(|(a, b)| a.abs_diff(b) <= 12) {
+                    hits += 1;
+                }
+            }
+        }
+        eprintln!(
+            "{label}: {} {}: {hits} of {n} probes have its colour",
+            look.name,
+            if *attached { "attached" } else { "detached" }
+        );
+        if *attached && (n < 10 || (hits as f64) < 0.9 * n as f64) {
+            bad.push(format!(
+                "{label}: {} attached: {hits} of {n} probes have its colour {:?}",
+                look.name, look.fill
+            ));
+        }
+        if !*attached && n > 0 && (hits as f64) > 0.05 * n as f64 {
+            bad.push(format!(
+                "{label}: {} detached: {hits} of {n} probes have its colour {:?}",
+                look.name, look.fill
+            ));
+        }
+    }
+
+    // 4. Grid: 1 px lines at whole metres (the major colour), at half metres (the minor
+    // one), nothing at quarter metres. A line lies on a pixel boundary, so it is the two
+    // pixels either side; darkness = table red minus the lighter one's red.
+    let inside_bound = |w: [f64; 2]| dist(w, e.desired) < e.bound_m + 8.0 / PX_PER_M;
+    let mut grid_summary = Vec::new();
+    for v2 in -7i32..=7 {
+        let v = f64::from(v2) * 0.25;
+        let kind = match v2.rem_euclid(4) {
+            0 => "whole",
+            2 => "half",
+            _ => "none",
+        };
+        for vertical in [true, false] {
+            let (mut n, mut ok) = (0, 0);
+            let mut s = -TABLE_HALF_M + 0.03;
+            while s < TABLE_HALF_M - 0.03 {
+                let near_crossing = ((s / 0.5).round() * 0.5 - s).abs() < 4.0 / PX_PER_M;
+                let w = if vertical { [v, s] } else { [s, v] };
+                s += 5.0 / PX_PER_M;
+                if near_crossing
+                    || near_drawn(e, w, 6.0, Probe::Grid)
+                    || inside_bound(w)
+                    || dist(w, e.desired) < 30.0 / PX_PER_M
+                {
+                    continue;
+                }
+                let p = to_px(w);
+                let (a, b) = if vertical {
+                    ([p[0] - 0.5, p[1]], [p[0] + 0.5, p[1]])
+                } else {
+                    ([p[0], p[1] - 0.5], [p[0], p[1] + 0.5])
+                };
+                let (Some(ca), Some(cb)) = (rgb_at(img, a), rgb_at(img, b)) else {
+                    continue;
+                };
+                let dark = i32::from(TABLE_RGB[0]) - i32::from(ca[0].max(cb[0]));
+                n += 1;
+                let good = match kind {
+                    "whole" => (14..=32).contains(&dark),
+                    "half" => (4..=13).contains(&dark),
+                    _ => dark <= 2,
+                };
+                ok += usize::from(good);
+            }
+            grid_summary.push(format!("{}{v} {ok}/{n}", if vertical { "x" } else { "y" }));
+            if n < 20 || (ok as f64) < 0.9 * n as f64 {
+                bad.push(format!(
+                    "{label}: {} grid line at {} = {v} m ({kind} metre): {ok} of {n} samples as expected",
+                    if vertical { "vertical" } else { "horizontal" },
+                    if vertical { "x" } else { "y" }
+                ));
+            }
+        }
+    }
+    eprintln!(
+        "{label}: grid lines as expected: {}",
+        grid_summary.join(", ")
+    );
+    bad
+}
+
+fn assert_facts(img: &image::RgbaImage, e: &Expect) {
+    let bad = pixel_facts(img, e);
+    assert!(
+        bad.is_empty(),
+        "{} pixel facts fail:\n{}",
+        bad.len(),
+        bad.join("\n")
+    );
+}
+
+#[test]
+fn pixel_facts_of_the_short_run_frames() {
+    for (name, t, img) in short_run_frames(&mut offscreen(pinned())) {
+        assert_facts(&img, &expect_from_log(name, t, true));
+    }
+}
+
+#[test]
+fn pixel_facts_of_the_overview_and_the_violated_scene() {
+    // The overview: the last row, no plumes (the overview draws none).
+    let t_end = log_rows().last().unwrap().t_s;
+    let img = overview_image(&mut offscreen(pinned()));
+    assert_facts(&img, &expect_from_log("short_run_overview", t_end, false));
+    let img = offscreen(pinned())
+        .render_image(&scene(), &violated_frame())
+        .unwrap();
+    assert_facts(&img, &expect_violated());
 }
