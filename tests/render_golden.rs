@@ -19,7 +19,8 @@
 //! scale along rays from the desired position (within 1.5 px), a plume on each thruster
 //! the row opens and none on the others, the payload's colour where an attached payload
 //! is and not where a detached one would be, grid lines at whole and half metres and none
-//! between. A picture that changes with its reference still has to show these.
+//! between. A picture that changes with its reference still has to show these. The HUD's
+//! delta-V is checked against the fixture's `metrics.json`.
 //!
 //! To accept a deliberate change of the pictures, regenerate the references with
 //! `UPDATE_GOLDEN=1 cargo test --test render_golden` (which then fails: it compared
@@ -321,6 +322,7 @@ struct Row {
     des: [f64; 3],
     b_x_m: f64,
     thrust_n: [f64; 8],
+    mass_kg: f64,
     payloads: Vec<String>,
 }
 
@@ -344,7 +346,7 @@ fn log_rows() -> Vec<Row> {
     let thr = idx(&[
         "thr1", "thr2", "thr3", "thr4", "thr5", "thr6", "thr7", "thr8",
     ]);
-    let (t, b_x, payloads) = (col("t_s"), col("b_x_m"), col("payloads"));
+    let (t, b_x, mass, payloads) = (col("t_s"), col("b_x_m"), col("mass_kg"), col("payloads"));
     rd.records()
         .map(|r| {
             let r = r.unwrap();
@@ -355,6 +357,7 @@ fn log_rows() -> Vec<Row> {
                 des: [num(des[0]), num(des[1]), num(des[2])],
                 b_x_m: num(b_x),
                 thrust_n: std::array::from_fn(|l| num(thr[l])),
+                mass_kg: num(mass),
                 payloads: match &r[payloads] {
                     "none" => Vec::new(),
                     s => s.split('+').map(str::to_string).collect(),
@@ -908,4 +911,64 @@ fn pixel_facts_of_the_overview_and_the_violated_scene() {
         .render_image(&scene(), &violated_frame())
         .unwrap();
     assert_facts(&img, &expect_violated());
+}
+
+#[test]
+fn replay_hud_delta_v_matches_metrics_json() {
+    // Why: the HUD's delta-V is the replay's own sum over the log; it must be the number
+    // the run's metrics.json reports, so a wrong tick length or mass shows.
+    let text = std::fs::read_to_string(fixture_dir().join("metrics.json")).unwrap();
+    let metrics: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let expected_total = metrics["delta_v_mps"].as_f64().unwrap();
+    let rows = log_rows();
+    let tick_s = 0.1; // the fixture's control period (scenario.toml [timing])
+    // Delta-V of each row's own tick: sum of the thrusts times the tick over the mass.
+    let own = |r: &Row| r.thrust_n.iter().sum::<f64>() * tick_s / r.mass_kg;
+    let total: f64 = rows.iter().map(own).sum();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+    assert!(
+        rel(total, expected_total) < 1e-9,
+        "the log's own sum {total} against metrics.json {expected_total}"
+    );
+
+    let replay = fixture();
+    // The total the overview prints.
+    assert!(
+        rel(replay.delta_v_total(), expected_total) < 1e-9,
+        "Replay::delta_v_total {} against metrics.json {expected_total}",
+        replay.delta_v_total()
+    );
+    // The HUD at the last row: everything but that row's own tick, which is still ahead.
+    let last = rows.last().unwrap();
+    let at_last = replay.delta_v_at(last.t_s);
+    let expected_at_last = expected_total - own(last);
+    assert!(
+        own(last) > 0.0 && rel(at_last, expected_at_last) < 1e-9,
+        "HUD delta-V at the last row {at_last} against metrics.json less the last tick \
+         {expected_at_last}"
+    );
+    let hud = replay.frame_at(last.t_s).unwrap().hud_lines;
+    let line = format!("delta-V   {expected_at_last:.3} m/s");
+    assert!(hud.contains(&line), "HUD {hud:?} has no {line:?}");
+    // And at every row the sum of the ticks before it; half-way through a tick, half of
+    // that tick more.
+    let mut before = 0.0;
+    for (k, r) in rows.iter().enumerate() {
+        let got = replay.delta_v_at(r.t_s);
+        assert!(
+            (got - before).abs() <= 1e-9 * before.max(1e-3),
+            "HUD delta-V at t = {} s: {got}, the log's sum before it {before}",
+            r.t_s
+        );
+        if let Some(next) = rows.get(k + 1) {
+            let mid = 0.5 * (r.t_s + next.t_s);
+            let want = before + 0.5 * own(r);
+            let got = replay.delta_v_at(mid);
+            assert!(
+                (got - want).abs() <= 1e-9 * want.max(1e-3),
+                "HUD delta-V at t = {mid} s: {got}, the log's sum to then {want}"
+            );
+        }
+        before += own(r);
+    }
 }

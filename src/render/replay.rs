@@ -218,6 +218,27 @@ impl Replay {
         }
     }
 
+    /// Delta-V spent up to `t_s` (m/s; clamped to the log, 0 before the first row), the
+    /// number the HUD shows: every row before, plus the row open at `t_s` for the part of
+    /// its tick gone by. At the last row it is [`Replay::delta_v_total`] less that row's
+    /// own tick.
+    pub fn delta_v_at(&self, t_s: f64) -> f64 {
+        if self.records.is_empty() {
+            return 0.0;
+        }
+        let (t0, t1) = self.time_range();
+        let t = t_s.clamp(t0, t1);
+        let k = self.index_at(t);
+        let r = &self.records[k];
+        let tick = self
+            .records
+            .get(k + 1)
+            .map(|n| n.t_s - r.t_s)
+            .unwrap_or(self.tick_s);
+        let mass = r.mass_kg.unwrap_or(self.platform_mass_kg);
+        self.delta_v_before[k] + r.thrust_n.iter().sum::<f64>() * (t - r.t_s).min(tick) / mass
+    }
+
     /// First and last log times (s); `(0, 0)` before the first row.
     pub fn time_range(&self) -> (f64, f64) {
         match (self.records.first(), self.records.last()) {
@@ -275,13 +296,7 @@ impl Replay {
                 .collect::<Vec<_>>()
                 .join(" + ")
         };
-        let tick = self
-            .records
-            .get(k + 1)
-            .map(|n| n.t_s - r.t_s)
-            .unwrap_or(self.tick_s);
-        let dv =
-            self.delta_v_before[k] + r.thrust_n.iter().sum::<f64>() * (t - r.t_s).min(tick) / mass;
+        let dv = self.delta_v_at(t);
         let mark = |e: f64, b: f64| if e.abs() >= b { "  OUT" } else { "" };
         let hud_lines = vec![
             format!("load      {load}"),
