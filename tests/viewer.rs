@@ -1,8 +1,9 @@
 //! The window viewer, end to end through the binary: the no-display path, and under a
 //! virtual X display (Xvfb) a scripted replay whose screenshots show the Slider where
 //! the log says it is and the same pixels as the off-screen renderer, resizing and a
-//! scale factor of 2, a live run whose log equals `run`'s byte for byte, a push by
-//! mouse, and the frame rate at 1280x720 on the software adapter.
+//! scale factor of 2 (the table's aspect and the text size measured in the screenshots),
+//! a live run whose log equals `run`'s byte for byte, a push by mouse, and the frame rate
+//! at 1280x720 on the software adapter against a floor.
 //!
 //! The Xvfb tests fail when `Xvfb` is not installed (`.ci/run` installs it; the message
 //! names the install command), unless `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1` makes that a
@@ -196,6 +197,72 @@ fn footprint_fraction(img: &image::RgbaImage, view: &View, pose: [f64; 3]) -> f6
         })
         .count();
     hits as f64 / pts.len() as f64
+}
+
+/// The table edge's colour (`scene.rs` ink `TABLE_EDGE`), drawn 2 px wide.
+const TABLE_EDGE: [u8; 3] = [88, 94, 108];
+
+/// The table's drawn extent in a screenshot, `[left, top, right, bottom]` (px), measured
+/// from its edge lines alone: the columns and the rows with at least 100 pixels of the
+/// edge colour are the table's vertical and horizontal edges (the HUD and the legend
+/// cover parts of them, nothing else has that colour in bulk); each edge is the mean of
+/// its run of such columns or rows, pixel centres.
+fn table_extent_px(img: &image::RgbaImage) -> [f64; 4] {
+    let is_edge = |p: &image::Rgba<u8>| (0..3).all(|c| p.0[c].abs_diff(TABLE_EDGE[c]) <= 24);
+    let (w, h) = img.dimensions();
+    let mut cols = vec![0usize; w as usize];
+    let mut rows = vec![0usize; h as usize];
+    for (x, y, p) in img.enumerate_pixels() {
+        if is_edge(p) {
+            cols[x as usize] += 1;
+            rows[y as usize] += 1;
+        }
+    }
+    // First and last run of indices with a count of at least 100: their mean positions.
+    let ends = |counts: &[usize], what: &str| -> (f64, f64) {
+        let hits: Vec<usize> = (0..counts.len()).filter(|&i| counts[i] >= 100).collect();
+        assert!(
+            hits.len() >= 2,
+            "no table edges found among the {what}: {hits:?}"
+        );
+        let run_mean = |from: usize, step: isize| {
+            let mut i = from as isize;
+            let (mut sum, mut n) = (0.0, 0.0);
+            while i >= 0 && (i as usize) < counts.len() && counts[i as usize] >= 100 {
+                sum += i as f64 + 0.5;
+                n += 1.0;
+                i += step;
+            }
+            sum / n
+        };
+        (run_mean(hits[0], 1), run_mean(*hits.last().unwrap(), -1))
+    };
+    let (left, right) = ends(&cols, "columns");
+    let (top, bottom) = ends(&rows, "rows");
+    [left, top, right, bottom]
+}
+
+/// Colour of HUD text (`scene.rs` ink `TEXT`).
+const HUD_TEXT: [u8; 3] = [24, 27, 36];
+
+/// Height and width (px) of the ink of the first HUD text line (the scenario name) in a
+/// screenshot: the first run of rows in the top-left quarter-ish (0.3 of each side) with
+/// text-coloured pixels, and the columns those rows' ink spans.
+fn first_hud_line_px(img: &image::RgbaImage) -> (u32, u32) {
+    let is_text = |p: [u8; 4]| (0..3).all(|c| p[c].abs_diff(HUD_TEXT[c]) <= 40);
+    let (w, h) = (img.width() * 3 / 10, img.height() * 3 / 10);
+    let ink_cols =
+        |y: u32| -> Vec<u32> { (0..w).filter(|&x| is_text(img.get_pixel(x, y).0)).collect() };
+    let first = (0..h)
+        .find(|&y| !ink_cols(y).is_empty())
+        .expect("HUD text in the top-left of the screenshot");
+    let last = (first..h)
+        .take_while(|&y| !ink_cols(y).is_empty())
+        .last()
+        .unwrap();
+    let xs: Vec<u32> = (first..=last).flat_map(ink_cols).collect();
+    let (x0, x1) = (xs.iter().min().unwrap(), xs.iter().max().unwrap());
+    (last - first + 1, x1 - x0 + 1)
 }
 
 #[test]
@@ -416,13 +483,27 @@ fn resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place() {
     let shots = screenshots(&out, dir.path());
     let img = image::open(&shots[0].1).unwrap().to_rgba8();
     assert_eq!(img.dimensions(), (900, 700));
+    // The aspect as drawn: the table's extent in pixels, measured from its edge lines in
+    // the screenshot, has the table's own width-to-height ratio (within 2 px over its
+    // ~600 px), and the whole table is inside the window.
+    let [left, top, right, bottom] = table_extent_px(&img);
+    let (w_px, h_px) = (right - left, bottom - top);
+    let [tw_m, th_m] = replay.scene.table_size_m;
+    eprintln!(
+        "900x700: table drawn {w_px:.1} x {h_px:.1} px from ({left:.1}, {top:.1}); {tw_m} x {th_m} m"
+    );
+    assert!(
+        (w_px - h_px * tw_m / th_m).abs() <= 2.0,
+        "after the resize the {tw_m} x {th_m} m table is drawn {w_px:.1} x {h_px:.1} px"
+    );
+    assert!(
+        left > 0.0 && top > 0.0 && right < 900.0 && bottom < 700.0 && h_px > 500.0,
+        "table at {left:.1}..{right:.1} x {top:.1}..{bottom:.1} px in a 900x700 window"
+    );
+    let (glyph_h_1, line_w_1) = first_hud_line_px(&img);
     let view = fit_view(&replay.scene, &Layout::new(900, 700, 1.0));
     let pose = records[0].pose;
     assert!(footprint_fraction(&img, &view, pose) >= 0.6);
-    // Square table, square on screen.
-    let a = view.world_to_px([-2.0, 2.0]);
-    let b = view.world_to_px([2.0, -2.0]);
-    assert!(((b[0] - a[0]) - (b[1] - a[1])).abs() < 1e-6);
 
     // Scale factor 2: a 640x360 logical window is 1280x720 pixels, text twice as big.
     let out = x.viewer(
@@ -442,6 +523,20 @@ fn resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place() {
     let shots = screenshots(&out, dir.path());
     let img = image::open(&shots[0].1).unwrap().to_rgba8();
     assert_eq!(img.dimensions(), (1280, 720));
+    // Text twice as big, measured: the first HUD line's ink is twice as tall and wide as
+    // at scale factor 1 (the 8x8 font at 4 instead of 2 px per font pixel).
+    let (glyph_h_2, line_w_2) = first_hud_line_px(&img);
+    eprintln!(
+        "first HUD line: {glyph_h_1} x {line_w_1} px at scale factor 1, {glyph_h_2} x {line_w_2} px at 2"
+    );
+    assert!(
+        glyph_h_1 >= 10,
+        "HUD text {glyph_h_1} px tall at scale factor 1"
+    );
+    assert!(
+        glyph_h_2.abs_diff(2 * glyph_h_1) <= 1 && line_w_2.abs_diff(2 * line_w_1) <= 1,
+        "HUD line {glyph_h_2} x {line_w_2} px at scale factor 2, {glyph_h_1} x {line_w_1} px at 1"
+    );
     let view = fit_view(&replay.scene, &Layout::new(1280, 720, 2.0));
     assert!(footprint_fraction(&img, &view, pose) >= 0.6);
 }
@@ -571,7 +666,16 @@ fn frame_rate_at_1280x720_on_the_software_adapter() {
             .unwrap()
             .parse()
             .unwrap();
-        assert!(fps > 0.0, "{line}");
+        // Measured here under Xvfb at 1280x720 on llvmpipe (Vulkan), with the other
+        // engineer's builds loading the 2 cores (load average 2.6-3.5): 59-61 frames/s
+        // with 1x MSAA (the 60 Hz display's rate), 23-33 with 4x. The floors are a third
+        // of that and less: a viewer that falls to a few frames per second (a blocking
+        // readback or wait per frame, drawing only on events) fails, a busy machine not.
+        let floor = if msaa == "auto" { 20.0 } else { 8.0 };
+        assert!(
+            fps >= floor,
+            "--msaa {msaa}: {fps} frames/s, at least {floor}: {line}"
+        );
         assert!(line.contains("1280x720") && line.contains("Cpu"), "{line}");
         let samples = if msaa == "auto" { "1x MSAA" } else { "4x MSAA" };
         assert!(line.contains(samples), "--msaa {msaa}: {line}");
