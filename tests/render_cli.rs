@@ -1,5 +1,6 @@
 //! The `render` command on a real run directory: frame counts and sizes of every output
-//! (numbered PNGs, APNG, MP4 read back with ffprobe), `--still`, `--overview`, `run
+//! (numbered PNGs, APNG, MP4 read back with ffprobe), `--still` (the Slider at the
+//! logged pose of the asked time), `--overview`, `run
 //! --render`, and clear refusals. A missing ffmpeg or ffprobe fails the MP4 test
 //! (`system_tools`).
 
@@ -152,23 +153,112 @@ fn mp4_has_the_right_frame_count_and_size() {
     assert_eq!(text.trim(), "h264,640,360,51", "ffprobe said {text}");
 }
 
+/// `(t_s, [x_m, y_m, theta_rad])` of every row of a run's `log.csv`, read as CSV.
+fn logged_poses(run: &Path) -> Vec<(f64, [f64; 3])> {
+    let mut rd = csv::Reader::from_path(run.join("log.csv")).unwrap();
+    let header = rd.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|c| c == name).unwrap();
+    let (t, x, y, th) = (col("t_s"), col("x_m"), col("y_m"), col("theta_rad"));
+    rd.records()
+        .map(|r| {
+            let r = r.unwrap();
+            let f = |i: usize| -> f64 { r[i].parse().unwrap() };
+            (f(t), [f(x), f(y), f(th)])
+        })
+        .collect()
+}
+
+/// The logged pose at `t_s`, linear between the two rows around it (the replay's rule).
+fn pose_at(rows: &[(f64, [f64; 3])], t_s: f64) -> [f64; 3] {
+    let k = rows.iter().rposition(|r| r.0 <= t_s).unwrap();
+    match rows.get(k + 1) {
+        Some(n) => {
+            let u = (t_s - rows[k].0) / (n.0 - rows[k].0);
+            std::array::from_fn(|i| rows[k].1[i] * (1.0 - u) + n.1[i] * u)
+        }
+        None => rows[k].1,
+    }
+}
+
+/// Share of points inside the Slider's 0.4 m footprint at `pose` whose pixel in a
+/// 1280x720 still has the colour of the translucent body over the table. The still's
+/// camera is the documented default (`FitTable`, 24 px margin, 400 px panel) on the 4 m
+/// table: 168 px/m with the table centre at (840, 360) px. The points form two rings
+/// (0.07 and 0.12 m) clear of the heading arrow along +X_B, the centre mark and the
+/// nozzles at the corners: at the Slider well above half match, elsewhere nearly none.
+fn body_colour_share(img: &image::RgbaImage, pose: [f64; 3]) -> f64 {
+    const BODY_ON_TABLE: [u8; 3] = [183, 190, 204];
+    let (s, c) = pose[2].sin_cos();
+    let pts: Vec<[f64; 2]> = (0..48)
+        .map(|k| {
+            let a = std::f64::consts::TAU * (k as f64 + 0.5) / 24.0;
+            let r = if k < 24 { 0.07 } else { 0.12 };
+            [r * a.cos(), r * a.sin()]
+        })
+        .filter(|p| !(p[0] > 0.0 && p[1].abs() < 0.03))
+        .collect();
+    let hits = pts
+        .iter()
+        .filter(|q| {
+            let w = [pose[0] + c * q[0] - s * q[1], pose[1] + s * q[0] + c * q[1]];
+            let (x, y) = (840.0 + 168.0 * w[0], 360.0 - 168.0 * w[1]);
+            let px = img.get_pixel(x.floor() as u32, y.floor() as u32).0;
+            (0..3).all(|i| px[i].abs_diff(BODY_ON_TABLE[i]) <= 16)
+        })
+        .count();
+    hits as f64 / pts.len() as f64
+}
+
 #[test]
 fn still_overview_and_run_render() {
     let tmp = tempfile::tempdir().unwrap();
     let run = run_dir(tmp.path());
     let o = tmp.path().join("s");
-    ok(&bin()
-        .args([
-            "render",
-            run.to_str().unwrap(),
-            "--still",
-            "2.5",
-            "--out",
-            o.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap());
-    assert_eq!(png_size(&o.join("still_00002.50s.png")), (1280, 720, 1));
+    // Two stills far apart in time: each must show the Slider where the log has it then,
+    // not where it is at the other time (why: a still that ignored --still T passed on
+    // its size alone).
+    let rows = logged_poses(&run);
+    let (early, late) = (0.5, 5.5);
+    let (p_early, p_late) = (pose_at(&rows, early), pose_at(&rows, late));
+    let apart = (p_early[0] - p_late[0]).hypot(p_early[1] - p_late[1]);
+    assert!(
+        apart > 0.45,
+        "the poses at {early} and {late} s are only {apart} m apart"
+    );
+    for (t, name) in [
+        (early, "still_00000.50s.png"),
+        (late, "still_00005.50s.png"),
+    ] {
+        ok(&bin()
+            .args([
+                "render",
+                run.to_str().unwrap(),
+                "--still",
+                &t.to_string(),
+                "--out",
+                o.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap());
+        assert_eq!(png_size(&o.join(name)), (1280, 720, 1));
+    }
+    for (t, name, other) in [
+        (early, "still_00000.50s.png", late),
+        (late, "still_00005.50s.png", early),
+    ] {
+        let img = image::open(o.join(name)).unwrap().to_rgba8();
+        let here = body_colour_share(&img, pose_at(&rows, t));
+        let there = body_colour_share(&img, pose_at(&rows, other));
+        eprintln!("{name}: body colour at the pose of {t} s {here:.2}, of {other} s {there:.2}");
+        assert!(
+            here >= 0.6,
+            "{name}: the Slider is not at the logged pose of {t} s ({here:.2})"
+        );
+        assert!(
+            there <= 0.2,
+            "{name}: the Slider is drawn at the pose of {other} s ({there:.2})"
+        );
+    }
     ok(&bin()
         .args([
             "render",
