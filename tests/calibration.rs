@@ -106,22 +106,28 @@ fn the_evaluation_must_be_held_out_and_bad_protocols_name_the_key() {
     assert!(e.contains("table2_row") && e.contains("2 kg"), "{e}");
 }
 
-#[test]
-fn calibrate_runs_the_protocol_and_applies_its_result_to_the_scenarios() {
-    let tmp = tempfile::tempdir().unwrap();
-    // Copies of the fixture scenarios, so --apply writes there; they name their platform
-    // as ../../../assets/platform/slider.toml, so the copies sit three levels down.
-    let dir = tmp.path().join("tests/fixtures/report");
+/// Copies of the two report fixture scenarios under `root`, so that `--apply` writes
+/// there; they name their platform as `../../../assets/platform/slider.toml`, so the
+/// copies sit three levels down with a copy of the platform file. Returns their folder.
+fn fixture_copies(root: &Path) -> PathBuf {
+    let dir = root.join("tests/fixtures/report");
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::create_dir_all(tmp.path().join("assets/platform")).unwrap();
+    std::fs::create_dir_all(root.join("assets/platform")).unwrap();
     std::fs::copy(
         "assets/platform/slider.toml",
-        tmp.path().join("assets/platform/slider.toml"),
+        root.join("assets/platform/slider.toml"),
     )
     .unwrap();
     for f in ["short_hold.toml", "short_tracking.toml"] {
         std::fs::copy(Path::new("tests/fixtures/report").join(f), dir.join(f)).unwrap();
     }
+    dir
+}
+
+#[test]
+fn calibrate_runs_the_protocol_and_applies_its_result_to_the_scenarios() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = fixture_copies(tmp.path());
     let text = std::fs::read_to_string("tests/fixtures/calibrate/protocol.toml")
         .unwrap()
         .replace("\"../report/", "\"");
@@ -188,17 +194,7 @@ fn a_search_that_does_not_converge_says_so_and_changes_no_scenario() {
     // the best point marked `converged = false`, exit with code 2 naming the cause, and
     // leave the scenario files as they were even with --apply.
     let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("tests/fixtures/report");
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::create_dir_all(tmp.path().join("assets/platform")).unwrap();
-    std::fs::copy(
-        "assets/platform/slider.toml",
-        tmp.path().join("assets/platform/slider.toml"),
-    )
-    .unwrap();
-    for f in ["short_hold.toml", "short_tracking.toml"] {
-        std::fs::copy(Path::new("tests/fixtures/report").join(f), dir.join(f)).unwrap();
-    }
+    let dir = fixture_copies(tmp.path());
     let text = std::fs::read_to_string("tests/fixtures/calibrate/protocol.toml")
         .unwrap()
         .replace("\"../report/", "\"")
