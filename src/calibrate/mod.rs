@@ -462,12 +462,17 @@ impl CalibrationResult {
     /// The overrides the shipped scenarios must carry: the fitted platform, then every
     /// controller's round-2 values.
     pub fn final_sets(&self, p: &Protocol) -> Result<Sets, String> {
-        let mut s = p.platform_sets(&self.fit.grid_values, &self.fit.values)?;
-        for (tc, t) in p.text.tuning.controllers.iter().zip(&self.round2) {
-            s.extend(param_sets(&tc.parameters, &t.values)?);
-        }
-        Ok(s)
+        final_sets_of(p, &self.fit, &self.round2)
     }
+}
+
+/// The fitted platform's overrides, then every controller's values of `tuned`.
+fn final_sets_of(p: &Protocol, fit: &FitOutcome, tuned: &[TuningOutcome]) -> Result<Sets, String> {
+    let mut s = p.platform_sets(&fit.grid_values, &fit.values)?;
+    for (tc, t) in p.text.tuning.controllers.iter().zip(tuned) {
+        s.extend(param_sets(&tc.parameters, &t.values)?);
+    }
+    Ok(s)
 }
 
 fn tune(p: &Protocol, platform: &Sets, progress: &Progress) -> Result<Vec<TuningOutcome>, String> {
@@ -673,10 +678,7 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
         start_residual,
     };
     let round2 = tune(p, &fitted, progress)?;
-    let mut final_sets = fitted.clone();
-    for (tc, t) in p.text.tuning.controllers.iter().zip(&round2) {
-        final_sets.extend(param_sets(&tc.parameters, &t.values)?);
-    }
+    let final_sets = final_sets_of(p, &fit, &round2)?;
     let mut jobs = Vec::new();
     for b in &p.evaluation {
         for tc in &p.text.tuning.controllers {
