@@ -116,3 +116,52 @@ fn huge_opposite_poses_in_log_interpolate_finitely() {
     let f = r.frame_at(0.05).unwrap();
     f.validate(&r.scene).unwrap();
 }
+
+#[test]
+fn issue_payload_mounted_1e308_m_away_is_refused() {
+    // Cause: a payload's mounting point was only checked to be finite, so
+    // `position_in_body_m = [1e308, 0]` was accepted and the run stopped at tick 0 with a
+    // non-finite velocity (found with FUZZ_SEED=424242). Masses, sizes and offsets now
+    // have physical ranges, and the error names the key and the value.
+    let s = hold_box();
+    let text = s.text.replace(
+        "position_in_body_m = [0.10, 0.08]",
+        "position_in_body_m = [1e308, 0.0]",
+    );
+    assert_ne!(text, s.text, "the fixture's box is at (0.10, 0.08)");
+    let at = Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenarios/hold_box.toml"));
+    let e = Scenario::from_str_at(&text, at.as_deref())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("payloads[0].position_in_body_m[0]") && e.contains("1e308"),
+        "{e}"
+    );
+    for (from, to, key) in [
+        ("mass_kg = 0.7", "mass_kg = 1e300", "payloads[0].mass_kg"),
+        (
+            "size_m = [0.20, 0.12]",
+            "size_m = [0.20, 3.0]",
+            "payloads[0].shape.size_m[1]",
+        ),
+    ] {
+        let t = s.text.replacen(from, to, 1);
+        assert_ne!(t, s.text, "{from}");
+        let e = Scenario::from_str_at(&t, at.as_deref())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key), "{e}");
+    }
+    // The largest accepted values run without a non-finite value.
+    let t = s
+        .text
+        .replace(
+            "position_in_body_m = [0.10, 0.08]",
+            "position_in_body_m = [2.0, -2.0]",
+        )
+        .replacen("mass_kg = 0.7", "mass_kg = 100.0", 1)
+        .replace("duration_s = 60.0", "duration_s = 2.0")
+        .replace("peak_after_s = 15.0", "peak_after_s = 1.0");
+    let big = Scenario::from_str_at(&t, at.as_deref()).unwrap();
+    slider_twin::run::run(&big, |_, _| {}).unwrap();
+}

@@ -238,21 +238,57 @@ fn positive(key: &str, v: f64) -> Result<(), PlantError> {
     }
 }
 
-/// Checks one payload description; keys are `payloads[k].field`.
+/// Largest payload mass accepted (kg): twenty times the unloaded Slider's.
+pub const MAX_PAYLOAD_MASS_KG: f64 = 100.0;
+/// Largest payload size (box side, disk radius, m) and mounting offset from the body
+/// origin per axis (m): five times the Slider's 0.4 m footprint.
+pub const MAX_PAYLOAD_LENGTH_M: f64 = 2.0;
+
+/// `v` positive and at most `max`.
+fn positive_at_most(key: &str, v: f64, max: f64, unit: &str) -> Result<(), PlantError> {
+    positive(key, v)?;
+    if v > max {
+        // Debug form: 1e300, not three hundred digits.
+        return Err(invalid(key, format!("{v:?}"), &format!("at most {max} {unit}")));
+    }
+    Ok(())
+}
+
+/// Checks one payload description; keys are `payloads[k].field`. Masses, sizes and the
+/// mounting point have physical ranges ([`MAX_PAYLOAD_MASS_KG`],
+/// [`MAX_PAYLOAD_LENGTH_M`]) so that no accepted payload can make the plant's mass
+/// properties overflow.
 pub fn validate_payload(k: usize, p: &PayloadSpec) -> Result<(), PlantError> {
-    positive(&format!("payloads[{k}].mass_kg"), p.mass_kg)?;
+    positive_at_most(
+        &format!("payloads[{k}].mass_kg"),
+        p.mass_kg,
+        MAX_PAYLOAD_MASS_KG,
+        "kg",
+    )?;
     match &p.shape {
         PayloadShape::Box { size_m } => {
             for (i, v) in size_m.iter().enumerate() {
-                positive(&format!("payloads[{k}].shape.size_m[{i}]"), *v)?;
+                let key = format!("payloads[{k}].shape.size_m[{i}]");
+                positive_at_most(&key, *v, MAX_PAYLOAD_LENGTH_M, "m")?;
             }
         }
-        PayloadShape::Disk { radius_m } => {
-            positive(&format!("payloads[{k}].shape.radius_m"), *radius_m)?
-        }
+        PayloadShape::Disk { radius_m } => positive_at_most(
+            &format!("payloads[{k}].shape.radius_m"),
+            *radius_m,
+            MAX_PAYLOAD_LENGTH_M,
+            "m",
+        )?,
     }
     for (i, v) in p.position_in_body_m.iter().enumerate() {
-        finite(&format!("payloads[{k}].position_in_body_m[{i}]"), *v)?;
+        let key = format!("payloads[{k}].position_in_body_m[{i}]");
+        finite(&key, *v)?;
+        if v.abs() > MAX_PAYLOAD_LENGTH_M {
+            return Err(invalid(
+                &key,
+                format!("{v:?}"),
+                &format!("at most {MAX_PAYLOAD_LENGTH_M} m from the body origin"),
+            ));
+        }
     }
     finite(&format!("payloads[{k}].angle_rad"), p.angle_rad)
 }
