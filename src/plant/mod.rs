@@ -249,7 +249,11 @@ fn positive_at_most(key: &str, v: f64, max: f64, unit: &str) -> Result<(), Plant
     positive(key, v)?;
     if v > max {
         // Debug form: 1e300, not three hundred digits.
-        return Err(invalid(key, format!("{v:?}"), &format!("at most {max} {unit}")));
+        return Err(invalid(
+            key,
+            format!("{v:?}"),
+            &format!("at most {max} {unit}"),
+        ));
     }
     Ok(())
 }
