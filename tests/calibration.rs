@@ -124,6 +124,21 @@ fn fixture_copies(root: &Path) -> PathBuf {
     dir
 }
 
+/// `slider-twin calibrate --calibration P --out OUT --apply`.
+fn calibrate_apply(p: &Path, out: &Path) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .args([
+            "calibrate",
+            "--calibration",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--apply",
+        ])
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn calibrate_runs_the_protocol_and_applies_its_result_to_the_scenarios() {
     let tmp = tempfile::tempdir().unwrap();
@@ -134,17 +149,7 @@ fn calibrate_runs_the_protocol_and_applies_its_result_to_the_scenarios() {
     let p = dir.join("protocol.toml");
     std::fs::write(&p, text).unwrap();
     let out = dir.join("result.json");
-    let run = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
-        .args([
-            "calibrate",
-            "--calibration",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--apply",
-        ])
-        .output()
-        .unwrap();
+    let run = calibrate_apply(&p, &out);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "calibrate failed: {stderr}");
     let r: serde_json::Value =
@@ -209,17 +214,7 @@ fn a_search_that_does_not_converge_says_so_and_changes_no_scenario() {
         .map(|f| std::fs::read_to_string(dir.join(f)).unwrap())
         .collect();
     let out = dir.join("result.json");
-    let run = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
-        .args([
-            "calibrate",
-            "--calibration",
-            p.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--apply",
-        ])
-        .output()
-        .unwrap();
+    let run = calibrate_apply(&p, &out);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "{stderr}");
     assert!(
