@@ -1,27 +1,23 @@
 //! slider-twin: a digital twin of the LTU Slider air-bearing testbed.
 //!
-//! One control period is the pipeline
-//! `measure -> reference -> bounds -> control -> allocate -> modulate (PWM) -> actuate -> step -> log`;
-//! the structs that flow along it are in [`msg`], the loop is [`sim`]. Only [`plant`]
-//! touches rapier.
+//! This crate is the command-line front end and one namespace over the workspace's
+//! layers, each a crate of its own (the README's layout section draws the graph):
+//!
+//! - [`slider_core`]: messages, platform, controllers, allocation, modulation, sensor and
+//!   disturbance models, scenarios, logs, metrics (no rapier, no GPU);
+//! - [`slider_plant`]: the Slider as a rapier rigid body, the only crate with rapier;
+//! - [`slider_sim`]: the loop and the run session;
+//! - [`slider_render`]: wgpu off-screen rendering; [`slider_viewer`]: the winit window;
+//! - [`slider_sweep`]: sweeps and the calibration; [`slider_report`]: the report.
 
-// Numeric code indexes parallel fixed-size arrays (x, y, theta; eight thrusters); index
-// loops say that more plainly than zipped iterators.
-#![allow(clippy::needless_range_loop)]
-
-pub mod actuation;
-pub mod calibrate;
-pub mod control;
-pub mod log;
-pub mod metrics;
-pub mod msg;
-pub mod paper;
-pub mod plant;
-pub mod platform;
-pub mod render;
-pub mod report;
-pub mod run;
-pub mod scenario;
-pub mod sim;
-pub mod sweep;
-pub mod viewer;
+pub use slider_core::{
+    actuation, config, control, disturbance, log, metrics, mocap, msg, paper, payload, platform,
+    random, scenario,
+};
+pub use slider_plant as plant;
+pub use slider_render as render;
+pub use slider_report as report;
+pub use slider_sim::{run, sim};
+pub use slider_sweep as sweep;
+pub use slider_sweep::calibrate;
+pub use slider_viewer as viewer;

@@ -345,7 +345,7 @@ fn run_and_render(
 ) -> Result<slider_twin::metrics::Metrics> {
     video.check()?;
     let mut off = offscreen(video.options())?;
-    let mut replay = Replay::empty(s, Replay::scenario_path(s), DEFAULT_TABLE_SIZE_M);
+    let mut replay = Replay::empty(&s.run_info(), s.desired_path_m(), DEFAULT_TABLE_SIZE_M);
     let tc = s.file.timing.control_period_s;
     let last_t = (s.n_ticks().saturating_sub(1)) as f64 * tc;
     let n_frames = (last_t * video.fps).floor() as usize + 1;

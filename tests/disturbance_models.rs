@@ -16,11 +16,11 @@ use std::path::Path;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use slider_twin::actuation::thrusters::{ActuatorConfig, Actuators, FaultKind, FaultSpec};
-use slider_twin::log::LogRow;
-use slider_twin::msg::{N_THRUSTERS, PlantState, ValveState, Vec3};
-use slider_twin::plant::disturbance::{
+use slider_twin::disturbance::{
     DisturbanceConfig, Disturbances, ForceOuSpec, STANDARD_GRAVITY_MPS2, TableWave, TorqueOuSpec,
 };
+use slider_twin::log::LogRow;
+use slider_twin::msg::{N_THRUSTERS, PlantState, ValveState, Vec3};
 use slider_twin::plant::{InitialState, PayloadShape, PayloadSpec, Plant};
 use slider_twin::platform::Platform;
 use slider_twin::scenario::Scenario;

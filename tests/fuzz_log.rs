@@ -460,7 +460,7 @@ fn check_inner(text: &str, scenario: &Scenario, tally: &mut Tally) -> Result<(),
         .iter()
         .map(|r| [r.pose_des[0], r.pose_des[1]])
         .collect();
-    let mut replay = Replay::empty(scenario, path, DEFAULT_TABLE_SIZE_M);
+    let mut replay = Replay::empty(&scenario.run_info(), path, DEFAULT_TABLE_SIZE_M);
     for r in records {
         if let Err(e) = replay.push(r) {
             prop_assert!(e.to_string().len() > 10);

@@ -42,7 +42,7 @@ fn log_with(overrides: &[(&str, [&str; 2])]) -> String {
 fn replay_of(text: &str) -> Replay {
     let s = hold_box();
     let records = read_csv(text, "t.csv").unwrap();
-    let mut r = Replay::empty(&s, Vec::new(), DEFAULT_TABLE_SIZE_M);
+    let mut r = Replay::empty(&s.run_info(), Vec::new(), DEFAULT_TABLE_SIZE_M);
     for rec in records {
         r.push(rec).unwrap();
     }
@@ -93,7 +93,7 @@ fn huge_time_range_in_log_does_not_panic_the_renderer() {
         return; // refused by the reader: fine too
     };
     let s = hold_box();
-    let mut r = Replay::empty(&s, Vec::new(), DEFAULT_TABLE_SIZE_M);
+    let mut r = Replay::empty(&s.run_info(), Vec::new(), DEFAULT_TABLE_SIZE_M);
     for rec in records {
         r.push(rec).unwrap();
     }

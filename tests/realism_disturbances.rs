@@ -10,9 +10,7 @@
 
 use std::path::Path;
 
-use slider_twin::plant::disturbance::{
-    DisturbanceConfig, Disturbances, PushSpec, STANDARD_GRAVITY_MPS2,
-};
+use slider_twin::disturbance::{DisturbanceConfig, Disturbances, PushSpec, STANDARD_GRAVITY_MPS2};
 use slider_twin::plant::{InitialState, PayloadShape, PayloadSpec, Plant};
 use slider_twin::platform::Platform;
 use slider_twin::scenario::Scenario;

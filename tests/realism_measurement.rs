@@ -11,8 +11,8 @@ mod common;
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
+use slider_twin::mocap::{JitterKind, MeasurementConfig, MotionCapture, VelocitySource};
 use slider_twin::msg::{PlantState, Vec3};
-use slider_twin::plant::mocap::{JitterKind, MeasurementConfig, MotionCapture, VelocitySource};
 use slider_twin::scenario::Scenario;
 
 const DT: f64 = 0.005;

@@ -474,7 +474,7 @@ fn the_largest_validated_values_run_to_the_end_without_a_non_finite_value() {
 fn delays_are_bounded_in_physics_steps_too() {
     // 10 s at a 10 us step would be 1e6 steps of history: refused, with key and value.
     use slider_twin::actuation::thrusters::{ActuatorConfig, Actuators};
-    use slider_twin::plant::mocap::{MeasurementConfig, MotionCapture};
+    use slider_twin::mocap::{MeasurementConfig, MotionCapture};
     let m = MeasurementConfig {
         latency_s: 10.0,
         ..Default::default()

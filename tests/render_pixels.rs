@@ -491,7 +491,7 @@ fn overview_replay() -> slider_twin::render::replay::Replay {
         .iter()
         .map(|r| [r.pose_des[0], r.pose_des[1]])
         .collect();
-    let mut replay = Replay::empty(&scenario, path, DEFAULT_TABLE_SIZE_M);
+    let mut replay = Replay::empty(&scenario.run_info(), path, DEFAULT_TABLE_SIZE_M);
     for r in records {
         replay.push(r).unwrap();
     }

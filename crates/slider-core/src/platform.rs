@@ -1,0 +1,154 @@
+//! The platform: rigid-body numbers and the thruster layout, read from a TOML file
+//! (`assets/platform/slider.toml` is the LTU Slider of PLATFORM.md).
+//!
+//! Allocation (the `W` of Eq. 20, with the torque row corrected to
+//! `r_x sin(beta) - r_y cos(beta)`), the plant (where impulses are applied) and the
+//! metrics (delivered wrench) all take the geometry from here, so it is written once.
+
+use nalgebra::SMatrix;
+use serde::Deserialize;
+use std::path::Path;
+
+use crate::msg::{N_THRUSTERS, Vec3};
+
+/// The allocation matrix `W` (3 x 8): column `l` is the body wrench of thruster `l` at 1 N.
+pub type AllocationMatrix = SMatrix<f64, 3, N_THRUSTERS>;
+
+/// One on/off thruster, in the body frame.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrusterSpec {
+    /// Label used in logs and figures ("T1" ...).
+    pub name: String,
+    /// Where the force acts, body frame (m).
+    pub position_in_body_m: [f64; 2],
+    /// Direction of the force on the Slider, `beta` measured from X_B counter-clockwise
+    /// (degrees): 0 = +X_B, 90 = +Y_B.
+    pub direction_deg: f64,
+}
+
+/// The Slider's physical description.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Platform {
+    pub name: String,
+    /// Unloaded mass (kg).
+    pub mass_kg: f64,
+    /// Unloaded moment of inertia about Z_B through the body origin (kg m^2).
+    pub izz_kgm2: f64,
+    /// Footprint, length along X_B and width along Y_B (m); also the collider shape.
+    pub footprint_m: [f64; 2],
+    /// Thrust of one open thruster (N).
+    pub thrust_max_n: f64,
+    /// Exactly eight thrusters, T1..T8.
+    pub thrusters: Vec<ThrusterSpec>,
+}
+
+/// What is wrong with a platform description.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum PlatformError {
+    #[error("cannot read platform file {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("platform file {path}: {reason}")]
+    Parse { path: String, reason: String },
+    #[error("platform: `{key}` = {value} must be {what}")]
+    Invalid {
+        key: String,
+        value: String,
+        what: String,
+    },
+}
+
+impl Platform {
+    /// Reads and validates a platform file.
+    pub fn load(path: &Path) -> Result<Self, PlatformError> {
+        let text = std::fs::read_to_string(path).map_err(|e| PlatformError::Read {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let platform: Platform = toml::from_str(&text).map_err(|e| PlatformError::Parse {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        platform.validate()?;
+        Ok(platform)
+    }
+
+    /// The LTU Slider of PLATFORM.md, from the shipped `assets/platform/slider.toml`
+    /// (compiled in, so tests and examples need no file system).
+    pub fn ltu_slider() -> Self {
+        let p: Platform = toml::from_str(include_str!("../../../assets/platform/slider.toml"))
+            .expect("shipped platform file parses");
+        p.validate().expect("shipped platform file is valid");
+        p
+    }
+
+    /// Checks every number: positive masses, inertia, thrust and footprint, finite
+    /// positions and directions, exactly eight thrusters.
+    pub fn validate(&self) -> Result<(), PlatformError> {
+        let bad = |key: &str, value: String, what: &str| {
+            Err(PlatformError::Invalid {
+                key: key.into(),
+                value,
+                what: what.into(),
+            })
+        };
+        for (key, v) in [
+            ("mass_kg", self.mass_kg),
+            ("izz_kgm2", self.izz_kgm2),
+            ("thrust_max_n", self.thrust_max_n),
+            ("footprint_m[0]", self.footprint_m[0]),
+            ("footprint_m[1]", self.footprint_m[1]),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, v.to_string(), "a finite number greater than zero");
+            }
+        }
+        if self.thrusters.len() != N_THRUSTERS {
+            return bad(
+                "thrusters",
+                format!("{} entries", self.thrusters.len()),
+                "exactly 8 entries",
+            );
+        }
+        for (l, t) in self.thrusters.iter().enumerate() {
+            for (k, v) in [
+                ("position_in_body_m[0]", t.position_in_body_m[0]),
+                ("position_in_body_m[1]", t.position_in_body_m[1]),
+                ("direction_deg", t.direction_deg),
+            ] {
+                if !v.is_finite() {
+                    return bad(&format!("thrusters[{l}].{k}"), v.to_string(), "finite");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Unit force direction of thruster `l` in the body frame.
+    pub fn direction_in_body(&self, l: usize) -> [f64; 2] {
+        let beta = self.thrusters[l].direction_deg.to_radians();
+        // Snap exact multiples of 90 degrees so that cos(90 deg) is exactly 0.
+        let snap = |v: f64| if v.abs() < 1e-12 { 0.0 } else { v };
+        [snap(beta.cos()), snap(beta.sin())]
+    }
+
+    /// `W` of Eq. (20), torque row corrected: `tau_z = r_x sin(beta) - r_y cos(beta)`
+    /// about the body origin.
+    pub fn allocation_matrix(&self) -> AllocationMatrix {
+        let mut w = AllocationMatrix::zeros();
+        for l in 0..N_THRUSTERS {
+            let [c, s] = self.direction_in_body(l);
+            let [rx, ry] = self.thrusters[l].position_in_body_m;
+            w[(0, l)] = c;
+            w[(1, l)] = s;
+            w[(2, l)] = rx * s - ry * c;
+        }
+        w
+    }
+
+    /// Body wrench about the body origin produced by the given thrusts (N).
+    pub fn wrench_in_body(&self, thrust_n: &[f64; N_THRUSTERS]) -> Vec3 {
+        self.allocation_matrix() * nalgebra::SVector::<f64, N_THRUSTERS>::from(*thrust_n)
+    }
+}

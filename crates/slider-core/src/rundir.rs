@@ -1,0 +1,93 @@
+//! A run directory as `slider-twin run` writes it (`log.csv`, `scenario.toml`,
+//! `metrics.json`) read back as plain data: the rows and the [`RunInfo`] a replay needs
+//! (platform, payload shapes, steady-state bound, names). The renderer draws from these
+//! and never reads a scenario file itself.
+
+use std::path::{Path, PathBuf};
+
+use crate::log::{LogReadError, LogRecord, read_log};
+use crate::payload::PayloadSpec;
+use crate::platform::Platform;
+use crate::scenario::{Scenario, ScenarioError};
+
+/// What a replay of a run needs to know besides its rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunInfo {
+    pub platform: Platform,
+    pub payloads: Vec<PayloadSpec>,
+    /// Steady-state position bound `rho_ss` of x (m).
+    pub rho_ss_m: f64,
+    /// `BLF`, `ASMC`, `PD`.
+    pub controller_name: String,
+    pub scenario_name: String,
+    pub control_period_s: f64,
+}
+
+impl Scenario {
+    /// The [`RunInfo`] of a run of this scenario.
+    pub fn run_info(&self) -> RunInfo {
+        let f = &self.file;
+        RunInfo {
+            platform: self.platform.clone(),
+            payloads: f.payloads.clone(),
+            rho_ss_m: f.bounds.rho_ss[0],
+            controller_name: f.controller.as_str().to_uppercase(),
+            scenario_name: f.name.clone(),
+            control_period_s: f.timing.control_period_s,
+        }
+    }
+
+    /// The desired path over the whole run, one point per control tick (the same points
+    /// the log's `x_des_m, y_des_m` will hold).
+    pub fn desired_path_m(&self) -> Vec<[f64; 2]> {
+        let tc = self.file.timing.control_period_s;
+        (0..self.n_ticks())
+            .map(|k| {
+                let r = self.file.reference.at(k as f64 * tc);
+                [r.pose_in_world.x, r.pose_in_world.y]
+            })
+            .collect()
+    }
+}
+
+/// A run directory read back.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    pub info: RunInfo,
+    pub records: Vec<LogRecord>,
+}
+
+/// Why a run directory cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    #[error("{0}")]
+    Log(#[from] LogReadError),
+    #[error("{0}")]
+    Scenario(#[from] ScenarioError),
+    #[error(
+        "{dir}: no {what} (a run directory holds log.csv and scenario.toml, as `slider-twin run` writes them)"
+    )]
+    Missing { dir: String, what: &'static str },
+}
+
+/// Reads `dir/log.csv` and `dir/scenario.toml`.
+pub fn read_run_dir(dir: &Path) -> Result<RunDir, RunDirError> {
+    let need = |name: &'static str| -> Result<PathBuf, RunDirError> {
+        let p = dir.join(name);
+        if p.is_file() {
+            Ok(p)
+        } else {
+            Err(RunDirError::Missing {
+                dir: dir.display().to_string(),
+                what: name,
+            })
+        }
+    };
+    let log = need("log.csv")?;
+    let scenario = Scenario::load(&need("scenario.toml")?)?;
+    let records = read_log(&log)?;
+    Ok(RunDir {
+        info: scenario.run_info(),
+        records,
+    })
+}

@@ -1,0 +1,53 @@
+//! Off-screen renderer of the Slider scene: one frame, top-down, into any wgpu texture
+//! view.
+//!
+//! What it does: draws the table and its grid, the desired path and pose, the trail
+//! coloured by load phase (the paper's Fig. 11: blue unloaded, green payload 1, red
+//! payload 2), the position bound `b(t)` around the desired position (red while the
+//! error is outside it) and the dotted steady-state bound `rho_ss`, the Slider with its
+//! attached payloads, eight nozzles and their plumes, a HUD, a legend and a scale bar.
+//!
+//! Inputs and outputs: [`SceneStatic`] once per run, [`FrameDesc`] per frame and
+//! [`RenderOptions`] in; a picture out, into a caller's texture view ([`Renderer`], for a
+//! window viewer) or as RGBA8 bytes ([`Offscreen`], [`OffscreenTarget`]), and on to PNG
+//! files, an animated PNG or an MP4 ([`video`]).
+//!
+//! Assumptions and limits: the renderer knows neither rapier nor winit, only the plain
+//! data of [`frame`]. Every number is validated first (a NaN is an error naming its
+//! field). Geometry is tessellated on the CPU into one vertex buffer and drawn by one
+//! shader (`shaders/scene.wgsl`); text is the 8x8 `font8x8` bitmap font, rasterised once
+//! into a glyph atlas and drawn as one textured quad per character (`shaders/text.wgsl`).
+//! Output is deterministic for a given adapter and driver; pictures are compared across
+//! machines with a tolerance (`tests/render_golden.rs`), with the backend pinned.
+
+// Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
+#![allow(clippy::needless_range_loop)]
+
+pub mod frame;
+pub mod gpu;
+pub mod layered;
+pub mod mesh;
+pub mod offscreen;
+pub mod replay;
+pub mod scene;
+pub mod text;
+pub mod video;
+
+pub use frame::{
+    Camera, Colours, FrameDesc, InputError, Layers, Overlay, OverlayLine, OverlayRect, OverlayText,
+    PHASE_COLOURS, PayloadGeom, PayloadShape, RenderOptions, Rgba8, SceneStatic, ThrusterGeom,
+    TrailPoint, View, body_to_world, phase_colour,
+};
+pub use gpu::{DrawStats, RenderError, Renderer, SCENE_WGSL, TEXT_WGSL};
+pub use layered::{COMPOSITE_WGSL, TileMask};
+pub use offscreen::{
+    AdapterPreference, AdapterSummary, Gpu, GpuRequest, Offscreen, OffscreenError, OffscreenTarget,
+    StaticCacheStats, create_gpu,
+};
+pub use video::{
+    ApngWriter, BackgroundSink, FrameSink, Mp4Writer, PngSequence, VideoError, VideoFormat,
+    open_sink, write_png,
+};
+
+/// The wgpu the renderer is built on, so callers use the same version.
+pub use wgpu;

@@ -1,0 +1,397 @@
+//! The simulation loop: one control tick is
+//! `measure -> reference -> bounds -> error -> control -> rotate (Eq. 2) -> allocate ->
+//! (per physics step: payload events -> [motion capture] -> [disturbances] -> PWM ->
+//! [valve model] -> thrusters -> rapier step) -> log row`.
+//!
+//! The bracketed stages exist only when the scenario has their table (`[measurement]`,
+//! `[disturbances]`, `[actuators]`); without them the controller sees the true state at
+//! the tick, nothing disturbs the body and an open valve gives exactly `T_max`, the ideal
+//! twin. With `[actuators]` the plant and the delivered wrench use the as-built thruster
+//! geometry, allocation the nominal one. The motion capture and the disturbances see the
+//! true state at the start of every physics step (after that step's payload events,
+//! an arriving payload's impulse included); the controller gets the measurement
+//! held at the tick's first step. Before each allocation the thrust limits of the faults
+//! allocation is told of (at that step) are passed to the allocator when they changed.
+//!
+//! Fixed steps, integer step counting and no wall-clock input, so the same scenario gives
+//! the same bytes. The loop stops with [`SimError::NonFinite`] (keeping the rows so far)
+//! if any value of a row is not finite, so no NaN or infinity reaches a log.
+
+use slider_core::actuation::allocation::Allocator;
+use slider_core::actuation::pwm::Pwm;
+use slider_core::actuation::thrusters::Actuators;
+use slider_core::control::asmc::Asmc;
+use slider_core::control::blf::Blf;
+use slider_core::control::pd::Pd;
+use slider_core::control::{Controller, ControllerKind, tracking_error, wrench_world_to_body};
+use slider_core::disturbance::Disturbances;
+use slider_core::log::LogRow;
+use slider_core::mocap::MotionCapture;
+use slider_core::msg::{
+    ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits,
+};
+use slider_core::scenario::Scenario;
+use slider_plant::Plant;
+
+/// One payload event in physics steps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StepEvent {
+    step: u64,
+    payload: usize,
+    attach: bool,
+    /// `events[].arrival_velocity_in_body_mps` of an attach.
+    arrival_velocity_in_body_mps: Option<[f64; 2]>,
+}
+
+/// A run in progress. Build it with [`Sim::new`], then [`Sim::run`] or [`Sim::tick`].
+pub struct Sim {
+    scenario: Scenario,
+    /// The platform the plant and the delivered wrench use: the scenario's, changed by the
+    /// `[actuators]` geometry errors ([`Actuators::as_built`]); allocation keeps the nominal.
+    as_built: slider_core::platform::Platform,
+    plant: Plant,
+    controller: Box<dyn Controller>,
+    allocator: Allocator,
+    pwm: Pwm,
+    /// `[measurement]`, `[actuators]`, `[disturbances]`: `None` when the table is absent.
+    mocap: Option<MotionCapture>,
+    actuators: Option<Actuators>,
+    disturbances: Option<Disturbances>,
+    /// The limits the allocator plans with now.
+    limits_in_use: ThrustLimits,
+    events: Vec<StepEvent>,
+    next_event: usize,
+    tick: usize,
+    n_ticks: usize,
+    steps_per_tick: usize,
+}
+
+/// Why a run stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(
+        "non-finite value in column `{column}` at t = {t_s} s (tick {tick}); the run was stopped there"
+    )]
+    NonFinite {
+        tick: usize,
+        t_s: f64,
+        column: &'static str,
+    },
+    #[error("{0}")]
+    Build(String),
+}
+
+/// The rows of a run and how it ended.
+pub struct RunOutput {
+    pub rows: Vec<LogRow>,
+    pub error: Option<SimError>,
+}
+
+/// Builds the controller a scenario (or an override) names.
+pub fn make_controller(s: &Scenario, kind: ControllerKind) -> Box<dyn Controller> {
+    match kind {
+        ControllerKind::Blf => Box::new(Blf::new(s.file.blf.clone())),
+        ControllerKind::Asmc => Box::new(Asmc::new(s.file.asmc.clone())),
+        ControllerKind::Pd => Box::new(Pd::new(&s.file.pd, &s.platform)),
+    }
+}
+
+impl Sim {
+    /// Builds every stage from a validated scenario with its `controller`.
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        let f = &scenario.file;
+        let dt = f.timing.physics_dt_s;
+        let b = |e: &dyn std::fmt::Display| SimError::Build(e.to_string());
+        let actuators = f
+            .actuators
+            .as_ref()
+            .map(|a| Actuators::new(a, scenario.platform.thrust_max_n, dt, f.seed))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let as_built = actuators.as_ref().map_or_else(
+            || scenario.platform.clone(),
+            |a| a.as_built(&scenario.platform),
+        );
+        let plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
+        let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| b(&e))?;
+        let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(|e| b(&e))?;
+        let mocap = f
+            .measurement
+            .as_ref()
+            .map(|m| MotionCapture::new(m, dt, f.seed))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let disturbances = f
+            .disturbances
+            .as_ref()
+            .map(|d| Disturbances::new(d, dt, f.seed))
+            .transpose()
+            .map_err(|e| b(&e))?;
+        let limits_in_use = allocator.nominal_thrust_limits();
+        let mut events = Vec::new();
+        for ev in &f.events {
+            let payload = f
+                .payloads
+                .iter()
+                .position(|p| p.name == ev.payload)
+                .expect("validated");
+            let to_step = |t: f64| (t / dt - 1e-9).ceil().max(0.0) as u64;
+            events.push(StepEvent {
+                step: to_step(ev.attach_s),
+                payload,
+                attach: true,
+                arrival_velocity_in_body_mps: ev.arrival_velocity_in_body_mps,
+            });
+            if let Some(d) = ev.detach_s {
+                events.push(StepEvent {
+                    step: to_step(d),
+                    payload,
+                    attach: false,
+                    arrival_velocity_in_body_mps: None,
+                });
+            }
+        }
+        // Detach before attach at the same step, then by payload: a fixed, documented order.
+        events.sort_by_key(|e| (e.step, e.attach, e.payload));
+        Ok(Sim {
+            controller: make_controller(scenario, f.controller),
+            scenario: scenario.clone(),
+            as_built,
+            plant,
+            allocator,
+            pwm,
+            mocap,
+            actuators,
+            disturbances,
+            limits_in_use,
+            events,
+            next_event: 0,
+            tick: 0,
+            n_ticks: scenario.n_ticks(),
+            steps_per_tick: scenario.steps_per_tick(),
+        })
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+    pub fn n_ticks(&self) -> usize {
+        self.n_ticks
+    }
+    pub fn done(&self) -> bool {
+        self.tick >= self.n_ticks
+    }
+    /// The true state now.
+    pub fn plant_state(&self) -> PlantState {
+        self.plant.state()
+    }
+    /// The motion-capture stage, if the scenario has `[measurement]`.
+    pub fn motion_capture(&self) -> Option<&MotionCapture> {
+        self.mocap.as_ref()
+    }
+    /// The valve model, if the scenario has `[actuators]`.
+    pub fn actuators(&self) -> Option<&Actuators> {
+        self.actuators.as_ref()
+    }
+    /// The limits the allocator plans with now.
+    pub fn thrust_limits(&self) -> ThrustLimits {
+        self.limits_in_use
+    }
+    /// Which payloads are on now (scenario order).
+    pub fn attached(&self) -> Vec<bool> {
+        self.plant.attached().to_vec()
+    }
+
+    /// Attaches or detaches a payload now (interactive use); ignored if already so.
+    pub fn set_payload(&mut self, payload: usize, on: bool) {
+        if payload < self.plant.attached().len() && self.plant.attached()[payload] != on {
+            if on {
+                self.plant.attach(payload)
+            } else {
+                self.plant.detach(payload)
+            }
+        }
+    }
+
+    /// Applies an external impulse (N s) at a world point (m) before the next step.
+    pub fn push(&mut self, impulse_n_s: [f64; 2], point_in_world_m: [f64; 2]) {
+        self.plant
+            .apply_impulse_in_world(impulse_n_s, point_in_world_m);
+    }
+
+    /// Ticks so far whose controller input was not usable (see
+    /// [`Controller::invalid_input_count`]); 0 in any sound run.
+    pub fn controller_invalid_inputs(&self) -> u64 {
+        self.controller.invalid_input_count()
+    }
+
+    /// Runs every remaining tick; `progress(done, total)` is called after each.
+    pub fn run(&mut self, mut progress: impl FnMut(usize, usize)) -> RunOutput {
+        let mut rows = Vec::with_capacity(self.n_ticks);
+        while !self.done() {
+            match self.tick() {
+                Ok(row) => rows.push(row),
+                Err(e) => {
+                    return RunOutput {
+                        rows,
+                        error: Some(e),
+                    };
+                }
+            }
+            progress(self.tick, self.n_ticks);
+        }
+        RunOutput { rows, error: None }
+    }
+
+    /// One control tick and the physics steps of its period; returns its log row.
+    pub fn tick(&mut self) -> Result<LogRow, SimError> {
+        let k = self.tick;
+        // Events due at this tick's first step happen before it is measured.
+        let first_step = (k * self.steps_per_tick) as u64;
+        self.apply_events(first_step);
+        let payloads = self.attached_names();
+        let f = &self.scenario.file;
+        let tc = f.timing.control_period_s;
+        let dt = f.timing.physics_dt_s;
+        let t_s = k as f64 * tc;
+
+        // measure: the motion-capture model, or the true body-origin state now
+        let state = self.plant.state();
+        let measurement = match self.mocap.as_mut() {
+            Some(m) => m.update(&state),
+            None => Measurement {
+                t_s: state.t_s,
+                pose_in_world: state.pose_in_world,
+                vel_in_world: state.vel_in_world,
+            },
+        };
+        // reference, bounds, error
+        let reference = f.reference.at(t_s);
+        let bounds = f.bounds.at(t_s);
+        let error = tracking_error(&measurement, &reference);
+        // control
+        let input = ControlInput {
+            t_s,
+            dt_s: tc,
+            measurement,
+            reference,
+            error,
+            bounds,
+        };
+        let out = self.controller.update(&input);
+        // rotate the world-frame wrench to the body frame (Eq. 2), at the measured heading
+        let wrench_in_body = wrench_world_to_body(measurement.pose_in_world.z, &out.tau_in_world);
+        // allocate (with the limits of the faults allocation knows of now)
+        if let Some(a) = &self.actuators {
+            let limits = a.allocation_limits(first_step);
+            if limits != self.limits_in_use {
+                self.allocator
+                    .set_thrust_limits(&limits)
+                    .map_err(|e| SimError::Build(e.to_string()))?;
+                self.limits_in_use = limits;
+            }
+        }
+        let cmd = self.allocator.allocate(&wrench_in_body);
+        self.controller.allocation_feedback(cmd.saturated);
+        // modulate and actuate, step by step
+        let mut impulse = [0.0f64; N_THRUSTERS];
+        for j in 0..self.steps_per_tick {
+            let step = first_step + j as u64;
+            let step_state = if j > 0 {
+                apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+                if self.mocap.is_some() || self.disturbances.is_some() {
+                    let s = self.plant.state();
+                    if let Some(m) = self.mocap.as_mut() {
+                        m.update(&s);
+                    }
+                    Some(s)
+                } else {
+                    None
+                }
+            } else {
+                Some(state)
+            };
+            if let (Some(d), Some(s)) = (self.disturbances.as_mut(), step_state) {
+                let w = d.update(&s);
+                self.plant.apply_wrench_for_step(&w);
+            }
+            let valves = self.pwm.step(&cmd);
+            let thrust = match self.actuators.as_mut() {
+                Some(a) => {
+                    let delivered = a.update(&valves);
+                    self.plant.step_thrust(&delivered)
+                }
+                None => self.plant.step(&valves),
+            };
+            for l in 0..N_THRUSTERS {
+                impulse[l] += thrust[l] * dt;
+            }
+        }
+        let avg = impulse.map(|i| i / tc);
+        let delivered = Delivered {
+            thrust_n: avg,
+            wrench_in_body: self.as_built.wrench_in_body(&avg),
+        };
+        let row = LogRow {
+            t_s,
+            state,
+            reference,
+            measurement,
+            error,
+            bounds,
+            control: out,
+            cmd,
+            delivered,
+            payloads,
+        };
+        if let Some(column) = row.first_non_finite() {
+            return Err(SimError::NonFinite {
+                tick: k,
+                t_s,
+                column,
+            });
+        }
+        self.tick += 1;
+        Ok(row)
+    }
+
+    /// Names of the attached payloads joined by `+`, or `none`.
+    fn attached_names(&self) -> String {
+        let names: Vec<&str> = self
+            .plant
+            .attached()
+            .iter()
+            .zip(&self.scenario.file.payloads)
+            .filter(|(on, _)| **on)
+            .map(|(_, p)| p.name.as_str())
+            .collect();
+        if names.is_empty() {
+            "none".into()
+        } else {
+            names.join("+")
+        }
+    }
+
+    fn apply_events(&mut self, step: u64) {
+        apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+    }
+}
+
+/// Applies every event due at or before `step`, in order; attaching an attached payload
+/// (or detaching a detached one) cannot happen after validation and is ignored.
+fn apply_due_events(plant: &mut Plant, events: &[StepEvent], next: &mut usize, step: u64) {
+    while let Some(ev) = events.get(*next).copied() {
+        if ev.step > step {
+            break;
+        }
+        if ev.attach {
+            match ev.arrival_velocity_in_body_mps {
+                Some(v) => plant.attach_arriving(ev.payload, v),
+                None => plant.attach(ev.payload),
+            }
+        } else {
+            plant.detach(ev.payload)
+        }
+        *next += 1;
+    }
+}

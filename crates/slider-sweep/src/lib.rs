@@ -1,0 +1,680 @@
+//! Sweeps: many variations of one scenario, run in parallel, one row per run.
+//!
+//! A sweep file (TOML, strict: unknown keys are errors) names a base scenario, a seed and
+//! the parameters to vary; every case is the base scenario's TOML with some keys set,
+//! validated like any scenario file, run in memory ([`slider_sim::run::run`]), and reduced to
+//! its metrics. Outputs: `sweep.csv` (one row per case, in case order), `sweep.json`
+//! (what the sweep was, with its hash, for merges), `summary.md` and `plots/*.svg`.
+//!
+//! # The file
+//!
+//! ```toml
+//! name = "payload_mass_offset"         # output directory captures/sweeps/<name>/
+//! description = "free text"
+//! scenario = "../scenarios/tracking.toml"   # the base, relative to this file
+//! seed = 7                              # sweep seed: case seeds and draws come from it
+//! samples = 1                           # cases per grid point (default 1)
+//!
+//! [set]                                 # fixed values for every case (optional)
+//! duration_s = 60.0
+//! "measurement.latency_s" = 0.02        # quote keys with dots or brackets
+//!
+//! [[parameters]]                        # a grid axis: explicit values
+//! key = "controller"
+//! values = ["blf", "asmc"]
+//!
+//! [[parameters]]                        # a grid axis: linspace(start, stop, count)
+//! key = "payloads[1].position_in_body_m[0]"
+//! range = { start = 0.0, stop = 0.15, count = 6 }
+//!
+//! [[parameters]]                        # a grid axis whose levels set several keys
+//! name = "disk_mass_kg"                 # its sweep.csv column (required here)
+//! variants = [
+//!   { label = "0", set = { events = [{ payload = "box", attach_s = 40.0, detach_s = 87.0 }] } },
+//!   { label = "5", set = { "payloads[1].mass_kg" = 5.0 } },
+//! ]
+//!
+//! [[parameters]]                        # drawn per case from a seeded distribution
+//! key = "initial.pose[0]"
+//! normal = { mean = 0.2, std = 0.05, min = 0.1, max = 0.3 }   # min, max optional
+//! # or: uniform = [low, high]           # low + (high - low) u
+//! # or: choice = [v1, v2, ...]          # any TOML values, uniformly
+//!
+//! [plots]
+//! map = ["disk_mass_kg", "payloads[1].position_in_body_m[0]"]  # the violation map's axes
+//! ```
+//!
+//! **Keys** are dotted paths into the scenario's TOML: `a.b`, `a[0]`, `payloads[1].mass_kg`,
+//! `initial.pose[2]`, `actuators.faults[0]`. A value may be any TOML value, a whole table
+//! included: `key = "actuators.faults[0]"` with `values = [{thruster = 1, at_s = 20.0, kind
+//! = "stuck-closed", allocation_knows = true}, ...]` sets a whole `[[actuators.faults]]`
+//! entry per level. Setting a key creates missing tables (`measurement.latency_s` on a base
+//! without `[measurement]`) and arrays (at index 0); an index may replace an element or
+//! append one (index = length), never leave a gap. Whether the result is a scenario is
+//! decided by the scenario parser and validation, so a mistyped key is named there.
+//!
+//! **Parameters** are exactly one of: `values` (a list), `range` (`count` values from
+//! `start` to `stop` inclusive, evenly spaced; integers when both ends are integers and
+//! the step is whole, otherwise floats rounded to 12 significant digits with exact ends),
+//! `variants` (levels that each set several keys, with a `label` for the CSV) — these
+//! three are **grid axes** — or `uniform`, `normal` (clamped to `[min, max]`) or `choice`,
+//! which are **drawn** once per case. A parameter's `name` defaults to its key and names
+//! its `sweep.csv` column (the `seed` and `controller` keys share the fixed columns).
+//!
+//! **Cases.** The grid is the cartesian product of the axes (file order, the last axis
+//! varying fastest, like nested loops); each grid point runs `samples` times. Case `k` is
+//! grid point `k / samples`, sample `k % samples`; there are `grid points x samples` cases.
+//! A Monte Carlo sweep is one with only drawn parameters and `samples = N`; a grid has
+//! only axes; both mix (e.g. each controller x 100 draws).
+//!
+//! **Building case `k`**, in this order, on a copy of the base scenario's table:
+//! 1. `seed` = the case seed: `splitmix64_mix(sweep_seed + (k + 1) * 0x9E3779B97F4A7C15) >> 1`,
+//!    i.e. the `(k + 1)`-th output of the splitmix64 generator started at the sweep seed,
+//!    shifted to 63 bits so it is a TOML integer ([`spec::case_seed`]);
+//! 2. the `[set]` keys, in sorted key order (so a whole table is set before keys inside it;
+//!    setting `seed` here gives every case the same scenario seed, common random numbers);
+//! 3. each parameter's value, in file order (a later parameter may set a key inside a table
+//!    an earlier one set). A drawn parameter `i` draws from ChaCha8 seeded with the case
+//!    seed, stream `2^32 + i`, so draws are independent of each other and of the
+//!    scenario's own streams ([`slider_core::random`]).
+//!
+//! The case's text (`toml::to_string` of the table) is then parsed and validated by
+//! [`Scenario::from_str_at`] at the base scenario's path (so a relative platform path
+//! works). Before anything runs, the sweep itself is refused if case 0 does not parse as a
+//! scenario (an unknown key, a wrong type): that catches a mistyped key at once. A value
+//! that parses but fails validation makes its case `invalid`, with the message.
+//!
+//! # Statuses and `sweep.csv`
+//! Columns: `case, seed, <one per parameter with a column>, controller, status, reason,`
+//! then the metrics ([`slider_core::metrics::Metrics`]): `ticks`, `rms_x_m, rms_y_m,
+//! rms_position_m (= sqrt(rms_x^2 + rms_y^2)), rms_theta_rad, rms_vx_mps, rms_vy_mps,
+//! rms_omega_radps`, `peak_*` (after `metrics.peak_after_s`), `delta_v_mps`,
+//! `violation_ticks, violation_time_fraction, violation_ticks_x ... _omega`,
+//! `saturated_ticks, solver_failures`. `status` is `ok`, `invalid` (the scenario was
+//! refused; `reason` is the message) or `failed` (the run stopped on a non-finite value,
+//! panicked, or gave a non-finite metric; `reason` says which). A case that fails never
+//! stops the sweep. Numbers are Rust's shortest round-trip form, so the file reads back
+//! exactly and two runs give the same bytes; nothing in it depends on the thread count,
+//! the shard or the time.
+//!
+//! # Outputs
+//! In `--out` (default `captures/sweeps/<name>/`): `sweep.csv`, `sweep.json`, `summary.md`
+//! (per controller: runs by status, violation rate = share of ok runs with any violation
+//! tick, mean share of the run in violation, and the distributions of RMS position
+//! (`sqrt(rms_x^2 + rms_y^2)`), RMS per axis, peaks, delta-V and violation time: mean, min,
+//! p5, median, p95, max, percentiles by linear interpolation between closest ranks; then a
+//! table per grid axis of 2 to 24 levels; then the cases that did not run), and `plots/`:
+//! `box_plots.svg`, `histograms.svg` (per controller) and `violation_map.svg` (per
+//! controller, over the two parameters of `[plots] map`, by default the first two with
+//! a column; a heat map for grids, a scatter plot for drawn values). The SVG is written
+//! by hand ([`svg`]), no plotting dependency. Statistics use the ok runs only.
+//!
+//! # Running
+//! `slider-twin sweep SWEEP.toml [--threads N] [--shard I/N] [--out DIR] [--case K]`:
+//! the cases run in parallel on a rayon pool of `N` threads (all cores by default) with a
+//! progress bar and ETA on a terminal; the per-controller table is printed at the end.
+//! `--case K` reruns case `K` alone into `captures/sweeps/<name>/case-K/` (or `--out`)
+//! with [`slider_sim::run::run_to_dir`]: `log.csv`, `metrics.json`, `scenario.toml` (the
+//! case's own scenario, replayable) and `sweep_row.csv` (header and row `K` exactly as
+//! in `sweep.csv`).
+//!
+//! # Shards and merges
+//! `--shard I/N` runs the cases with `k % N == I` and writes their rows (in case order)
+//! and `sweep.json`; `sweep-merge` checks that every shard carries the same sweep hash
+//! (FNV-1a 64 of the program version, the sweep file, the base scenario and its platform
+//! file: [`Sweep::hash`]) and that together they hold every case exactly once, then writes
+//! `sweep.csv`, `summary.md` and the plots, byte-identical to an unsharded run.
+
+// Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
+#![allow(clippy::needless_range_loop)]
+
+pub mod calibrate;
+pub mod cli;
+pub mod report;
+pub mod spec;
+pub mod svg;
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use report::{CaseRow, RowMetrics, Status};
+use slider_core::metrics::Metrics;
+use slider_core::scenario::{Scenario, ScenarioFile};
+pub use spec::SweepSpec;
+
+/// Why a sweep cannot be read, run or written.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error("cannot read {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("sweep {path}: {reason}")]
+    Parse { path: String, reason: String },
+    #[error("sweep {path}: `{key}` = {value}: must be {what}")]
+    Invalid {
+        path: String,
+        key: String,
+        value: String,
+        what: String,
+    },
+    #[error("cannot write {path}: {reason}")]
+    Write { path: String, reason: String },
+    #[error("sweep-merge: {0}")]
+    Merge(String),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// `--shard I/N`: the cases with `k % N == I`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("shard `{s}` must be I/N with 0 <= I < N, e.g. 0/4");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) = (
+            i.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+/// `sweep.json`: what a sweep directory holds, for merges.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepMeta {
+    /// Format of this file (1).
+    pub format: u32,
+    pub name: String,
+    /// [`Sweep::hash`] as 16 hex digits.
+    pub sweep_hash: String,
+    /// Cases in the whole sweep.
+    pub cases: usize,
+    /// `[I, N]` for a shard, absent for a whole sweep.
+    pub shard: Option<[usize; 2]>,
+    /// The directories a merged sweep came from.
+    #[serde(default)]
+    pub merged_from: Vec<String>,
+    pub sweep_file: String,
+    pub base_scenario: String,
+    /// The program that ran it.
+    pub program: String,
+    /// The sweep file's text (a merge rebuilds the spec from it).
+    pub sweep_text: String,
+}
+
+/// A loaded sweep: the checked spec and the base scenario's table.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    pub spec: SweepSpec,
+    pub path: PathBuf,
+    pub base_path: PathBuf,
+    pub base: toml::Table,
+    /// FNV-1a 64 of `slider-twin <version>`, the sweep text, the base scenario text and
+    /// the platform file's text when the base names one (each followed by a zero byte).
+    pub hash: u64,
+}
+
+/// A case ready to run: its scenario, or why there is none.
+pub struct CaseInput {
+    pub index: usize,
+    pub seed: String,
+    /// One label per parameter (all of them, in order).
+    pub labels: Vec<String>,
+    pub controller: String,
+    pub scenario: Result<Scenario, String>,
+}
+
+fn read(path: &Path) -> Result<String, SweepError> {
+    std::fs::read_to_string(path).map_err(|e| SweepError::Read {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
+}
+
+fn program() -> String {
+    format!("slider-twin {}", env!("CARGO_PKG_VERSION"))
+}
+
+fn spec_error(path: &Path, e: spec::SpecError) -> SweepError {
+    let path = path.display().to_string();
+    match e {
+        spec::SpecError::Parse(reason) => SweepError::Parse { path, reason },
+        spec::SpecError::Invalid { key, value, what } => SweepError::Invalid {
+            path,
+            key,
+            value,
+            what,
+        },
+    }
+}
+
+impl Sweep {
+    /// Reads and checks a sweep file and its base scenario's TOML.
+    pub fn load(path: &Path) -> Result<Self, SweepError> {
+        let text = read(path)?;
+        Self::from_str_at(&text, path)
+    }
+
+    /// Checks sweep text as if read from `path` (the base scenario is relative to it).
+    pub fn from_str_at(text: &str, path: &Path) -> Result<Self, SweepError> {
+        let spec = SweepSpec::parse(text).map_err(|e| spec_error(path, e))?;
+        let base_path = path.parent().unwrap_or(Path::new(".")).join(&spec.scenario);
+        let base_text = read(&base_path)?;
+        let base: toml::Table = toml::from_str(&base_text).map_err(|e| SweepError::Parse {
+            path: base_path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let platform_text = match base.get("platform") {
+            Some(toml::Value::String(rel)) => {
+                std::fs::read(base_path.parent().unwrap_or(Path::new(".")).join(rel))
+                    .unwrap_or_default()
+            }
+            _ => Vec::new(),
+        };
+        let hash = spec::fnv1a64(&[
+            program().as_bytes(),
+            text.as_bytes(),
+            base_text.as_bytes(),
+            &platform_text,
+        ]);
+        let sweep = Sweep {
+            spec,
+            path: path.to_path_buf(),
+            base_path,
+            base,
+            hash,
+        };
+        // case 0 must at least parse as a scenario: catches mistyped keys before anything runs
+        let (_, table, _) = sweep.spec.apply(&sweep.base, 0);
+        let check = table.and_then(|t| {
+            let text = toml::to_string(&t).map_err(|e| e.to_string())?;
+            toml::from_str::<ScenarioFile>(&text)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        });
+        if let Err(e) = check {
+            return Err(SweepError::Parse {
+                path: path.display().to_string(),
+                reason: format!(
+                    "case 0 (the base with [set] and the first value of every parameter) is not a scenario: {}",
+                    report::one_line(&e)
+                ),
+            });
+        }
+        Ok(sweep)
+    }
+
+    pub fn n_cases(&self) -> usize {
+        self.spec.n_cases()
+    }
+
+    /// The hash as 16 hex digits.
+    pub fn hash_hex(&self) -> String {
+        format!("{:016x}", self.hash)
+    }
+
+    /// `captures/sweeps/<name>/`.
+    pub fn default_out_dir(&self) -> PathBuf {
+        Path::new("captures").join("sweeps").join(&self.spec.name)
+    }
+
+    /// The cases of a shard (all cases without one), in order.
+    pub fn case_indices(&self, shard: Option<Shard>) -> Vec<usize> {
+        let n = self.n_cases();
+        match shard {
+            None => (0..n).collect(),
+            Some(s) => (s.index..n).step_by(s.count).collect(),
+        }
+    }
+
+    /// Builds case `k`: its table, then its validated scenario.
+    pub fn case(&self, k: usize) -> CaseInput {
+        let (seed, table, labels) = self.spec.apply(&self.base, k);
+        let shown = |t: &toml::Table, key: &str| t.get(key).map(spec::label_of).unwrap_or_default();
+        let (seed_s, controller) = match &table {
+            Ok(t) => (shown(t, "seed"), shown(t, "controller")),
+            Err(_) => (seed.to_string(), shown(&self.base, "controller")),
+        };
+        let scenario = table.and_then(|t| {
+            let text =
+                toml::to_string(&t).map_err(|e| format!("cannot write the case's TOML: {e}"))?;
+            Scenario::from_str_at(&text, Some(&self.base_path)).map_err(|e| e.to_string())
+        });
+        CaseInput {
+            index: k,
+            seed: seed_s,
+            labels,
+            controller,
+            scenario,
+        }
+    }
+
+    /// The metadata of a run of this sweep (a shard, or the whole).
+    pub fn meta(&self, shard: Option<Shard>) -> SweepMeta {
+        SweepMeta {
+            format: 1,
+            name: self.spec.name.clone(),
+            sweep_hash: self.hash_hex(),
+            cases: self.n_cases(),
+            shard: shard.map(|s| [s.index, s.count]),
+            merged_from: Vec::new(),
+            sweep_file: self.path.display().to_string(),
+            base_scenario: self.base_path.display().to_string(),
+            program: program(),
+            sweep_text: self.spec.text.clone(),
+        }
+    }
+}
+
+/// How a case is run: the scenario to its metrics, or why it did not finish.
+pub type Runner<'a> = dyn Fn(&Scenario) -> Result<Metrics, String> + Sync + 'a;
+
+/// The sweep's runner: [`slider_sim::run::run`] in memory, keeping only the metrics.
+pub fn default_runner(s: &Scenario) -> Result<Metrics, String> {
+    slider_sim::run::run(s, |_, _| {})
+        .map(|r| r.metrics)
+        .map_err(|e| e.to_string())
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".into()
+    }
+}
+
+/// The row of a case from its input and how its run ended.
+fn row_of(spec: &SweepSpec, input: &CaseInput, outcome: Result<Metrics, String>) -> CaseRow {
+    let params = spec
+        .params
+        .iter()
+        .zip(&input.labels)
+        .filter(|(p, _)| p.column.is_some())
+        .map(|(_, l)| l.clone())
+        .collect();
+    let mut row = CaseRow {
+        case: input.index,
+        seed: input.seed.clone(),
+        params,
+        controller: input.controller.clone(),
+        status: Status::Ok,
+        reason: String::new(),
+        metrics: None,
+    };
+    match (&input.scenario, outcome) {
+        (Err(e), _) => {
+            row.status = Status::Invalid;
+            row.reason = report::one_line(e);
+        }
+        (Ok(_), Err(e)) => {
+            row.status = Status::Failed;
+            row.reason = report::one_line(&e);
+        }
+        (Ok(_), Ok(m)) => {
+            let rm = RowMetrics::of(&m);
+            if let Some((name, v)) = rm.first_non_finite() {
+                row.status = Status::Failed;
+                row.reason = format!("non-finite metric `{name}` = {v}");
+            }
+            row.metrics = Some(rm);
+        }
+    }
+    row
+}
+
+/// Runs case `k` with `runner`, catching panics (in building the case or in the run).
+pub fn run_case(sweep: &Sweep, k: usize, runner: &Runner) -> CaseRow {
+    let input = match catch_unwind(AssertUnwindSafe(|| sweep.case(k))) {
+        Ok(i) => i,
+        Err(p) => {
+            // a panic while validating is a bug of the twin: the case failed
+            let (seed, _, labels) = sweep.spec.apply(&sweep.base, k);
+            let input = CaseInput {
+                index: k,
+                seed: seed.to_string(),
+                labels,
+                controller: String::new(),
+                scenario: Err(String::new()),
+            };
+            let msg = format!(
+                "panic while building the case: {}",
+                panic_message(p.as_ref())
+            );
+            let mut row = row_of(&sweep.spec, &input, Err(msg.clone()));
+            row.status = Status::Failed;
+            row.reason = report::one_line(&msg);
+            return row;
+        }
+    };
+    let outcome = match &input.scenario {
+        Ok(s) => match catch_unwind(AssertUnwindSafe(|| runner(s))) {
+            Ok(r) => r,
+            Err(p) => Err(format!("panic: {}", panic_message(p.as_ref()))),
+        },
+        Err(_) => Err(String::new()),
+    };
+    row_of(&sweep.spec, &input, outcome)
+}
+
+/// Runs the given cases on a pool of `threads` (all cores when `None`); `on_done` is
+/// called from the workers after each case. Rows come back in the order of `cases`.
+pub fn run_cases(
+    sweep: &Sweep,
+    cases: &[usize],
+    threads: Option<usize>,
+    runner: &Runner,
+    on_done: &(dyn Fn(&CaseRow) + Sync),
+) -> Result<Vec<CaseRow>, SweepError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n.max(1));
+    }
+    let pool = b
+        .build()
+        .map_err(|e| SweepError::Other(format!("cannot start {threads:?} threads: {e}")))?;
+    let rows: Vec<CaseRow> = pool.install(|| {
+        cases
+            .par_iter()
+            .map(|&k| {
+                let r = run_case(sweep, k, runner);
+                on_done(&r);
+                r
+            })
+            .collect()
+    });
+    Ok(rows)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), SweepError> {
+    let err = |e: std::io::Error| SweepError::Write {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!("{name}.partial"));
+    std::fs::write(&tmp, text).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
+}
+
+/// Writes a sweep directory: `sweep.csv` and `sweep.json`, and for a whole sweep (not a
+/// shard) `summary.md` and `plots/`. Returns the files written.
+pub fn write_outputs(
+    dir: &Path,
+    meta: &SweepMeta,
+    spec: &SweepSpec,
+    rows: &[CaseRow],
+) -> Result<Vec<PathBuf>, SweepError> {
+    let mkdir = |d: &Path| {
+        std::fs::create_dir_all(d).map_err(|e| SweepError::Write {
+            path: d.display().to_string(),
+            reason: e.to_string(),
+        })
+    };
+    mkdir(dir)?;
+    let mut files = Vec::new();
+    let mut put = |p: PathBuf, text: &str| -> Result<(), SweepError> {
+        write(&p, text)?;
+        files.push(p);
+        Ok(())
+    };
+    put(dir.join("sweep.csv"), &report::csv_text(spec, rows))?;
+    put(
+        dir.join("sweep.json"),
+        &(serde_json::to_string_pretty(meta).expect("meta serialises") + "\n"),
+    )?;
+    if meta.shard.is_none() {
+        put(
+            dir.join("summary.md"),
+            &report::summary_md(spec, &meta.sweep_hash, rows),
+        )?;
+        let plots = dir.join("plots");
+        mkdir(&plots)?;
+        put(plots.join("box_plots.svg"), &svg::box_plots(spec, rows))?;
+        put(plots.join("histograms.svg"), &svg::histograms(spec, rows))?;
+        if let Some(m) = svg::violation_map(spec, rows) {
+            put(plots.join("violation_map.svg"), &m)?;
+        }
+    }
+    Ok(files)
+}
+
+/// Reads a sweep directory (`sweep.json` and `sweep.csv`).
+pub fn read_dir(dir: &Path) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), SweepError> {
+    let mpath = dir.join("sweep.json");
+    let meta: SweepMeta = serde_json::from_str(&read(&mpath)?).map_err(|e| SweepError::Parse {
+        path: mpath.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    let spec = SweepSpec::parse(&meta.sweep_text).map_err(|e| spec_error(&mpath, e))?;
+    let cpath = dir.join("sweep.csv");
+    let rows = report::read_csv_text(&spec, &read(&cpath)?, &cpath.display().to_string())
+        .map_err(SweepError::Merge)?;
+    Ok((meta, spec, rows))
+}
+
+/// Joins shard directories: same sweep hash, every case exactly once. Returns the
+/// merged metadata, spec and rows in case order.
+pub fn merge(dirs: &[PathBuf]) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), SweepError> {
+    let mut parts = Vec::new();
+    for d in dirs {
+        parts.push(read_dir(d)?);
+    }
+    let Some((first, spec, _)) = parts.first().cloned() else {
+        return Err(SweepError::Merge("no directories given".into()));
+    };
+    for (d, (m, _, _)) in dirs.iter().zip(&parts) {
+        if m.sweep_hash != first.sweep_hash || m.cases != first.cases {
+            return Err(SweepError::Merge(format!(
+                "{} is from another sweep or version (hash {}, {} cases) than {} (hash {}, {} cases)",
+                d.display(),
+                m.sweep_hash,
+                m.cases,
+                dirs[0].display(),
+                first.sweep_hash,
+                first.cases
+            )));
+        }
+    }
+    let mut owner: Vec<Option<usize>> = vec![None; first.cases];
+    let mut rows = Vec::with_capacity(first.cases);
+    for (di, (_, _, rs)) in parts.into_iter().enumerate() {
+        for r in rs {
+            let Some(slot) = owner.get_mut(r.case) else {
+                return Err(SweepError::Merge(format!(
+                    "{}: case {} is beyond the sweep's {} cases",
+                    dirs[di].display(),
+                    r.case,
+                    first.cases
+                )));
+            };
+            if let Some(prev) = slot {
+                return Err(SweepError::Merge(format!(
+                    "case {} is in both {} and {}",
+                    r.case,
+                    dirs[*prev].display(),
+                    dirs[di].display()
+                )));
+            }
+            *slot = Some(di);
+            rows.push(r);
+        }
+    }
+    let missing: Vec<usize> = owner
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.is_none())
+        .map(|(k, _)| k)
+        .collect();
+    if !missing.is_empty() {
+        let shown: Vec<String> = missing.iter().take(10).map(|k| k.to_string()).collect();
+        return Err(SweepError::Merge(format!(
+            "{} of {} cases are in none of the directories (cases {}{}): a shard is missing",
+            missing.len(),
+            first.cases,
+            shown.join(", "),
+            if missing.len() > 10 { ", ..." } else { "" }
+        )));
+    }
+    rows.sort_by_key(|r| r.case);
+    let meta = SweepMeta {
+        shard: None,
+        merged_from: dirs.iter().map(|d| d.display().to_string()).collect(),
+        ..first
+    };
+    Ok((meta, spec, rows))
+}
+
+/// `--case K`: reruns case `k` alone into `out` with [`slider_sim::run::run_to_dir`] (log.csv,
+/// metrics.json, scenario.toml) and writes `sweep_row.csv`, the header and the case's row
+/// exactly as in `sweep.csv`. Returns the row and the run's metrics when it finished.
+pub fn run_case_to_dir(
+    sweep: &Sweep,
+    k: usize,
+    out: &Path,
+) -> Result<(CaseRow, Option<Metrics>), SweepError> {
+    let n = sweep.n_cases();
+    if k >= n {
+        return Err(SweepError::Other(format!(
+            "--case {k}: the sweep has {n} cases (0 to {})",
+            n.saturating_sub(1)
+        )));
+    }
+    let input = sweep.case(k);
+    let outcome = match &input.scenario {
+        Ok(s) => match catch_unwind(AssertUnwindSafe(|| {
+            slider_sim::run::run_to_dir(s, out, |_, _| {})
+        })) {
+            Ok(r) => r.map(|r| r.metrics).map_err(|e| e.to_string()),
+            Err(p) => Err(format!("panic: {}", panic_message(p.as_ref()))),
+        },
+        Err(_) => Err(String::new()),
+    };
+    let metrics = outcome.as_ref().ok().cloned();
+    let row = row_of(&sweep.spec, &input, outcome);
+    std::fs::create_dir_all(out).map_err(|e| SweepError::Write {
+        path: out.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    write(
+        &out.join("sweep_row.csv"),
+        &report::csv_text(&sweep.spec, std::slice::from_ref(&row)),
+    )?;
+    Ok((row, metrics))
+}

@@ -1,0 +1,790 @@
+//! What the viewer shows when: the view time, play/pause, speed, stepping and scrubbing,
+//! and for a live run the simulation behind it. No window and no GPU here, so it is
+//! tested on its own.
+//!
+//! Replay: the rows of a run directory; the view time moves over them.
+//!
+//! Live: a [`Sim`] computes rows as the view time needs them. The view time `t_s` is the
+//! accumulator: each displayed frame adds its wall-clock time times the speed, and control
+//! ticks (each the fixed physics steps of one control period) run until the log reaches
+//! `t_s` (one row past it, so the pose between two rows can be interpolated). A frame
+//! that arrives late only runs more ticks in one go; a tick never sees the wall clock, so
+//! the rows are those of `slider-twin run` whatever the frame rate. When ticking cannot
+//! keep up within a frame's compute budget the view waits for the simulation (shown as
+//! "sim behind") rather than skipping ticks. Stepping back in a live run moves through
+//! the rows computed so far; the simulation itself is never rewound (restart `r` starts a
+//! new run). Payload keys and pushes act on the simulation's present, at the next tick it
+//! computes, and move the view back to the newest row first.
+//!
+//! The live run's directory (`log.csv`, `scenario.toml`, `metrics.json`, written with the
+//! same functions as `slider-twin run`, plus `inputs.csv` when anything was done by hand)
+//! is written when the run ends and, if it changed since, when the viewer quits.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use slider_core::log::{LogRow, write_log};
+use slider_core::scenario::Scenario;
+use slider_render::frame::{FrameDesc, SceneStatic, body_to_world};
+use slider_render::replay::{DEFAULT_TABLE_SIZE_M, Replay, record_of};
+use slider_sim::run::metrics_of;
+use slider_sim::sim::{Sim, SimError};
+
+/// Playback speeds the faster/slower keys step through.
+pub const SPEEDS: [f64; 9] = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0];
+/// Slowest and fastest playback speed.
+pub const SPEED_RANGE: (f64, f64) = (0.1, 50.0);
+/// A frame longer than this (s of wall clock) advances the view by this much only, so a
+/// stall (the window being dragged, a debugger) does not jump the picture.
+pub const MAX_FRAME_S: f64 = 0.25;
+/// Impulse of a mouse push per metre of drag (N s / m); see [`PUSH_MAX_N_S`].
+pub const PUSH_N_S_PER_M: f64 = 0.5;
+/// Largest mouse push (N s): 0.25 N s changes the unloaded Slider's speed by ~5.5 cm/s.
+pub const PUSH_MAX_N_S: f64 = 0.25;
+
+const EPS_S: f64 = 1e-9;
+
+/// Something done by hand to a live run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ManualKind {
+    Attach(usize),
+    Detach(usize),
+    Push {
+        impulse_n_s: [f64; 2],
+        point_in_world_m: [f64; 2],
+    },
+}
+
+/// A manual input and the control tick it acted before.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ManualInput {
+    /// Index of the first tick that felt it; `t_s = tick * control period`.
+    pub tick: usize,
+    pub t_s: f64,
+    pub kind: ManualKind,
+}
+
+struct Live {
+    scenario: Scenario,
+    sim: Sim,
+    rows: Vec<LogRow>,
+    inputs: Vec<ManualInput>,
+    /// Why the simulation stopped early.
+    stopped: Option<String>,
+    /// The directory holds the run as it is now.
+    saved: bool,
+    out_dir: PathBuf,
+}
+
+/// A live run's state for the status line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LiveStatus {
+    pub ticks: usize,
+    pub n_ticks: usize,
+    pub done: bool,
+    pub manual_inputs: usize,
+    pub stopped: Option<String>,
+}
+
+/// Everything the status line and the timeline show.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Status {
+    pub t_s: f64,
+    pub playing: bool,
+    pub speed: f64,
+    /// Extent of the timeline (s): the log's, or a live run's whole duration.
+    pub span_s: (f64, f64),
+    /// Rows exist up to here (s).
+    pub known_until_s: f64,
+    /// The last frame waited for the simulation.
+    pub behind: bool,
+    pub live: Option<LiveStatus>,
+}
+
+/// The view time and what it runs over.
+pub struct Playback {
+    replay: Replay,
+    live: Option<Live>,
+    t_s: f64,
+    playing: bool,
+    speed: f64,
+    behind: bool,
+    notices: Vec<String>,
+}
+
+impl Playback {
+    /// Replays a loaded run from its first row.
+    pub fn replay(replay: Replay) -> Self {
+        let (t0, _) = replay.time_range();
+        Self {
+            replay,
+            live: None,
+            t_s: t0,
+            playing: true,
+            speed: 1.0,
+            behind: false,
+            notices: Vec::new(),
+        }
+    }
+
+    /// Starts a live run of `scenario` (its first tick is computed at once); its run
+    /// directory goes to `out_dir`.
+    pub fn live(scenario: Scenario, out_dir: PathBuf) -> Result<Self, SimError> {
+        let sim = Sim::new(&scenario)?;
+        let replay = Replay::empty(
+            &scenario.run_info(),
+            scenario.desired_path_m(),
+            DEFAULT_TABLE_SIZE_M,
+        );
+        let mut p = Self {
+            replay,
+            live: Some(Live {
+                scenario,
+                sim,
+                rows: Vec::new(),
+                inputs: Vec::new(),
+                stopped: None,
+                saved: false,
+                out_dir,
+            }),
+            t_s: 0.0,
+            playing: true,
+            speed: 1.0,
+            behind: false,
+            notices: Vec::new(),
+        };
+        p.tick_live();
+        Ok(p)
+    }
+
+    pub fn is_live(&self) -> bool {
+        self.live.is_some()
+    }
+    pub fn scene(&self) -> &SceneStatic {
+        &self.replay.scene
+    }
+    /// The rows so far, as the renderer reads them.
+    pub fn replay_data(&self) -> &Replay {
+        &self.replay
+    }
+    /// Rows of the live run so far (empty for a replay).
+    pub fn live_rows(&self) -> &[LogRow] {
+        self.live.as_ref().map_or(&[], |l| &l.rows)
+    }
+    /// Manual inputs of the live run so far.
+    pub fn manual_inputs(&self) -> &[ManualInput] {
+        self.live.as_ref().map_or(&[], |l| &l.inputs)
+    }
+    /// Where a live run's directory is written.
+    pub fn live_out_dir(&self) -> Option<&Path> {
+        self.live.as_ref().map(|l| l.out_dir.as_path())
+    }
+    pub fn t_s(&self) -> f64 {
+        self.t_s
+    }
+    pub fn playing(&self) -> bool {
+        self.playing
+    }
+    pub fn speed(&self) -> f64 {
+        self.speed
+    }
+    /// Messages for the user since the last call (run ended, log written, ...).
+    pub fn take_notices(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notices)
+    }
+
+    /// The frame at the view time.
+    pub fn frame(&self) -> Option<FrameDesc> {
+        self.replay.frame_at(self.t_s)
+    }
+
+    /// Time of the newest row (s).
+    pub fn known_until(&self) -> f64 {
+        self.replay.time_range().1
+    }
+
+    fn start_time(&self) -> f64 {
+        self.replay.time_range().0
+    }
+
+    /// The timeline's extent (s).
+    pub fn span(&self) -> (f64, f64) {
+        match &self.live {
+            Some(l) => {
+                let tc = l.scenario.file.timing.control_period_s;
+                let last = l.sim.n_ticks().saturating_sub(1) as f64 * tc;
+                (0.0, last.max(self.known_until()))
+            }
+            None => self.replay.time_range(),
+        }
+    }
+
+    /// No more rows will come (a replay; a live run that ended or stopped).
+    pub fn finished(&self) -> bool {
+        match &self.live {
+            Some(l) => l.sim.done() || l.stopped.is_some(),
+            None => true,
+        }
+    }
+
+    /// Playback stands at the end of a finished run.
+    pub fn at_end(&self) -> bool {
+        self.finished() && self.t_s >= self.known_until() - EPS_S
+    }
+
+    pub fn status(&self) -> Status {
+        Status {
+            t_s: self.t_s,
+            playing: self.playing,
+            speed: self.speed,
+            span_s: self.span(),
+            known_until_s: self.known_until(),
+            behind: self.behind,
+            live: self.live.as_ref().map(|l| LiveStatus {
+                ticks: l.rows.len(),
+                n_ticks: l.sim.n_ticks(),
+                done: l.sim.done(),
+                manual_inputs: l.inputs.len(),
+                stopped: l.stopped.clone(),
+            }),
+        }
+    }
+
+    /// One control tick of a live run; false when there is none to run.
+    fn tick_live(&mut self) -> bool {
+        let Some(l) = self.live.as_mut() else {
+            return false;
+        };
+        if l.sim.done() || l.stopped.is_some() {
+            return false;
+        }
+        match l.sim.tick() {
+            Ok(row) => {
+                let rec = record_of(&row);
+                l.rows.push(row);
+                l.saved = false;
+                if let Err(e) = self.replay.push(rec) {
+                    l.stopped = Some(e.to_string());
+                }
+            }
+            Err(e) => {
+                l.stopped = Some(e.to_string());
+                l.saved = false;
+            }
+        }
+        let ended = l.sim.done() || l.stopped.is_some();
+        if let Some(why) = l.stopped.clone() {
+            self.notices.push(format!("simulation stopped: {why}"));
+        } else if ended {
+            self.notices.push(format!(
+                "live run finished: {} ticks, {:.2} s",
+                l.rows.len(),
+                l.rows.len() as f64 * l.scenario.file.timing.control_period_s
+            ));
+        }
+        if ended {
+            self.save_notice();
+        }
+        true
+    }
+
+    /// Runs ticks until the log reaches `t_s` or `budget` is spent; true if it got there.
+    fn compute_until(&mut self, t_s: f64, budget: Duration) -> bool {
+        let start = Instant::now();
+        while self.known_until() < t_s - EPS_S {
+            if !self.tick_live() {
+                return false;
+            }
+            if start.elapsed() > budget {
+                return self.known_until() >= t_s - EPS_S;
+            }
+        }
+        true
+    }
+
+    /// Advances the view by `wall_dt_s` of wall clock times the speed (when playing),
+    /// running live ticks for at most `budget` of compute.
+    pub fn advance(&mut self, wall_dt_s: f64, budget: Duration) {
+        self.behind = false;
+        if !self.playing {
+            return;
+        }
+        let target = self.t_s + wall_dt_s.clamp(0.0, MAX_FRAME_S) * self.speed;
+        if self.live.is_some() {
+            self.compute_until(target, budget);
+        }
+        let end = self.known_until();
+        if target >= end {
+            self.t_s = end;
+            if self.finished() {
+                self.playing = false;
+            } else {
+                self.behind = target > end + EPS_S;
+            }
+        } else {
+            self.t_s = target;
+        }
+    }
+
+    /// Space: play or pause; at the end of a finished run, play again from the start.
+    pub fn toggle_play(&mut self) {
+        if !self.playing && self.at_end() {
+            self.t_s = self.start_time();
+            self.playing = true;
+        } else {
+            self.playing = !self.playing;
+        }
+    }
+
+    pub fn set_playing(&mut self, on: bool) {
+        self.playing = on;
+    }
+
+    /// One row forward (a live run at its newest row computes the next tick) or back;
+    /// pauses first.
+    pub fn step(&mut self, forward: bool) {
+        self.playing = false;
+        let recs = &self.replay.records;
+        if forward {
+            let i = recs.partition_point(|r| r.t_s <= self.t_s + EPS_S);
+            match recs.get(i) {
+                Some(r) => self.t_s = r.t_s,
+                None => {
+                    if self.tick_live() {
+                        self.t_s = self.known_until();
+                    }
+                }
+            }
+        } else {
+            let i = recs.partition_point(|r| r.t_s < self.t_s - EPS_S);
+            if i > 0 {
+                self.t_s = recs[i - 1].t_s;
+            }
+        }
+    }
+
+    /// Moves the view by `dt_s` (a live run computes ahead as needed, within `budget`).
+    pub fn jump(&mut self, dt_s: f64, budget: Duration) {
+        let target = self.t_s + dt_s;
+        if dt_s > 0.0 && self.live.is_some() {
+            self.compute_until(target, budget);
+        }
+        self.t_s = target.clamp(self.start_time(), self.known_until());
+    }
+
+    /// Puts the view at `t_s`, clamped to the rows there are (a live run is not computed
+    /// ahead by scrubbing).
+    pub fn seek(&mut self, t_s: f64) {
+        if t_s.is_finite() {
+            self.t_s = t_s.clamp(self.start_time(), self.known_until());
+        }
+    }
+
+    pub fn to_start(&mut self) {
+        self.t_s = self.start_time();
+    }
+
+    /// To the last row (a live run: the newest computed one).
+    pub fn to_end(&mut self) {
+        self.t_s = self.known_until();
+    }
+
+    pub fn set_speed(&mut self, speed: f64) {
+        if speed.is_finite() {
+            self.speed = speed.clamp(SPEED_RANGE.0, SPEED_RANGE.1);
+        }
+    }
+
+    pub fn faster(&mut self) {
+        let s = SPEEDS
+            .iter()
+            .copied()
+            .find(|s| *s > self.speed * (1.0 + 1e-9))
+            .unwrap_or(SPEED_RANGE.1);
+        self.set_speed(s);
+    }
+
+    pub fn slower(&mut self) {
+        let s = SPEEDS
+            .iter()
+            .rev()
+            .copied()
+            .find(|s| *s < self.speed * (1.0 - 1e-9))
+            .unwrap_or(SPEED_RANGE.0);
+        self.set_speed(s);
+    }
+
+    /// Back to the start; a live run starts over with a new simulation (the run so far is
+    /// dropped; its directory keeps what was written last).
+    pub fn restart(&mut self) -> Result<(), SimError> {
+        if let Some(l) = self.live.take() {
+            let fresh = Self::live(l.scenario, l.out_dir)?;
+            let (playing, speed) = (self.playing, self.speed);
+            *self = fresh;
+            self.playing = playing;
+            self.speed = speed;
+        } else {
+            self.t_s = self.start_time();
+        }
+        Ok(())
+    }
+
+    /// Number of payloads the scene declares.
+    pub fn payload_count(&self) -> usize {
+        self.replay.scene.payloads.len()
+    }
+
+    /// Live runs: attaches payload `i` if it is off, detaches it if on; a message either
+    /// way (an error message for a replay or an unknown payload).
+    pub fn toggle_payload(&mut self, i: usize) -> Result<String, String> {
+        let n = self.payload_count();
+        let Some(l) = self.live.as_mut() else {
+            return Err("payload keys act on live runs only (this is a replay)".into());
+        };
+        if i >= n {
+            return Err(format!("no payload {} (the scenario declares {n})", i + 1));
+        }
+        if l.sim.done() || l.stopped.is_some() {
+            return Err("the run has ended (r restarts it)".into());
+        }
+        let on = !l.sim.attached()[i];
+        l.sim.set_payload(i, on);
+        let tick = l.rows.len();
+        let t_s = tick as f64 * l.scenario.file.timing.control_period_s;
+        l.inputs.push(ManualInput {
+            tick,
+            t_s,
+            kind: if on {
+                ManualKind::Attach(i)
+            } else {
+                ManualKind::Detach(i)
+            },
+        });
+        l.saved = false;
+        let name = l.scenario.file.payloads[i].name.clone();
+        self.t_s = self.known_until();
+        Ok(format!(
+            "{name} {} by hand at t = {t_s:.2} s",
+            if on { "attached" } else { "detached" }
+        ))
+    }
+
+    /// Live runs: an impulse (N s, world frame) at a point of the body (m, body frame),
+    /// before the next tick (where that point is at the simulation's present).
+    pub fn push(
+        &mut self,
+        impulse_n_s: [f64; 2],
+        point_in_body_m: [f64; 2],
+    ) -> Result<String, String> {
+        let Some(l) = self.live.as_mut() else {
+            return Err("pushes act on live runs only (this is a replay)".into());
+        };
+        if l.sim.done() || l.stopped.is_some() {
+            return Err("the run has ended (r restarts it)".into());
+        }
+        if !impulse_n_s
+            .iter()
+            .chain(&point_in_body_m)
+            .all(|v| v.is_finite())
+        {
+            return Err("push ignored: not a finite impulse".into());
+        }
+        let st = l.sim.plant_state().pose_in_world;
+        let point_in_world_m = body_to_world([st.x, st.y, st.z], point_in_body_m);
+        l.sim.push(impulse_n_s, point_in_world_m);
+        let tick = l.rows.len();
+        let t_s = tick as f64 * l.scenario.file.timing.control_period_s;
+        l.inputs.push(ManualInput {
+            tick,
+            t_s,
+            kind: ManualKind::Push {
+                impulse_n_s,
+                point_in_world_m,
+            },
+        });
+        l.saved = false;
+        self.t_s = self.known_until();
+        Ok(format!(
+            "push of ({:+.3}, {:+.3}) N s at t = {t_s:.2} s",
+            impulse_n_s[0], impulse_n_s[1]
+        ))
+    }
+
+    fn save_notice(&mut self) {
+        match self.save_live() {
+            Ok(Some(msg)) => self.notices.push(msg),
+            Ok(None) => {}
+            Err(e) => self.notices.push(format!("error: {e}")),
+        }
+    }
+
+    /// Writes a live run's directory if it changed since it was last written; returns
+    /// what was written (`None`: a replay, or nothing new).
+    pub fn save_live(&mut self) -> Result<Option<String>, String> {
+        let Some(l) = self.live.as_mut() else {
+            return Ok(None);
+        };
+        if l.saved {
+            return Ok(None);
+        }
+        let out = &l.out_dir;
+        let io =
+            |what: &str, p: &Path, e: std::io::Error| format!("cannot {what} {}: {e}", p.display());
+        std::fs::create_dir_all(out).map_err(|e| io("create", out, e))?;
+        write_log(&out.join("log.csv"), &l.rows).map_err(|e| e.to_string())?;
+        let scen = out.join("scenario.toml");
+        std::fs::write(&scen, l.scenario.resolved_toml()).map_err(|e| io("write", &scen, e))?;
+        let mpath = out.join("metrics.json");
+        if l.stopped.is_none() && !l.rows.is_empty() {
+            let mut metrics = metrics_of(&l.scenario, &l.rows);
+            metrics.controller_invalid_inputs = Some(l.sim.controller_invalid_inputs());
+            std::fs::write(&mpath, metrics.to_json()).map_err(|e| io("write", &mpath, e))?;
+        } else if mpath.exists() {
+            std::fs::remove_file(&mpath).map_err(|e| io("remove stale", &mpath, e))?;
+        }
+        let ipath = out.join("inputs.csv");
+        if l.inputs.is_empty() {
+            if ipath.exists() {
+                std::fs::remove_file(&ipath).map_err(|e| io("remove stale", &ipath, e))?;
+            }
+        } else {
+            let names: Vec<&str> = l
+                .scenario
+                .file
+                .payloads
+                .iter()
+                .map(|p| p.name.as_str())
+                .collect();
+            std::fs::write(&ipath, inputs_csv(&l.inputs, &names))
+                .map_err(|e| io("write", &ipath, e))?;
+        }
+        l.saved = true;
+        let tc = l.scenario.file.timing.control_period_s;
+        let what = if l.sim.done() {
+            "live run".to_string()
+        } else {
+            format!(
+                "partial live run ({:.2} of {:.2} s)",
+                l.rows.len() as f64 * tc,
+                l.sim.n_ticks() as f64 * tc
+            )
+        };
+        let hand = if l.inputs.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", {} manual inputs in inputs.csv (the log differs from `slider-twin run`)",
+                l.inputs.len()
+            )
+        };
+        Ok(Some(format!("wrote {what} to {}{hand}", out.display())))
+    }
+}
+
+/// `inputs.csv`: one row per manual input, header first.
+pub fn inputs_csv(inputs: &[ManualInput], payload_names: &[&str]) -> String {
+    let mut s =
+        String::from("t_s,tick,action,payload,impulse_x_ns,impulse_y_ns,point_x_m,point_y_m\n");
+    for i in inputs {
+        let name = |k: usize| payload_names.get(k).copied().unwrap_or("?").to_string();
+        let line = match i.kind {
+            ManualKind::Attach(k) => format!("{},{},attach,{},,,,", i.t_s, i.tick, name(k)),
+            ManualKind::Detach(k) => format!("{},{},detach,{},,,,", i.t_s, i.tick, name(k)),
+            ManualKind::Push {
+                impulse_n_s: [ix, iy],
+                point_in_world_m: [px, py],
+            } => format!("{},{},push,,{ix},{iy},{px},{py}", i.t_s, i.tick),
+        };
+        s.push_str(&line);
+        s.push('\n');
+    }
+    s
+}
+
+/// The impulse (N s) of a mouse push dragged by `drag_in_world_m` (m):
+/// [`PUSH_N_S_PER_M`] per metre, at most [`PUSH_MAX_N_S`].
+pub fn push_impulse(drag_in_world_m: [f64; 2]) -> [f64; 2] {
+    let [dx, dy] = drag_in_world_m;
+    let raw = [dx * PUSH_N_S_PER_M, dy * PUSH_N_S_PER_M];
+    let n = raw[0].hypot(raw[1]);
+    if n > PUSH_MAX_N_S {
+        [raw[0] * PUSH_MAX_N_S / n, raw[1] * PUSH_MAX_N_S / n]
+    } else {
+        raw
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use slider_core::log::write_csv;
+
+    fn short(duration_s: f64) -> Scenario {
+        let path = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/base/hold_noload.toml"
+        ));
+        let text = std::fs::read_to_string(path)
+            .unwrap()
+            .replace("duration_s = 60.0", &format!("duration_s = {duration_s}"))
+            .replace("peak_after_s = 15.0", "peak_after_s = 0.5");
+        Scenario::from_str_at(&text, Some(path)).unwrap()
+    }
+
+    fn csv(rows: &[LogRow]) -> Vec<u8> {
+        let mut v = Vec::new();
+        write_csv(&mut v, rows).unwrap();
+        v
+    }
+
+    #[test]
+    fn live_rows_do_not_depend_on_frame_times_or_budgets() {
+        let s = short(3.0);
+        let reference = slider_sim::run::run(&s, |_, _| {}).unwrap().rows;
+        let dir = tempfile::tempdir().unwrap();
+        // Irregular frames, tiny compute budgets, speed changes, pauses and steps.
+        let mut p = Playback::live(s.clone(), dir.path().join("a")).unwrap();
+        let dts = [0.016, 0.3, 0.0, 0.001, 0.05, 1.7, 0.016, 0.033];
+        let mut k = 0;
+        while !p.at_end() {
+            let dt = dts[k % dts.len()];
+            let budget = Duration::from_micros(if k % 3 == 0 { 1 } else { 20_000 });
+            p.set_speed([1.0, 50.0, 0.1, 7.0][k % 4]);
+            p.advance(dt, budget);
+            if k % 11 == 5 {
+                p.step(true);
+                p.step(false);
+                p.set_playing(true);
+            }
+            k += 1;
+            assert!(k < 100_000, "playback never reached the end");
+        }
+        assert_eq!(csv(p.live_rows()), csv(&reference));
+        // The directory is written at the end, as `run` would write it.
+        let out = dir.path().join("b");
+        slider_sim::run::run_to_dir(&s, &out, |_, _| {}).unwrap();
+        for f in ["log.csv", "metrics.json", "scenario.toml"] {
+            assert_eq!(
+                std::fs::read(dir.path().join("a").join(f)).unwrap(),
+                std::fs::read(out.join(f)).unwrap(),
+                "{f}"
+            );
+        }
+        assert!(!dir.path().join("a/inputs.csv").exists());
+    }
+
+    #[test]
+    fn steps_move_one_row_and_live_back_stays_in_history() {
+        let s = short(2.0);
+        let tc = s.file.timing.control_period_s;
+        let dir = tempfile::tempdir().unwrap();
+        let mut p = Playback::live(s, dir.path().to_path_buf()).unwrap();
+        assert_eq!(p.live_rows().len(), 1);
+        p.step(true);
+        assert!(!p.playing());
+        assert_eq!(
+            p.live_rows().len(),
+            2,
+            "stepping at the newest row computes one tick"
+        );
+        assert!((p.t_s() - tc).abs() < 1e-12);
+        p.step(false);
+        p.step(false);
+        assert_eq!(p.t_s(), 0.0, "back stops at the first row");
+        assert_eq!(p.live_rows().len(), 2, "the simulation is not rewound");
+        p.step(true);
+        assert_eq!(
+            p.live_rows().len(),
+            2,
+            "forward inside history computes nothing"
+        );
+        // Between two rows, forward goes to the next row and back to the one before.
+        p.seek(0.5 * tc);
+        p.step(true);
+        assert!((p.t_s() - tc).abs() < 1e-12);
+        p.seek(0.5 * tc);
+        p.step(false);
+        assert_eq!(p.t_s(), 0.0);
+        // Scrubbing does not compute ahead.
+        p.seek(100.0);
+        assert!((p.t_s() - tc).abs() < 1e-12);
+    }
+
+    #[test]
+    fn speeds_step_and_clamp() {
+        let s = short(1.0);
+        let dir = tempfile::tempdir().unwrap();
+        let mut p = Playback::live(s, dir.path().to_path_buf()).unwrap();
+        assert_eq!(p.speed(), 1.0);
+        p.faster();
+        assert_eq!(p.speed(), 2.0);
+        for _ in 0..20 {
+            p.faster();
+        }
+        assert_eq!(p.speed(), 50.0);
+        for _ in 0..20 {
+            p.slower();
+        }
+        assert_eq!(p.speed(), 0.1);
+        p.set_speed(3.0);
+        p.slower();
+        assert_eq!(p.speed(), 2.0);
+        p.set_speed(1e9);
+        assert_eq!(p.speed(), 50.0);
+    }
+
+    #[test]
+    fn manual_inputs_change_the_run_and_are_recorded() {
+        let s = short(2.0);
+        let dir = tempfile::tempdir().unwrap();
+        let mut p = Playback::live(s.clone(), dir.path().to_path_buf()).unwrap();
+        assert!(p.toggle_payload(0).is_err(), "hold_noload has no payloads");
+        let msg = p.push(push_impulse([10.0, 0.0]), [0.0, 0.0]).unwrap();
+        assert!(msg.contains("+0.250"), "{msg}");
+        while !p.at_end() {
+            p.advance(0.1, Duration::from_secs(1));
+            p.set_speed(50.0);
+        }
+        let reference = slider_sim::run::run(&s, |_, _| {}).unwrap().rows;
+        assert_ne!(csv(p.live_rows()), csv(&reference));
+        let inputs = std::fs::read_to_string(dir.path().join("inputs.csv")).unwrap();
+        // At the body origin, wherever the first tick left it.
+        assert!(
+            inputs
+                .lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("0.1,1,push,,0.25,0,0.4"),
+            "{inputs}"
+        );
+        // Restart: a fresh run, no inputs.
+        p.restart().unwrap();
+        assert_eq!(p.live_rows().len(), 1);
+        assert!(p.manual_inputs().is_empty());
+    }
+
+    #[test]
+    fn replay_plays_to_the_end_and_space_starts_over() {
+        let s = short(1.0);
+        let dir = tempfile::tempdir().unwrap();
+        slider_sim::run::run_to_dir(&s, dir.path(), |_, _| {}).unwrap();
+        let mut p = Playback::replay(Replay::load(dir.path()).unwrap());
+        assert!(!p.is_live() && p.playing());
+        p.set_speed(10.0);
+        p.advance(0.2, Duration::ZERO);
+        assert!(p.at_end() && !p.playing());
+        assert!((p.t_s() - 0.9).abs() < 1e-9);
+        p.toggle_play();
+        assert!(p.playing() && p.t_s() == 0.0);
+        assert!(p.push([0.1, 0.0], [0.0, 0.0]).is_err());
+    }
+
+    #[test]
+    fn push_is_proportional_then_capped() {
+        let i = push_impulse([0.2, -0.1]);
+        assert!((i[0] - 0.1).abs() < 1e-12 && (i[1] + 0.05).abs() < 1e-12);
+        let i = push_impulse([3.0, 4.0]);
+        assert!((i[0].hypot(i[1]) - PUSH_MAX_N_S).abs() < 1e-12);
+        assert!((i[0] / i[1] - 0.75).abs() < 1e-12);
+    }
+}
