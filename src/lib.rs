@@ -17,7 +17,7 @@ pub use slider_core::{
 pub use slider_plant as plant;
 pub use slider_render as render;
 pub use slider_report as report;
-pub use slider_sim::{run, sim};
+pub use slider_sim::{run, session, sim};
 pub use slider_sweep as sweep;
 pub use slider_sweep::calibrate;
 pub use slider_viewer as viewer;

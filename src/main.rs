@@ -20,8 +20,9 @@ use slider_twin::render::replay::{
 use slider_twin::render::video::{
     BackgroundSink, FrameSink, VideoFormat, ffmpeg_available, open_sink,
 };
-use slider_twin::run::{default_out_dir, run_to_dir, run_to_dir_observed, with_controller};
+use slider_twin::run::{default_out_dir, with_controller};
 use slider_twin::scenario::Scenario;
+use slider_twin::session::{Interrupt, ObserverError, Progress, RunOutcome, RunSession, Stop};
 
 #[derive(Parser)]
 #[command(
@@ -384,11 +385,13 @@ fn run_and_render(
         }
         Ok(())
     };
-    let res = run_to_dir_observed(s, out, |row, k, _| {
-        if let Some(pb) = pb.as_ref().filter(|_| k % 50 == 0) {
-            pb.set_position(k as u64);
+    let render_rows = |row: &slider_twin::log::LogRow, p: Progress| {
+        if let Some(pb) = pb.as_ref().filter(|_| p.done.is_multiple_of(50)) {
+            pb.set_position(p.done as u64);
         }
-        replay.push(record_of(row)).map_err(|e| e.to_string())?;
+        replay
+            .push(record_of(row))
+            .map_err(|e| ObserverError::new("render", e))?;
         // A frame between two rows needs the later one: draw up to the previous row.
         let t_prev = replay
             .records
@@ -396,14 +399,16 @@ fn run_and_render(
             .checked_sub(2)
             .map(|i| replay.records[i].t_s);
         match t_prev {
-            Some(t) => draw_until(&replay, t, &mut next_frame, &mut sink),
+            Some(t) => draw_until(&replay, t, &mut next_frame, &mut sink)
+                .map_err(|e| ObserverError::new("render", e)),
             None => Ok(()),
         }
-    });
+    };
+    let outcome = run_session(s, out, render_rows)?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    let res = res.with_context(|| format!("run of {} into {}", s.file.name, out.display()))?;
+    let metrics = outcome_or_stop(s, out, outcome)?;
     draw_until(&replay, f64::INFINITY, &mut next_frame, &mut sink).map_err(anyhow::Error::msg)?;
     let n = sink.finish()?;
     eprintln!(
@@ -411,7 +416,71 @@ fn run_and_render(
         out.display(),
         path.display()
     );
-    Ok(res.metrics)
+    Ok(metrics)
+}
+
+/// The exit status of a run that stopped early (the README's table): 130 for SIGINT,
+/// 143 for SIGTERM (128 + the signal), 3 for a stage error, a non-finite value, a
+/// renderer's error or a panic.
+#[derive(Debug, thiserror::Error)]
+#[error("{message}")]
+struct RunStopped {
+    message: String,
+    code: u8,
+}
+
+/// SIGINT and SIGTERM stop a run at the next tick, keeping what it wrote.
+fn interrupt() -> Result<Interrupt> {
+    let i = Interrupt::new();
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_usize(sig, i.flag(), sig as usize)
+            .with_context(|| format!("cannot install a handler for signal {sig}"))?;
+    }
+    Ok(i)
+}
+
+/// One run into `out` through the run session, stoppable by SIGINT/SIGTERM.
+fn run_session<'a>(
+    s: &Scenario,
+    out: &Path,
+    observer: impl slider_twin::session::Observer + 'a,
+) -> Result<RunOutcome> {
+    let mut session = RunSession::to_dir(s, out)
+        .with_context(|| format!("run of {} into {}", s.file.name, out.display()))?
+        .interruptible(interrupt()?)
+        .observe(observer);
+    session.run_to_end()?;
+    Ok(session.finish()?)
+}
+
+/// The metrics of a complete run, or the one-line report of a stopped one as an error
+/// carrying its exit status.
+fn outcome_or_stop(
+    s: &Scenario,
+    out: &Path,
+    outcome: RunOutcome,
+) -> Result<slider_twin::metrics::Metrics> {
+    let Some(stop) = outcome.stop else {
+        return Ok(outcome.metrics);
+    };
+    let code = match &stop {
+        Stop::Interrupted { signal } => (128 + signal).clamp(0, 255) as u8,
+        _ => 3,
+    };
+    let tc = s.file.timing.control_period_s;
+    Err(RunStopped {
+        message: format!(
+            "run of {} with {} stopped at t = {:.3} s after {} of {} ticks: {stop}; {} holds log.csv with those rows and metrics.json with \"complete\": false",
+            s.file.name,
+            s.file.controller.as_str(),
+            outcome.rows.len() as f64 * tc,
+            outcome.rows.len(),
+            s.n_ticks(),
+            out.display()
+        ),
+        code,
+    }
+    .into())
 }
 
 fn parse_controller(s: &str) -> Result<ControllerKind, String> {
@@ -437,24 +506,18 @@ fn run_one(s: &Scenario, out: Option<PathBuf>) -> Result<slider_twin::metrics::M
     let out = out.unwrap_or_else(|| default_out_dir(s));
     let label = format!("{}/{}", s.file.name, s.file.controller.as_str());
     let pb = progress_bar(label, s.n_ticks());
-    let res = run_to_dir(s, &out, |k, _| {
-        if let Some(pb) = pb.as_ref().filter(|_| k % 50 == 0) {
-            pb.set_position(k as u64);
+    let outcome = run_session(s, &out, |_: &slider_twin::log::LogRow, p: Progress| {
+        if let Some(pb) = pb.as_ref().filter(|_| p.done.is_multiple_of(50)) {
+            pb.set_position(p.done as u64);
         }
-    });
+        Ok(())
+    })?;
     if let Some(pb) = pb {
         pb.finish_and_clear();
     }
-    let res = res.with_context(|| {
-        format!(
-            "run of {} with {} into {}",
-            s.file.name,
-            s.file.controller.as_str(),
-            out.display()
-        )
-    })?;
+    let metrics = outcome_or_stop(s, &out, outcome)?;
     eprintln!("wrote {}", out.display());
-    Ok(res.metrics)
+    Ok(metrics)
 }
 
 fn report_command(a: ReportArgs) -> Result<()> {
@@ -577,10 +640,16 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match real_main(cli) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(2)
-        }
+        Err(e) => match e.downcast_ref::<RunStopped>() {
+            Some(stopped) => {
+                eprintln!("stopped: {}", stopped.message);
+                ExitCode::from(stopped.code)
+            }
+            None => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
     }
 }
 

@@ -156,3 +156,132 @@ fn help_lists_exactly_the_commands_the_readme_documents() {
         );
     }
 }
+
+/// A tracking scenario long enough to be interrupted (1 hour of table time), with its
+/// platform path made absolute so it loads from a temporary directory.
+fn long_scenario(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string("tests/fixtures/base/tracking.toml")
+        .unwrap()
+        .replace("duration_s = 180.0", "duration_s = 3600.0")
+        .replace(
+            "../../../assets/platform/slider.toml",
+            &format!("{}/assets/platform/slider.toml", env!("CARGO_MANIFEST_DIR")),
+        );
+    assert!(text.contains("duration_s = 3600.0"));
+    let p = dir.join("long.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// Starts `slider-twin run` of the long scenario, waits until `log.csv` has at least
+/// `rows` rows on disk, sends `signal` and returns the exit status and stderr.
+fn run_and_signal(
+    scenario: &std::path::Path,
+    out: &std::path::Path,
+    rows: usize,
+    signal: i32,
+) -> (std::process::ExitStatus, String) {
+    let mut child = bin()
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let log = out.join("log.csv");
+    let started = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&log)
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0);
+        if n >= rows {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before {rows} rows were on disk"
+        );
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "{n} rows on disk after 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: kill(2) on our own child's pid has no memory effects.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, signal) }, 0);
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn an_interrupted_run_keeps_its_rows_says_so_in_one_line_and_replays() {
+    use slider_twin::session::RunSession;
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = long_scenario(dir.path());
+    let out = dir.path().join("out");
+    let (status, stderr) = run_and_signal(&scenario, &out, 30, libc::SIGINT);
+    // 128 + SIGINT (2), the README's exit status of an interrupted run.
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with("stopped: ")
+            && stderr.contains("interrupted by SIGINT")
+            && stderr.contains("\"complete\": false"),
+        "{stderr}"
+    );
+    // Every row the run made is in log.csv, and they are the rows of the same scenario
+    // run for that many ticks in memory, byte for byte.
+    let rows = slider_twin::log::read_log(&out.join("log.csv")).unwrap();
+    let n = rows.len();
+    assert!((30..36_000).contains(&n), "{n} rows");
+    let s = slider_twin::scenario::Scenario::load(&scenario).unwrap();
+    let mut session = RunSession::new(&s).unwrap();
+    for _ in 0..n {
+        assert!(session.step().unwrap());
+    }
+    let mut want = Vec::new();
+    slider_twin::log::write_csv(&mut want, session.rows()).unwrap();
+    assert!(
+        std::fs::read(out.join("log.csv")).unwrap() == want,
+        "the partial log differs from the first {n} rows"
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["complete"], false);
+    assert_eq!(m["stop_reason"], "interrupted by SIGINT");
+    assert_eq!(m["ticks"], n);
+    assert!(
+        stderr.contains(&format!("after {n} of 36000 ticks")),
+        "{stderr}"
+    );
+    // The partial run replays: its last row is drawn at its own time.
+    let replay = slider_twin::render::replay::Replay::load(&out).unwrap();
+    let (_, t_end) = replay.time_range();
+    assert!((t_end - (n - 1) as f64 * 0.1).abs() < 1e-9, "{t_end}");
+    assert!(replay.frame_at(t_end).is_some());
+}
+
+#[test]
+fn a_terminated_run_exits_143_and_keeps_its_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = long_scenario(dir.path());
+    let out = dir.path().join("out");
+    let (status, stderr) = run_and_signal(&scenario, &out, 10, libc::SIGTERM);
+    assert_eq!(status.code(), Some(143), "{stderr}");
+    assert!(stderr.contains("interrupted by SIGTERM"), "{stderr}");
+    let n = slider_twin::log::read_log(&out.join("log.csv"))
+        .unwrap()
+        .len();
+    assert!(n >= 10, "{n} rows");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["complete"], false);
+    assert_eq!(m["ticks"], n);
+}

@@ -98,6 +98,11 @@ pub struct Metrics {
     /// by the controller while the run ran; `None` when the metrics are recomputed from a
     /// log, which does not record it.
     pub controller_invalid_inputs: Option<u64>,
+    /// The run reached its scenario's end; `false` for a run that stopped early (a signal,
+    /// a stage error, a non-finite value, a panic), whose numbers cover `ticks` only.
+    pub complete: bool,
+    /// Why an incomplete run stopped.
+    pub stop_reason: Option<String>,
 }
 
 fn errors_of(r: &LogRow) -> [f64; 6] {
@@ -197,6 +202,8 @@ pub fn compute(
             .map(|r| r.control.gains.to_vec())
             .unwrap_or_default(),
         controller_invalid_inputs: None,
+        complete: true,
+        stop_reason: None,
     }
 }
 

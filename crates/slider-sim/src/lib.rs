@@ -1,8 +1,10 @@
 //! The simulation loop of the Slider twin: builds the pipeline from a scenario and steps it
-//! one control period at a time ([`sim`]); runs a scenario to the end and writes its run
-//! directory ([`run`]).
+//! one control period at a time ([`sim`]); one run session for every front end
+//! ([`session`]: observers, streaming log, partial runs kept); the front ends' short
+//! calls ([`run`]).
 
 #![allow(clippy::needless_range_loop)]
 
 pub mod run;
+pub mod session;
 pub mod sim;

@@ -156,7 +156,7 @@ pub(super) fn run(
         Ok(None) => {}
         Err(e) => {
             if app.fatal.is_none() {
-                app.fatal = Some(ViewerError::Io(e));
+                app.fatal = Some(ViewerError::Io(e.to_string()));
             }
         }
     }

@@ -18,17 +18,18 @@
 //!
 //! The live run's directory (`log.csv`, `scenario.toml`, `metrics.json`, written with the
 //! same functions as `slider-twin run`, plus `inputs.csv` when anything was done by hand)
-//! is written when the run ends and, if it changed since, when the viewer quits.
+//! is streamed by the one run session: `scenario.toml` at the start, `log.csv` as rows
+//! come, `metrics.json` and `inputs.csv` when the run ends and, if it changed since, when
+//! the viewer quits (`"complete": false` for a run that had not reached its end).
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use slider_core::log::{LogRow, write_log};
+use slider_core::log::LogRow;
 use slider_core::scenario::Scenario;
 use slider_render::frame::{FrameDesc, SceneStatic, body_to_world};
 use slider_render::replay::{DEFAULT_TABLE_SIZE_M, Replay, record_of};
-use slider_sim::run::metrics_of;
-use slider_sim::sim::{Sim, SimError};
+use slider_sim::session::{RunSession, SessionError};
 
 /// Playback speeds the faster/slower keys step through.
 pub const SPEEDS: [f64; 9] = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0];
@@ -44,36 +45,20 @@ pub const PUSH_MAX_N_S: f64 = 0.25;
 
 const EPS_S: f64 = 1e-9;
 
-/// Something done by hand to a live run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ManualKind {
-    Attach(usize),
-    Detach(usize),
-    Push {
-        impulse_n_s: [f64; 2],
-        point_in_world_m: [f64; 2],
-    },
-}
+pub use slider_sim::session::{ManualInput, ManualKind, inputs_csv};
 
-/// A manual input and the control tick it acted before.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ManualInput {
-    /// Index of the first tick that felt it; `t_s = tick * control period`.
-    pub tick: usize,
-    pub t_s: f64,
-    pub kind: ManualKind,
-}
-
+/// A live run: its session streams the run directory.
 struct Live {
-    scenario: Scenario,
-    sim: Sim,
-    rows: Vec<LogRow>,
-    inputs: Vec<ManualInput>,
-    /// Why the simulation stopped early.
-    stopped: Option<String>,
-    /// The directory holds the run as it is now.
+    session: RunSession<'static>,
+    /// `metrics.json` and `inputs.csv` hold the run as it is now.
     saved: bool,
     out_dir: PathBuf,
+}
+
+impl Live {
+    fn stopped(&self) -> Option<String> {
+        self.session.stopped().map(|s| s.to_string())
+    }
 }
 
 /// A live run's state for the status line.
@@ -128,9 +113,10 @@ impl Playback {
     }
 
     /// Starts a live run of `scenario` (its first tick is computed at once); its run
-    /// directory goes to `out_dir`.
-    pub fn live(scenario: Scenario, out_dir: PathBuf) -> Result<Self, SimError> {
-        let sim = Sim::new(&scenario)?;
+    /// directory goes to `out_dir` (`scenario.toml` at once, `log.csv` as rows come,
+    /// `metrics.json` and `inputs.csv` when the run ends or the viewer quits).
+    pub fn live(scenario: Scenario, out_dir: PathBuf) -> Result<Self, SessionError> {
+        let session = RunSession::to_dir(&scenario, &out_dir)?;
         let replay = Replay::empty(
             &scenario.run_info(),
             scenario.desired_path_m(),
@@ -139,11 +125,7 @@ impl Playback {
         let mut p = Self {
             replay,
             live: Some(Live {
-                scenario,
-                sim,
-                rows: Vec::new(),
-                inputs: Vec::new(),
-                stopped: None,
+                session,
                 saved: false,
                 out_dir,
             }),
@@ -169,11 +151,11 @@ impl Playback {
     }
     /// Rows of the live run so far (empty for a replay).
     pub fn live_rows(&self) -> &[LogRow] {
-        self.live.as_ref().map_or(&[], |l| &l.rows)
+        self.live.as_ref().map_or(&[], |l| l.session.rows())
     }
     /// Manual inputs of the live run so far.
     pub fn manual_inputs(&self) -> &[ManualInput] {
-        self.live.as_ref().map_or(&[], |l| &l.inputs)
+        self.live.as_ref().map_or(&[], |l| l.session.inputs())
     }
     /// Where a live run's directory is written.
     pub fn live_out_dir(&self) -> Option<&Path> {
@@ -211,8 +193,8 @@ impl Playback {
     pub fn span(&self) -> (f64, f64) {
         match &self.live {
             Some(l) => {
-                let tc = l.scenario.file.timing.control_period_s;
-                let last = l.sim.n_ticks().saturating_sub(1) as f64 * tc;
+                let tc = l.session.scenario().file.timing.control_period_s;
+                let last = l.session.sim().n_ticks().saturating_sub(1) as f64 * tc;
                 (0.0, last.max(self.known_until()))
             }
             None => self.replay.time_range(),
@@ -222,7 +204,7 @@ impl Playback {
     /// No more rows will come (a replay; a live run that ended or stopped).
     pub fn finished(&self) -> bool {
         match &self.live {
-            Some(l) => l.sim.done() || l.stopped.is_some(),
+            Some(l) => l.session.ended(),
             None => true,
         }
     }
@@ -241,11 +223,11 @@ impl Playback {
             known_until_s: self.known_until(),
             behind: self.behind,
             live: self.live.as_ref().map(|l| LiveStatus {
-                ticks: l.rows.len(),
-                n_ticks: l.sim.n_ticks(),
-                done: l.sim.done(),
-                manual_inputs: l.inputs.len(),
-                stopped: l.stopped.clone(),
+                ticks: l.session.rows().len(),
+                n_ticks: l.session.sim().n_ticks(),
+                done: l.session.sim().done(),
+                manual_inputs: l.session.inputs().len(),
+                stopped: l.stopped(),
             }),
         }
     }
@@ -255,31 +237,28 @@ impl Playback {
         let Some(l) = self.live.as_mut() else {
             return false;
         };
-        if l.sim.done() || l.stopped.is_some() {
+        if l.session.ended() {
             return false;
         }
-        match l.sim.tick() {
-            Ok(row) => {
-                let rec = record_of(&row);
-                l.rows.push(row);
-                l.saved = false;
-                if let Err(e) = self.replay.push(rec) {
-                    l.stopped = Some(e.to_string());
-                }
-            }
-            Err(e) => {
-                l.stopped = Some(e.to_string());
-                l.saved = false;
-            }
+        let before = l.session.rows().len();
+        if let Err(e) = l.session.step() {
+            self.notices.push(format!("error: {e}"));
         }
-        let ended = l.sim.done() || l.stopped.is_some();
-        if let Some(why) = l.stopped.clone() {
+        l.saved = false;
+        if let Some(row) = l.session.rows().get(before)
+            && let Err(e) = self.replay.push(record_of(row))
+        {
+            l.session.end(e.to_string());
+        }
+        let ended = l.session.ended();
+        if let Some(why) = l.stopped() {
             self.notices.push(format!("simulation stopped: {why}"));
         } else if ended {
+            let n = l.session.rows().len();
             self.notices.push(format!(
                 "live run finished: {} ticks, {:.2} s",
-                l.rows.len(),
-                l.rows.len() as f64 * l.scenario.file.timing.control_period_s
+                n,
+                n as f64 * l.session.scenario().file.timing.control_period_s
             ));
         }
         if ended {
@@ -414,11 +393,11 @@ impl Playback {
         self.set_speed(s);
     }
 
-    /// Back to the start; a live run starts over with a new simulation (the run so far is
-    /// dropped; its directory keeps what was written last).
-    pub fn restart(&mut self) -> Result<(), SimError> {
+    /// Back to the start; a live run starts over with a new simulation into the same run
+    /// directory (the run so far is dropped and its files are overwritten).
+    pub fn restart(&mut self) -> Result<(), SessionError> {
         if let Some(l) = self.live.take() {
-            let fresh = Self::live(l.scenario, l.out_dir)?;
+            let fresh = Self::live(l.session.scenario().clone(), l.out_dir)?;
             let (playing, speed) = (self.playing, self.speed);
             *self = fresh;
             self.playing = playing;
@@ -444,14 +423,14 @@ impl Playback {
         if i >= n {
             return Err(format!("no payload {} (the scenario declares {n})", i + 1));
         }
-        if l.sim.done() || l.stopped.is_some() {
+        if l.session.ended() {
             return Err("the run has ended (r restarts it)".into());
         }
-        let on = !l.sim.attached()[i];
-        l.sim.set_payload(i, on);
-        let tick = l.rows.len();
-        let t_s = tick as f64 * l.scenario.file.timing.control_period_s;
-        l.inputs.push(ManualInput {
+        let on = !l.session.sim_mut().attached()[i];
+        l.session.sim_mut().set_payload(i, on);
+        let tick = l.session.rows().len();
+        let t_s = tick as f64 * l.session.scenario().file.timing.control_period_s;
+        l.session.record_input(ManualInput {
             tick,
             t_s,
             kind: if on {
@@ -461,7 +440,7 @@ impl Playback {
             },
         });
         l.saved = false;
-        let name = l.scenario.file.payloads[i].name.clone();
+        let name = l.session.scenario().file.payloads[i].name.clone();
         self.t_s = self.known_until();
         Ok(format!(
             "{name} {} by hand at t = {t_s:.2} s",
@@ -479,7 +458,7 @@ impl Playback {
         let Some(l) = self.live.as_mut() else {
             return Err("pushes act on live runs only (this is a replay)".into());
         };
-        if l.sim.done() || l.stopped.is_some() {
+        if l.session.ended() {
             return Err("the run has ended (r restarts it)".into());
         }
         if !impulse_n_s
@@ -489,12 +468,12 @@ impl Playback {
         {
             return Err("push ignored: not a finite impulse".into());
         }
-        let st = l.sim.plant_state().pose_in_world;
+        let st = l.session.sim_mut().plant_state().pose_in_world;
         let point_in_world_m = body_to_world([st.x, st.y, st.z], point_in_body_m);
-        l.sim.push(impulse_n_s, point_in_world_m);
-        let tick = l.rows.len();
-        let t_s = tick as f64 * l.scenario.file.timing.control_period_s;
-        l.inputs.push(ManualInput {
+        l.session.sim_mut().push(impulse_n_s, point_in_world_m);
+        let tick = l.session.rows().len();
+        let t_s = tick as f64 * l.session.scenario().file.timing.control_period_s;
+        l.session.record_input(ManualInput {
             tick,
             t_s,
             kind: ManualKind::Push {
@@ -518,87 +497,42 @@ impl Playback {
         }
     }
 
-    /// Writes a live run's directory if it changed since it was last written; returns
-    /// what was written (`None`: a replay, or nothing new).
-    pub fn save_live(&mut self) -> Result<Option<String>, String> {
+    /// Writes a live run's directory if it changed since it was last written (the
+    /// session flushes `log.csv` and writes `metrics.json`, with `"complete": false` for a
+    /// run that has not reached its end, and `inputs.csv`); returns what was written
+    /// (`None`: a replay, or nothing new).
+    pub fn save_live(&mut self) -> Result<Option<String>, SessionError> {
         let Some(l) = self.live.as_mut() else {
             return Ok(None);
         };
         if l.saved {
             return Ok(None);
         }
-        let out = &l.out_dir;
-        let io =
-            |what: &str, p: &Path, e: std::io::Error| format!("cannot {what} {}: {e}", p.display());
-        std::fs::create_dir_all(out).map_err(|e| io("create", out, e))?;
-        write_log(&out.join("log.csv"), &l.rows).map_err(|e| e.to_string())?;
-        let scen = out.join("scenario.toml");
-        std::fs::write(&scen, l.scenario.resolved_toml()).map_err(|e| io("write", &scen, e))?;
-        let mpath = out.join("metrics.json");
-        if l.stopped.is_none() && !l.rows.is_empty() {
-            let mut metrics = metrics_of(&l.scenario, &l.rows);
-            metrics.controller_invalid_inputs = Some(l.sim.controller_invalid_inputs());
-            std::fs::write(&mpath, metrics.to_json()).map_err(|e| io("write", &mpath, e))?;
-        } else if mpath.exists() {
-            std::fs::remove_file(&mpath).map_err(|e| io("remove stale", &mpath, e))?;
-        }
-        let ipath = out.join("inputs.csv");
-        if l.inputs.is_empty() {
-            if ipath.exists() {
-                std::fs::remove_file(&ipath).map_err(|e| io("remove stale", &ipath, e))?;
-            }
-        } else {
-            let names: Vec<&str> = l
-                .scenario
-                .file
-                .payloads
-                .iter()
-                .map(|p| p.name.as_str())
-                .collect();
-            std::fs::write(&ipath, inputs_csv(&l.inputs, &names))
-                .map_err(|e| io("write", &ipath, e))?;
-        }
+        l.session.save()?;
         l.saved = true;
-        let tc = l.scenario.file.timing.control_period_s;
-        let what = if l.sim.done() {
+        let tc = l.session.scenario().file.timing.control_period_s;
+        let what = if l.session.sim().done() {
             "live run".to_string()
         } else {
             format!(
                 "partial live run ({:.2} of {:.2} s)",
-                l.rows.len() as f64 * tc,
-                l.sim.n_ticks() as f64 * tc
+                l.session.rows().len() as f64 * tc,
+                l.session.sim().n_ticks() as f64 * tc
             )
         };
-        let hand = if l.inputs.is_empty() {
+        let n_inputs = l.session.inputs().len();
+        let hand = if n_inputs == 0 {
             String::new()
         } else {
             format!(
-                ", {} manual inputs in inputs.csv (the log differs from `slider-twin run`)",
-                l.inputs.len()
+                ", {n_inputs} manual inputs in inputs.csv (the log differs from `slider-twin run`)"
             )
         };
-        Ok(Some(format!("wrote {what} to {}{hand}", out.display())))
+        Ok(Some(format!(
+            "wrote {what} to {}{hand}",
+            l.out_dir.display()
+        )))
     }
-}
-
-/// `inputs.csv`: one row per manual input, header first.
-pub fn inputs_csv(inputs: &[ManualInput], payload_names: &[&str]) -> String {
-    let mut s =
-        String::from("t_s,tick,action,payload,impulse_x_ns,impulse_y_ns,point_x_m,point_y_m\n");
-    for i in inputs {
-        let name = |k: usize| payload_names.get(k).copied().unwrap_or("?").to_string();
-        let line = match i.kind {
-            ManualKind::Attach(k) => format!("{},{},attach,{},,,,", i.t_s, i.tick, name(k)),
-            ManualKind::Detach(k) => format!("{},{},detach,{},,,,", i.t_s, i.tick, name(k)),
-            ManualKind::Push {
-                impulse_n_s: [ix, iy],
-                point_in_world_m: [px, py],
-            } => format!("{},{},push,,{ix},{iy},{px},{py}", i.t_s, i.tick),
-        };
-        s.push_str(&line);
-        s.push('\n');
-    }
-    s
 }
 
 /// The impulse (N s) of a mouse push dragged by `drag_in_world_m` (m):

@@ -138,6 +138,8 @@ mod tests {
             gains_max: vec![],
             gains_final: vec![],
             controller_invalid_inputs: None,
+            complete: true,
+            stop_reason: None,
         }
     }
 
