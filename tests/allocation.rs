@@ -2,7 +2,7 @@
 //! thrusts, seeded property tests against the math and against clarabel, absurd inputs,
 //! configuration errors.
 //!
-//! LTU layout (PLATFORM.md), columns of W per newton `[f_x, f_y, tau_z]`:
+//! LTU layout (docs/platform.md), columns of W per newton `[f_x, f_y, tau_z]`:
 //! T1 (-1, 0, -0.14), T2 (0, 1, 0.14), T3 (1, 0, 0.14), T4 (0, 1, -0.14),
 //! T5 (1, 0, -0.14), T6 (0, -1, 0.14), T7 (-1, 0, 0.14), T8 (0, -1, -0.14); T_max = 0.7 N.
 
@@ -749,7 +749,7 @@ fn allocators_can_move_to_worker_threads() {
 #[test]
 fn table_1_geometry_reaches_0_392_n_m_and_the_torque_cap_limits_it() {
     // Torque authority (the paper's Fig. 12 text lists levels up to 0.196 N m). By Table 1
-    // and PLATFORM.md's layout, T1, T4, T5, T8 each give -0.7 N x 0.14 m = -0.098 N m and
+    // and docs/platform.md's layout, T1, T4, T5, T8 each give -0.7 N x 0.14 m = -0.098 N m and
     // their forces cancel in pairs (T1 -X with T5 +X, T4 +Y with T8 -Y), so a pure torque
     // of -4 x 0.098 = -0.392 N m is reachable with all four fully open, and +0.392 N m
     // with T2, T3, T6, T7.

@@ -4,7 +4,7 @@
 //! leakage, nozzle misalignment and moved nozzle points (`[actuators]`,
 //! src/actuation/thrusters.rs); and the heading jolt of a payload that arrives moving
 //! (`events[].arrival_velocity_in_body_mps`). Every expected value is computed here from
-//! the parameters and PLATFORM.md's numbers, never by the code under test.
+//! the parameters and docs/platform.md's numbers, never by the code under test.
 
 // Parallel fixed-size arrays (x, y; eight thrusters) read more plainly with index loops,
 // as in the library.
@@ -26,12 +26,12 @@ use slider_twin::platform::Platform;
 use slider_twin::scenario::Scenario;
 
 const DT: f64 = 0.005;
-/// PLATFORM.md: unloaded mass, Izz about the body origin (the unloaded centre of mass),
+/// docs/platform.md: unloaded mass, Izz about the body origin (the unloaded centre of mass),
 /// thrust of one valve.
 const MASS: f64 = 4.528;
 const IZZ: f64 = 0.1092;
 const TMAX: f64 = 0.7;
-/// PLATFORM.md's thruster table: force direction beta (rad from X_B) and position (m).
+/// docs/platform.md's thruster table: force direction beta (rad from X_B) and position (m).
 const BETA: [f64; N_THRUSTERS] = [
     PI, FRAC_PI_2, 0.0, FRAC_PI_2, 0.0, -FRAC_PI_2, PI, -FRAC_PI_2,
 ];
@@ -477,7 +477,7 @@ fn a_body_at_rest_on_the_uneven_table_accelerates_at_minus_g_grad_h() {
 
 #[test]
 fn a_misaligned_moved_nozzle_pushes_along_its_actual_direction_at_its_actual_point() {
-    // T2 (PLATFORM.md: +Y_B, beta = 90 deg, at (0.14, -0.14)) turned by a = 0.1 rad and
+    // T2 (docs/platform.md: +Y_B, beta = 90 deg, at (0.14, -0.14)) turned by a = 0.1 rad and
     // moved by d = (0.01, -0.02): F' = T (cos(beta + a), sin(beta + a)) at
     // r' = (0.15, -0.16), torque r' x F'. Fired alone for one step at heading 0.3 from
     // rest (unloaded: centre of mass = body origin): Delta-v = R(0.3) F' dt / m and
@@ -561,7 +561,7 @@ fn the_log_reports_the_as_built_wrench_and_the_nominal_command() {
     // T2 stuck open and every other valve stuck closed from the start, whatever the
     // controller commands: each tick T2 delivers 0.7 N along beta + a at r', so the logged
     // body wrench about the body origin is (F'x, F'y, r' x F') by hand; the cmd_* columns
-    // stay the nominal W (PLATFORM.md's table) times the allocated thrusts.
+    // stay the nominal W (docs/platform.md's table) times the allocated thrusts.
     let mut faults = String::new();
     for th in 1..=8 {
         let kind = if th == 2 {

@@ -1,6 +1,6 @@
 //! The plant against hand-computed rigid-body physics.
 //!
-//! Every expected value here comes from the platform numbers of PLATFORM.md (4.528 kg,
+//! Every expected value here comes from the platform numbers of docs/platform.md (4.528 kg,
 //! 0.1092 kg m^2, 0.7 N thrusters at a 0.14 m arm) and Newton-Euler, never from the
 //! plant's own output. Where a value depends on the discrete integrator the test states
 //! which one (module doc of `slider_twin::plant`):
@@ -16,9 +16,9 @@ use slider_twin::msg::{N_THRUSTERS, PlantState, ValveState};
 use slider_twin::plant::{InitialState, PayloadShape, PayloadSpec, Plant, SOLVER_SUBSTEPS};
 use slider_twin::platform::Platform;
 
-/// Unloaded mass (kg), PLATFORM.md.
+/// Unloaded mass (kg), docs/platform.md.
 const M0: f64 = 4.528;
-/// Unloaded Izz about the body origin (kg m^2), PLATFORM.md.
+/// Unloaded Izz about the body origin (kg m^2), docs/platform.md.
 const I0: f64 = 0.1092;
 /// Thrust of one thruster (N).
 const F: f64 = 0.7;

@@ -414,7 +414,7 @@ fn logged_thrust_is_what_the_valves_delivered() {
             );
             fired[l] += usize::from(steps.round() > 0.0);
         }
-        // The logged body wrench is that of the delivered thrusts, by PLATFORM.md's table
+        // The logged body wrench is that of the delivered thrusts, by docs/platform.md's table
         // (direction, and tau_z per newton), written out here rather than through the
         // Platform code the simulation uses.
         const DIR_X: [f64; 8] = [-1.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0];

@@ -3,7 +3,7 @@
 //! degraded one stays below its fraction of T_max, and the fast active-set path still
 //! agrees with clarabel on the changed box (seeded random commands and limits).
 //!
-//! LTU layout (PLATFORM.md), columns of W per newton `[f_x, f_y, tau_z]`:
+//! LTU layout (docs/platform.md), columns of W per newton `[f_x, f_y, tau_z]`:
 //! T1 (-1, 0, -0.14), T2 (0, 1, 0.14), T3 (1, 0, 0.14), T4 (0, 1, -0.14),
 //! T5 (1, 0, -0.14), T6 (0, -1, 0.14), T7 (-1, 0, 0.14), T8 (0, -1, -0.14); T_max = 0.7 N.
 

@@ -549,7 +549,7 @@ fn expect_violated() -> Expect {
     }
 }
 
-/// Thruster l: (force direction, nozzle position) in the body frame (PLATFORM.md).
+/// Thruster l: (force direction, nozzle position) in the body frame (docs/platform.md).
 fn thruster(l: usize) -> ([f64; 2], [f64; 2]) {
     render_common::LAYOUT[l]
 }

@@ -9,7 +9,7 @@ use slider_twin::render::{
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-/// The thruster layout of PLATFORM.md: (force direction, position) in the body frame.
+/// The thruster layout of docs/platform.md: (force direction, position) in the body frame.
 pub const LAYOUT: [([f64; 2], [f64; 2]); 8] = [
     ([-1.0, 0.0], [0.14, -0.14]),
     ([0.0, 1.0], [0.14, -0.14]),

@@ -3,7 +3,7 @@
 //! metrics. The report shows whether the twin has that shape; nothing is tuned to pass
 //! these checks (the calibration protocol of `slider_sweep::calibrate` does not see them).
 //!
-//! The numbers are copied from the paper's tables (PLATFORM.md lists them and the errata:
+//! The numbers are copied from the paper's tables (docs/platform.md lists them and the errata:
 //! Table 2's RMS covers the whole run, its peaks and Table 3's are after 15 s).
 
 use crate::metrics::{Metrics, PerState};

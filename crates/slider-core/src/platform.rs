@@ -1,5 +1,5 @@
 //! The platform: rigid-body numbers and the thruster layout, read from a TOML file
-//! (`assets/platform/slider.toml` is the LTU Slider of PLATFORM.md).
+//! (`assets/platform/slider.toml` is the LTU Slider of docs/platform.md).
 //!
 //! Allocation (the `W` of Eq. 20, with the torque row corrected to
 //! `r_x sin(beta) - r_y cos(beta)`), the plant (where impulses are applied) and the
@@ -74,7 +74,7 @@ impl Platform {
         Ok(platform)
     }
 
-    /// The LTU Slider of PLATFORM.md, from the shipped `assets/platform/slider.toml`
+    /// The LTU Slider of docs/platform.md, from the shipped `assets/platform/slider.toml`
     /// (compiled in, so tests and examples need no file system).
     pub fn ltu_slider() -> Self {
         let p: Platform = toml::from_str(include_str!("../../../assets/platform/slider.toml"))

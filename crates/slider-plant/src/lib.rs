@@ -83,7 +83,7 @@
 //!   (Assumption 1): a pure body force then produces a torque about the new centre of mass.
 //! - Eqs. (2)-(3): thruster forces are rotated from the body into the world frame by the
 //!   body's orientation at the start of each step.
-//! - Eq. (4), torque row corrected to `r_x sin(beta) - r_y cos(beta)` (PLATFORM.md): the
+//! - Eq. (4), torque row corrected to `r_x sin(beta) - r_y cos(beta)` (docs/platform.md): the
 //!   moment of each thruster is `r x F` about the *current* centre of mass, which is the
 //!   corrected Eq. (4) when unloaded.
 //!

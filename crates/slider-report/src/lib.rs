@@ -743,7 +743,7 @@ fn table2(doc: &mut Doc, all: &[ScenarioRuns]) {
         return;
     }
     doc.h(1, "Table 2: position holding");
-    doc.p("The holding scenarios (reference kind `hold`), matched to the paper's loads by the payloads their events attach. RMS over the whole run, peaks after 15 s (PLATFORM.md: that is how the paper's RMS can exceed its peak). The paper reports BLF only; ASMC and PD are the twin's baselines.");
+    doc.p("The holding scenarios (reference kind `hold`), matched to the paper's loads by the payloads their events attach. RMS over the whole run, peaks after 15 s (docs/platform.md: that is how the paper's RMS can exceed its peak). The paper reports BLF only; ASMC and PD are the twin's baselines.");
     let mut groups: Vec<(String, Option<&paper::HoldingRow>, Vec<&ScenarioRuns>)> = paper::TABLE2
         .iter()
         .map(|r| (r.load.to_string(), Some(r), Vec::new()))

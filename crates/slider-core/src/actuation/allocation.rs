@@ -9,7 +9,7 @@
 //! saturated, which solver answered and how many solver answers were not "solved".
 //!
 //! `W` (3 x 8) is [`Platform::allocation_matrix`]: Eq. (20) with its torque row corrected to
-//! `r_x sin(beta) - r_y cos(beta)` (PLATFORM.md errata), counter-clockwise positive.
+//! `r_x sin(beta) - r_y cos(beta)` (docs/platform.md errata), counter-clockwise positive.
 //!
 //! # The two problems
 //!

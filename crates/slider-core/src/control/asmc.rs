@@ -1,5 +1,5 @@
 //! The ASMC baseline the paper compares against ("of the form of Sankaranarayanan et al.
-//! 2020"; the paper only cites it, PLATFORM.md writes it out):
+//! 2020"; the paper only cites it, docs/platform.md writes it out):
 //!
 //! - `s = ed + Phi e`, `xi = [e; ed]` (6-vector, Euclidean norm);
 //! - `rho = K1 + K2 ||xi|| + K3 ||xi||^2`;

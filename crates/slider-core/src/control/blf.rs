@@ -15,7 +15,7 @@
 //! - Eq. (15) `tau = (z_b + 2 z_b^2 diag(ed)^2)^-1 (-Lambda s - sum_j K_j chi_j sat(s, eps))`.
 //!   The matrix is diagonal and positive, so its inverse is taken per component. Its factor
 //!   2 is the one of Eq. (9)/(10) (`d/d(ed) [ed / (b_d^2 - ed^2)] = z_b + 2 z_b^2 ed^2`);
-//!   Eq. (11) drops it (PLATFORM.md errata);
+//!   Eq. (11) drops it (docs/platform.md errata);
 //! - Eq. (16) `dK_j/dt = ||s|| chi_j - eta_j K_j`, `K_j(0) > 0`.
 //!
 //! The bound derivatives `b_dot`, `bd_dot` do not enter the law: in the paper they only
