@@ -401,7 +401,7 @@ struct Tally {
     explore: std::collections::BTreeMap<String, (u64, String)>,
 }
 
-/// Findings reported to the lead and not fixed yet (each has a regression test in
+/// Findings not fixed yet (each has a regression test in
 /// `tests/fuzz_regressions.rs`): an accepted log whose frames the renderer refuses, with
 /// a message (no panic). Matched by the message; empty once fixed.
 const KNOWN: &[(&str, &str)] = &[];

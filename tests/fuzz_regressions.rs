@@ -118,7 +118,7 @@ fn huge_opposite_poses_in_log_interpolate_finitely() {
 }
 
 #[test]
-fn issue_payload_mounted_1e308_m_away_is_refused() {
+fn payload_mounted_1e308_m_away_is_refused() {
     // Cause: a payload's mounting point was only checked to be finite, so
     // `position_in_body_m = [1e308, 0]` was accepted and the run stopped at tick 0 with a
     // non-finite velocity (found with FUZZ_SEED=424242). Masses, sizes and offsets now

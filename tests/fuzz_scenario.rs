@@ -722,7 +722,7 @@ struct Tally {
     explore: BTreeMap<String, (u64, String)>,
 }
 
-/// Findings reported to the lead and not fixed yet (each has a regression test in
+/// Findings not fixed yet (each has a regression test in
 /// `tests/fuzz_regressions.rs`), matched by the message; empty once fixed.
 const KNOWN: &[(&str, &str)] = &[];
 

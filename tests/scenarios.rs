@@ -268,10 +268,10 @@ fn payload_events_that_overlap_or_leave_the_run_are_refused() {
     assert_names(&msg, &["events[1].payload", "crate", "box", "disk"]);
 }
 
-/// Regression (review): an event whose attach and detach fall on the same physics step
+/// Regression: an event whose attach and detach fall on the same physics step
 /// used to leave the payload on for the rest of the run (detach ran first, then attach).
 #[test]
-fn issue_same_step_attach_and_detach_is_refused() {
+fn same_step_attach_and_detach_is_refused() {
     let t = tracking_text();
     // dt = 0.005 s: 40.001 s and 40.004 s both act at step 8001
     let msg = refused(&replace_once(
@@ -338,10 +338,10 @@ fn names_used_in_paths_and_logs_are_plain() {
     assert_names(&msg, &["payloads[1].name", "none"]);
 }
 
-/// Regression (review): a bad key inside an inline platform table used to give serde's
+/// Regression: a bad key inside an inline platform table used to give serde's
 /// "did not match any variant of untagged enum" without the key.
 #[test]
-fn issue_inline_platform_errors_name_the_key() {
+fn inline_platform_errors_name_the_key() {
     let t = tracking_text().replace("platform = \"../../../assets/platform/slider.toml\"\n", "");
     let platform = std::fs::read_to_string("assets/platform/slider.toml").unwrap();
     let inline = |p: &str| {
@@ -359,10 +359,10 @@ fn issue_inline_platform_errors_name_the_key() {
     assert_names(&msg, &["platform", "a path (a string) or an inline table"]);
 }
 
-/// Regression (review): a platform name with a control character made the resolved
+/// Regression: a platform name with a control character made the resolved
 /// scenario.toml unparsable (debug-formatted strings are not TOML).
 #[test]
-fn issue_resolved_scenario_survives_odd_platform_names() {
+fn resolved_scenario_survives_odd_platform_names() {
     let t = tracking_text().replace("platform = \"../../../assets/platform/slider.toml\"\n", "");
     let platform = std::fs::read_to_string("assets/platform/slider.toml")
         .unwrap()

@@ -2,7 +2,7 @@
 
 /// `text` without its `[measurement]` table (from its header line to the next table
 /// header), so that a test can add a measurement model of its own to a shipped scenario,
-/// which since the calibration (issue 5) carries the realistic default.
+/// which since the calibration carries the realistic default.
 pub fn without_measurement(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     let mut skipping = false;
