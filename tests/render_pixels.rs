@@ -11,7 +11,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use render_common::{LAYOUT, THRUST_MAX_N, offscreen, scene};
 use slider_twin::render::wgpu;
 use slider_twin::render::{
-    Camera, FrameDesc, GpuRequest, Layers, OffscreenError, OffscreenTarget, RenderError,
+    Camera, FrameDesc, GpuError, GpuRequest, Layers, OffscreenError, OffscreenTarget, RenderError,
     RenderOptions, Renderer, SceneStatic, View, body_to_world,
 };
 
@@ -435,7 +435,7 @@ fn adapter_choice_is_reported_and_a_missing_one_is_a_clear_error() {
     // No DX12 on Linux: the error says what was looked for and what would help.
     let err = slider_twin::render::create_gpu(&GpuRequest::software_on(wgpu::Backends::DX12))
         .expect_err("no DX12 adapter here");
-    assert!(matches!(err, OffscreenError::NoAdapter { .. }), "{err}");
+    assert!(matches!(err, GpuError::NoAdapter { .. }), "{err}");
     assert!(err.to_string().contains("llvmpipe"), "{err}");
 }
 

@@ -10,7 +10,9 @@
 //! Inputs and outputs: [`SceneStatic`] once per run, [`FrameDesc`] per frame and
 //! [`RenderOptions`] in; a picture out, into a caller's texture view ([`Renderer`], for a
 //! window viewer) or as RGBA8 bytes ([`Offscreen`], [`OffscreenTarget`]), and on to PNG
-//! files, an animated PNG or an MP4 ([`video`]).
+//! files, an animated PNG or an MP4 ([`video`]). Adapter choice, device request and
+//! texture readback, for off-screen rendering and the window viewer alike, are
+//! [`device`].
 //!
 //! Assumptions and limits: the renderer knows neither rapier nor winit, only the plain
 //! data of [`frame`]. Every number is validated first (a NaN is an error naming its
@@ -23,6 +25,7 @@
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
+pub mod device;
 pub mod frame;
 pub mod gpu;
 pub mod layered;
@@ -33,6 +36,10 @@ pub mod scene;
 pub mod text;
 pub mod video;
 
+pub use device::{
+    AdapterPreference, AdapterSummary, Gpu, GpuError, GpuRequest, Readback, create_gpu,
+    read_texture, request_gpu,
+};
 pub use frame::{
     Camera, Colours, FrameDesc, InputError, Layers, Overlay, OverlayLine, OverlayRect, OverlayText,
     PHASE_COLOURS, PayloadGeom, PayloadShape, RenderOptions, Rgba8, SceneStatic, ThrusterGeom,
@@ -40,10 +47,7 @@ pub use frame::{
 };
 pub use gpu::{DrawStats, RenderError, Renderer, SCENE_WGSL, TEXT_WGSL};
 pub use layered::{COMPOSITE_WGSL, TileMask};
-pub use offscreen::{
-    AdapterPreference, AdapterSummary, Gpu, GpuRequest, Offscreen, OffscreenError, OffscreenTarget,
-    StaticCacheStats, create_gpu,
-};
+pub use offscreen::{Offscreen, OffscreenError, OffscreenTarget, StaticCacheStats};
 pub use video::{
     ApngWriter, BackgroundSink, FrameSink, Mp4Writer, PngSequence, VideoError, VideoFormat,
     open_sink, write_png,

@@ -1,160 +1,38 @@
-//! Headless rendering: a device with no window, a texture to draw into, and readback of
-//! the picture as RGBA8 bytes.
+//! Headless rendering: a texture to draw into and readback of the picture as RGBA8
+//! bytes, on a device from [`super::device`] (adapter choice, device request and the
+//! padded readback live there, shared with the window viewer; [`GpuRequest`], [`Gpu`]
+//! and [`create_gpu`] are re-exported here for callers that name them through this
+//! module).
 //!
-//! [`create_gpu`] chooses the adapter deliberately: the backends come from
-//! [`GpuRequest::backends`] (by default the `WGPU_BACKEND` variable: `gl` or `vulkan`;
-//! Vulkan and GL when unset), every adapter on them is listed and ranked by
-//! [`AdapterPreference`] (then Vulkan before GL, then by name), and the one taken is
-//! reported in [`Gpu::adapter`]; a software adapter is taken first only when asked
-//! (`SLIDER_ADAPTER=software` through [`GpuRequest::from_env`], or in code). With no GPU, Mesa's llvmpipe serves through GL with
-//! nothing installed, lavapipe through Vulkan with `mesa-vulkan-drivers`.
-//!
-//! [`OffscreenTarget`] keeps its textures and readback buffer across frames: a frame is
+//! [`OffscreenTarget`] keeps its textures and readback buffers across frames: a frame is
 //! drawn into a 4x MSAA texture, resolved into an `Rgba8Unorm` texture, copied into a
-//! buffer with rows padded to 256 bytes, and unpadded into the caller's `Vec<u8>`. By
-//! default the parts of a frame that stay the same while the view does (table, grid,
-//! desired path, legend, scale bar) are drawn once and each frame draws and resolves only
-//! what changes, over a copy of them (`super::layered`;
+//! [`Readback`] buffer with rows padded to 256 bytes, and unpadded into the caller's
+//! `Vec<u8>`. By default the parts of a frame that stay the same while the view does
+//! (table, grid, desired path, legend, scale bar) are drawn once and each frame draws and
+//! resolves only what changes, over a copy of them (`super::layered`;
 //! [`OffscreenTarget::set_static_cache`] turns that off).
 //! [`Offscreen`] bundles device, renderer and target for the common case.
 
+use super::device::{GpuError, PendingReadback, Readback};
 use super::frame::{Camera, FrameDesc, InputError, RenderOptions, SceneStatic};
 use super::gpu::{DrawStats, RenderError, Renderer};
 use super::layered::{Layered, TileMask};
-use std::fmt;
-use std::sync::mpsc;
 use thiserror::Error;
 
-/// Which adapters to prefer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AdapterPreference {
-    /// A software adapter (device type `Cpu`) first, others if there is none.
-    Software,
-    /// Only a software adapter; an error when there is none (golden tests use this).
-    SoftwareOnly,
-    /// A discrete, then an integrated, then a virtual GPU, then software.
-    Hardware,
-}
-
-/// How to choose the adapter.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct GpuRequest {
-    /// Backends to look on; `None` reads `WGPU_BACKEND` (`gl`, `vulkan`, or a comma
-    /// list) and takes Vulkan and GL when it is not set.
-    pub backends: Option<wgpu::Backends>,
-    pub preference: AdapterPreference,
-}
-
-impl Default for GpuRequest {
-    /// Backends from `WGPU_BACKEND`, a hardware adapter first.
-    fn default() -> Self {
-        Self {
-            backends: None,
-            preference: AdapterPreference::Hardware,
-        }
-    }
-}
-
-impl GpuRequest {
-    /// Backends from `WGPU_BACKEND` and the preference from `SLIDER_ADAPTER`
-    /// (`hardware`, the default; `software`; or `software-only`).
-    pub fn from_env() -> Result<Self, OffscreenError> {
-        let preference = match std::env::var("SLIDER_ADAPTER") {
-            Err(_) => AdapterPreference::Hardware,
-            Ok(v) => match v.trim().to_ascii_lowercase().as_str() {
-                "" | "hardware" | "gpu" => AdapterPreference::Hardware,
-                "software" | "cpu" => AdapterPreference::Software,
-                "software-only" | "cpu-only" => AdapterPreference::SoftwareOnly,
-                _ => return Err(OffscreenError::UnknownPreference(v)),
-            },
-        };
-        Ok(Self {
-            backends: Some(backends_from_env()?),
-            preference,
-        })
-    }
-
-    /// Software adapter only, on exactly `backends` (for reproducible pictures).
-    pub fn software_on(backends: wgpu::Backends) -> Self {
-        Self {
-            backends: Some(backends),
-            preference: AdapterPreference::SoftwareOnly,
-        }
-    }
-}
-
-/// The adapter that was taken, for logs and reports.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct AdapterSummary {
-    pub name: String,
-    pub backend: wgpu::Backend,
-    pub device_type: wgpu::DeviceType,
-    pub driver: String,
-    pub driver_info: String,
-}
-
-impl From<wgpu::AdapterInfo> for AdapterSummary {
-    fn from(i: wgpu::AdapterInfo) -> Self {
-        Self {
-            name: i.name,
-            backend: i.backend,
-            device_type: i.device_type,
-            driver: i.driver,
-            driver_info: i.driver_info,
-        }
-    }
-}
-
-impl fmt::Display for AdapterSummary {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} ({:?}, {:?}",
-            self.name, self.backend, self.device_type
-        )?;
-        if !self.driver.is_empty() || !self.driver_info.is_empty() {
-            write!(f, ", driver {} {}", self.driver, self.driver_info)?;
-        }
-        write!(f, ")")
-    }
-}
+pub use super::device::{AdapterPreference, AdapterSummary, Gpu, GpuRequest, create_gpu};
 
 /// Why headless rendering could not start or a frame could not be read back.
 #[derive(Debug, Error)]
 pub enum OffscreenError {
-    #[error("WGPU_BACKEND={0:?} names no backend this build has (use gl or vulkan)")]
-    UnknownBackend(String),
-    #[error("SLIDER_ADAPTER={0:?} is not hardware, software or software-only")]
-    UnknownPreference(String),
-    #[error(
-        "no graphics adapter on backends {backends:?} ({found}); without a GPU, Mesa's \
-         llvmpipe serves GL with nothing installed, and lavapipe serves Vulkan after \
-         `apt-get install mesa-vulkan-drivers libvulkan1`"
-    )]
-    NoAdapter {
-        backends: wgpu::Backends,
-        found: String,
-    },
-    #[error("no software adapter on backends {backends:?}; found: {found}")]
-    NoSoftwareAdapter {
-        backends: wgpu::Backends,
-        found: String,
-    },
+    /// No adapter or device, or the readback failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
     #[error("adapter {adapter} cannot render Rgba8Unorm with {samples} samples")]
     NoMsaa { adapter: String, samples: u32 },
-    #[error("adapter {adapter} refused a device: {source}")]
-    RequestDevice {
-        adapter: String,
-        source: wgpu::RequestDeviceError,
-    },
     #[error("off-screen targets are Rgba8Unorm or Rgba8UnormSrgb, not {0:?}")]
     Format(wgpu::TextureFormat),
     #[error(transparent)]
     Render(#[from] RenderError),
-    #[error("waiting for the GPU failed: {0}")]
-    Poll(#[from] wgpu::PollError),
-    #[error("mapping the readback buffer failed: {0}")]
-    Map(String),
 }
 
 impl From<InputError> for OffscreenError {
@@ -162,129 +40,6 @@ impl From<InputError> for OffscreenError {
         OffscreenError::Render(RenderError::Input(e))
     }
 }
-
-/// A device and queue with no window, and which adapter they came from.
-#[derive(Debug, Clone)]
-pub struct Gpu {
-    pub device: wgpu::Device,
-    pub queue: wgpu::Queue,
-    pub adapter: AdapterSummary,
-    /// Every adapter that was found, in the order they were ranked (taken one first).
-    pub candidates: Vec<AdapterSummary>,
-    /// Whether the adapter renders [`OffscreenTarget::FORMAT`] with 4x MSAA.
-    pub msaa4: bool,
-}
-
-fn backends_from_env() -> Result<wgpu::Backends, OffscreenError> {
-    match std::env::var("WGPU_BACKEND") {
-        Ok(v) if !v.trim().is_empty() => {
-            let b = wgpu::Backends::from_comma_list(&v);
-            if b.is_empty() {
-                Err(OffscreenError::UnknownBackend(v))
-            } else {
-                Ok(b)
-            }
-        }
-        _ => Ok(wgpu::Backends::VULKAN | wgpu::Backends::GL),
-    }
-}
-
-fn rank(pref: AdapterPreference, t: wgpu::DeviceType) -> u8 {
-    use wgpu::DeviceType as D;
-    let hardware = match t {
-        D::DiscreteGpu => 0,
-        D::IntegratedGpu => 1,
-        D::VirtualGpu => 2,
-        D::Cpu => 3,
-        D::Other => 4,
-    };
-    match pref {
-        AdapterPreference::Hardware => hardware,
-        AdapterPreference::Software | AdapterPreference::SoftwareOnly => {
-            if t == D::Cpu {
-                0
-            } else {
-                1 + hardware
-            }
-        }
-    }
-}
-
-fn backend_rank(b: wgpu::Backend) -> u8 {
-    match b {
-        wgpu::Backend::Vulkan => 0,
-        wgpu::Backend::Metal => 1,
-        wgpu::Backend::Dx12 => 2,
-        wgpu::Backend::Gl => 3,
-        _ => 4,
-    }
-}
-
-/// Creates a headless device as `req` asks (see the module doc).
-pub fn create_gpu(req: &GpuRequest) -> Result<Gpu, OffscreenError> {
-    let backends = match req.backends {
-        Some(b) => b,
-        None => backends_from_env()?,
-    };
-    let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-    desc.backends = backends;
-    let instance = wgpu::Instance::new(desc);
-    let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
-    adapters.sort_by_key(|a| {
-        let i = a.get_info();
-        (
-            rank(req.preference, i.device_type),
-            backend_rank(i.backend),
-            i.name,
-        )
-    });
-    let candidates: Vec<AdapterSummary> = adapters.iter().map(|a| a.get_info().into()).collect();
-    let found = if candidates.is_empty() {
-        "none found".to_string()
-    } else {
-        candidates
-            .iter()
-            .map(|c| c.to_string())
-            .collect::<Vec<_>>()
-            .join("; ")
-    };
-    let Some(adapter) = adapters.into_iter().next() else {
-        return Err(OffscreenError::NoAdapter { backends, found });
-    };
-    let info: AdapterSummary = adapter.get_info().into();
-    if req.preference == AdapterPreference::SoftwareOnly
-        && info.device_type != wgpu::DeviceType::Cpu
-    {
-        return Err(OffscreenError::NoSoftwareAdapter { backends, found });
-    }
-    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        label: Some("slider offscreen"),
-        required_features: wgpu::Features::empty(),
-        required_limits:
-            wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
-        experimental_features: wgpu::ExperimentalFeatures::disabled(),
-        memory_hints: wgpu::MemoryHints::Performance,
-        trace: wgpu::Trace::Off,
-    }))
-    .map_err(|source| OffscreenError::RequestDevice {
-        adapter: info.to_string(),
-        source,
-    })?;
-    let msaa4 = adapter
-        .get_texture_format_features(OffscreenTarget::FORMAT)
-        .flags
-        .sample_count_supported(4);
-    Ok(Gpu {
-        device,
-        queue,
-        adapter: info,
-        candidates,
-        msaa4,
-    })
-}
-
-/// Rows of a texture-to-buffer copy are padded to this many bytes.
-const ROW_ALIGN: u32 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
 
 /// A reusable off-screen colour target of one size and sample count, with readback.
 #[derive(Debug)]
@@ -298,12 +53,11 @@ pub struct OffscreenTarget {
     layered: Option<Layered>,
     resolved: wgpu::Texture,
     resolved_view: wgpu::TextureView,
-    readback: wgpu::Buffer,
+    readback: Readback,
     /// Second readback buffer for pipelined rendering ([`OffscreenTarget::render_pipelined`]).
-    readback_next: wgpu::Buffer,
+    readback_next: Readback,
     /// The frame submitted but not read back yet: (which buffer, its submission, its map).
     in_flight: Option<InFlight>,
-    padded_row_bytes: u32,
 }
 
 /// What the static cache of an [`OffscreenTarget`] did.
@@ -322,8 +76,7 @@ pub struct StaticCacheStats<'a> {
 #[derive(Debug)]
 struct InFlight {
     second_buffer: bool,
-    submission: wgpu::SubmissionIndex,
-    mapped: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+    pending: PendingReadback,
 }
 
 impl OffscreenTarget {
@@ -404,19 +157,8 @@ impl OffscreenTarget {
                 | wgpu::TextureUsages::COPY_DST,
         );
         let resolved_view = resolved.create_view(&Default::default());
-        let padded_row_bytes = (width * 4).div_ceil(ROW_ALIGN) * ROW_ALIGN;
-        let readback = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("slider readback"),
-            size: u64::from(padded_row_bytes) * u64::from(height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let readback_next = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("slider readback (pipelined)"),
-            size: u64::from(padded_row_bytes) * u64::from(height),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
+        let readback = Readback::new(device, width, height, "slider readback");
+        let readback_next = Readback::new(device, width, height, "slider readback (pipelined)");
         let layered = Some(Layered::new(
             device,
             &gpu.queue,
@@ -437,7 +179,6 @@ impl OffscreenTarget {
             readback,
             readback_next,
             in_flight: None,
-            padded_row_bytes,
         })
     }
 
@@ -567,35 +308,18 @@ impl OffscreenTarget {
                 }
             }
         };
-        let buffer = if second_buffer {
+        let readback = if second_buffer {
             &self.readback_next
         } else {
             &self.readback
         };
-        encoder.copy_texture_to_buffer(
-            self.resolved.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(self.padded_row_bytes),
-                    rows_per_image: Some(self.height),
-                },
-            },
-            self.resolved.size(),
-        );
-        let submission = gpu.queue.submit([encoder.finish()]);
-        let (tx, rx) = mpsc::channel();
-        buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-            // The receiver lives in the returned InFlight; a failed send cannot matter.
-            let _ = tx.send(r);
-        });
+        readback.encode_copy(&mut encoder, &self.resolved)?;
+        let pending = readback.start(gpu.queue.submit([encoder.finish()]));
         Ok((
             stats,
             InFlight {
                 second_buffer,
-                submission,
-                mapped: rx,
+                pending,
             },
         ))
     }
@@ -648,35 +372,12 @@ impl OffscreenTarget {
         f: InFlight,
         out: &mut Vec<u8>,
     ) -> Result<(), OffscreenError> {
-        gpu.device.poll(wgpu::PollType::Wait {
-            submission_index: Some(f.submission),
-            timeout: None,
-        })?;
-        f.mapped
-            .recv()
-            .map_err(|e| OffscreenError::Map(e.to_string()))?
-            .map_err(|e| OffscreenError::Map(e.to_string()))?;
-        let buffer = if f.second_buffer {
+        let readback = if f.second_buffer {
             &self.readback_next
         } else {
             &self.readback
         };
-        {
-            let mapped = buffer
-                .get_mapped_range(..)
-                .map_err(|e| OffscreenError::Map(e.to_string()))?;
-            let row = (self.width * 4) as usize;
-            out.clear();
-            if row == self.padded_row_bytes as usize {
-                out.extend_from_slice(&mapped[..row * self.height as usize]);
-            } else {
-                out.reserve(row * self.height as usize);
-                for chunk in mapped.chunks_exact(self.padded_row_bytes as usize) {
-                    out.extend_from_slice(&chunk[..row]);
-                }
-            }
-        }
-        buffer.unmap();
+        readback.finish(&gpu.device, f.pending, out)?;
         Ok(())
     }
 }

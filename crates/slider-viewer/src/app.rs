@@ -19,9 +19,11 @@ use super::input::{Command, Key, KeyPress, command_for};
 use super::playback::{Playback, push_impulse};
 use super::script::{Action, Button, Script, When};
 use super::{FpsReport, Msaa, ViewConfig, ViewReport, ViewerError};
+use slider_render::device::{
+    AdapterSummary, Gpu, GpuError, GpuRequest, create_instance, read_texture, request_gpu,
+};
 use slider_render::frame::{Colours, FrameDesc, Layers, Overlay, RenderOptions};
 use slider_render::gpu::Renderer;
-use slider_render::offscreen::{AdapterPreference, AdapterSummary, GpuRequest};
 use slider_render::video::write_png;
 
 /// Compute a frame may spend on live ticks before it draws what it has (the view then
@@ -180,28 +182,6 @@ pub(super) fn run(
     })
 }
 
-fn rank(pref: AdapterPreference, t: wgpu::DeviceType, b: wgpu::Backend) -> (u8, u8) {
-    use wgpu::DeviceType as D;
-    let hw = match t {
-        D::DiscreteGpu => 0,
-        D::IntegratedGpu => 1,
-        D::VirtualGpu => 2,
-        D::Cpu => 3,
-        D::Other => 4,
-    };
-    let r = match pref {
-        AdapterPreference::Hardware => hw,
-        _ if t == D::Cpu => 0,
-        _ => 1 + hw,
-    };
-    let backend = match b {
-        wgpu::Backend::Vulkan => 0,
-        wgpu::Backend::Gl => 2,
-        _ => 1,
-    };
-    (r, backend)
-}
-
 impl Gfx {
     fn new(
         event_loop: &ActiveEventLoop,
@@ -210,48 +190,13 @@ impl Gfx {
     ) -> Result<Self, ViewerError> {
         let gpu = |e: &dyn std::fmt::Display| ViewerError::Gpu(e.to_string());
         let req = GpuRequest::from_env().map_err(|e| gpu(&e))?;
-        let backends = req
-            .backends
-            .unwrap_or(wgpu::Backends::VULKAN | wgpu::Backends::GL);
-        let mut desc = wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
-            event_loop.owned_display_handle(),
-        ));
-        desc.backends = backends;
-        let instance = wgpu::Instance::new(desc);
+        let backends = req.resolved_backends().map_err(|e| gpu(&e))?;
+        let instance = create_instance(backends, Some(Box::new(event_loop.owned_display_handle())));
         let surface = instance
             .create_surface(window.clone())
             .map_err(|e| gpu(&format!("cannot make a surface for the window: {e}")))?;
-        let mut adapters: Vec<wgpu::Adapter> =
-            pollster::block_on(instance.enumerate_adapters(backends))
-                .into_iter()
-                .filter(|a| a.is_surface_supported(&surface))
-                .collect();
-        if req.preference == AdapterPreference::SoftwareOnly {
-            adapters.retain(|a| a.get_info().device_type == wgpu::DeviceType::Cpu);
-        }
-        adapters.sort_by_key(|a| {
-            let i = a.get_info();
-            (rank(req.preference, i.device_type, i.backend), i.name)
-        });
-        let adapter = adapters.into_iter().next().ok_or_else(|| {
-            gpu(&format!(
-                "no graphics adapter on {backends:?} can present to this window \
-                 (SLIDER_ADAPTER={:?})",
-                req.preference
-            ))
-        })?;
-        let info: AdapterSummary = adapter.get_info().into();
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("slider viewer"),
-            required_features: wgpu::Features::empty(),
-            required_limits:
-                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|e| gpu(&format!("adapter {info} refused a device: {e}")))?;
-        let caps = surface.get_capabilities(&adapter);
+        let chosen = request_gpu(&instance, &req, Some(&surface)).map_err(|e| gpu(&e))?;
+        let caps = surface.get_capabilities(&chosen.wgpu_adapter);
         // A non-sRGB 8-bit format first: blending then happens on sRGB values exactly as
         // in the off-screen Rgba8Unorm target, so the window shows the same pixels.
         let format = [
@@ -261,7 +206,19 @@ impl Gfx {
         .into_iter()
         .find(|f| caps.formats.contains(f))
         .or_else(|| caps.formats.first().copied())
-        .ok_or_else(|| gpu(&format!("adapter {info} offers no surface format")))?;
+        .ok_or_else(|| {
+            gpu(&format!(
+                "adapter {} offers no surface format",
+                chosen.adapter
+            ))
+        })?;
+        let msaa4 = chosen.supports_msaa4(format);
+        let Gpu {
+            device,
+            queue,
+            adapter: info,
+            ..
+        } = chosen;
         let present_mode = if cfg.vsync {
             wgpu::PresentMode::AutoVsync
         } else {
@@ -285,10 +242,6 @@ impl Gfx {
             view_formats: vec![],
         };
         surface.configure(&device, &config);
-        let msaa4 = adapter
-            .get_texture_format_features(format)
-            .flags
-            .sample_count_supported(4);
         let software = info.device_type == wgpu::DeviceType::Cpu;
         let samples = match cfg.msaa {
             Msaa::Auto if msaa4 && !software => 4,
@@ -409,7 +362,7 @@ impl Gfx {
         frame: &FrameDesc,
         opts: &RenderOptions,
         overlay: &Overlay,
-    ) -> Result<(u32, u32, Vec<u8>), String> {
+    ) -> Result<(u32, u32, Vec<u8>), ScreenshotError> {
         let (w, h) = (self.config.width, self.config.height);
         let format = self.config.format;
         use wgpu::TextureFormat as F;
@@ -417,9 +370,7 @@ impl Gfx {
             format,
             F::Bgra8Unorm | F::Bgra8UnormSrgb | F::Rgba8Unorm | F::Rgba8UnormSrgb
         ) {
-            return Err(format!(
-                "screenshots need an 8-bit RGBA or BGRA window, this one is {format:?}"
-            ));
+            return Err(ScreenshotError::Format(format));
         }
         let tex_desc = wgpu::TextureDescriptor {
             label: Some("slider viewer screenshot"),
@@ -437,15 +388,6 @@ impl Gfx {
         };
         let tex = self.device.create_texture(&tex_desc);
         let view = tex.create_view(&Default::default());
-        let row = w * 4;
-        let padded =
-            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("slider viewer screenshot readback"),
-            size: u64::from(padded) * u64::from(h),
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -454,8 +396,7 @@ impl Gfx {
         if self.samples == 1 && self.msaa4 {
             // Screenshots are 4x, like the off-screen renderer's pictures.
             if self.shot_renderer.is_none() {
-                let r = Renderer::new(&self.device, &self.queue, format, 4)
-                    .map_err(|e| e.to_string())?;
+                let r = Renderer::new(&self.device, &self.queue, format, 4)?;
                 self.shot_renderer = Some(r);
             }
             let msaa = self
@@ -502,39 +443,9 @@ impl Gfx {
                     overlay,
                 ),
             }
-        }
-        .map_err(|e| e.to_string())?;
-        encoder.copy_texture_to_buffer(
-            tex.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(padded),
-                    rows_per_image: Some(h),
-                },
-            },
-            tex.size(),
-        );
+        }?;
         self.queue.submit([encoder.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        buffer.map_async(wgpu::MapMode::Read, .., move |r| {
-            let _ = tx.send(r);
-        });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| format!("waiting for the GPU: {e}"))?;
-        rx.recv()
-            .map_err(|e| e.to_string())?
-            .map_err(|e| format!("mapping the screenshot: {e}"))?;
-        let mut out = Vec::with_capacity((row * h) as usize);
-        {
-            let mapped = buffer.get_mapped_range(..).map_err(|e| e.to_string())?;
-            for chunk in mapped.chunks_exact(padded as usize) {
-                out.extend_from_slice(&chunk[..row as usize]);
-            }
-        }
-        buffer.unmap();
+        let mut out = read_texture(&self.device, &self.queue, &tex)?;
         let bgra = matches!(format.remove_srgb_suffix(), wgpu::TextureFormat::Bgra8Unorm);
         for px in out.chunks_exact_mut(4) {
             if bgra {
@@ -545,6 +456,24 @@ impl Gfx {
         }
         Ok((w, h, out))
     }
+}
+
+/// Why a screenshot could not be taken or saved.
+#[derive(Debug, thiserror::Error)]
+enum ScreenshotError {
+    #[error("screenshots need an 8-bit RGBA or BGRA window, this one is {0:?}")]
+    Format(wgpu::TextureFormat),
+    #[error(transparent)]
+    Render(#[from] slider_render::RenderError),
+    #[error(transparent)]
+    Readback(#[from] GpuError),
+    #[error("cannot create {}: {source}", dir.display())]
+    CreateDir {
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Png(#[from] slider_render::VideoError),
 }
 
 fn key_of(key: &WKey) -> Option<Key> {
@@ -983,10 +912,14 @@ impl App<'_> {
                 .capture(&scene, &frame, &opts, if clean { &none } else { &overlay })
                 .and_then(|(w, h, rgba)| {
                     if let Some(dir) = path.parent() {
-                        std::fs::create_dir_all(dir)
-                            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                        std::fs::create_dir_all(dir).map_err(|source| {
+                            ScreenshotError::CreateDir {
+                                dir: dir.to_path_buf(),
+                                source,
+                            }
+                        })?;
                     }
-                    write_png(&path, w, h, &rgba).map_err(|e| e.to_string())
+                    Ok(write_png(&path, w, h, &rgba)?)
                 });
             match res {
                 Ok(()) => {
