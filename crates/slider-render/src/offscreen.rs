@@ -218,11 +218,6 @@ impl OffscreenTarget {
         Ok(())
     }
 
-    /// Whether the static cache is on.
-    pub fn static_cache(&self) -> bool {
-        self.layered.is_some()
-    }
-
     /// What the static cache did; `None` when it is off.
     pub fn static_cache_stats(&self) -> Option<StaticCacheStats<'_>> {
         self.layered.as_ref().map(|l| StaticCacheStats {

@@ -163,10 +163,6 @@ impl Playback {
     pub fn scene(&self) -> &SceneStatic {
         &self.replay.scene
     }
-    /// The rows so far, as the renderer reads them.
-    pub fn replay_data(&self) -> &Replay {
-        &self.replay
-    }
     /// Rows of the live run so far (empty for a replay).
     pub fn live_rows(&self) -> &[LogRow] {
         self.live.as_ref().map_or(&[], |l| &l.rows)
