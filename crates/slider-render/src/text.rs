@@ -1,5 +1,6 @@
 //! Text from the 8x8 bitmap font of the `font8x8` crate (public-domain glyphs by Daniel
-//! Hepper, crate under MIT), so no font file ships with the project.
+//! Hepper, crate under MIT), compiled in from the crate: the renderer reads no font file.
+//! (The DejaVu Sans in `assets/fonts/` is the report's figure font, not used here.)
 //!
 //! The glyphs are rasterised once into a small texture atlas ([`GlyphAtlas`]); each
 //! character is one textured quad of `8 * scale` pixels, placed on whole pixels and

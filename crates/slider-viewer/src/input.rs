@@ -141,7 +141,7 @@ mod tests {
     }
 
     #[test]
-    fn keys_of_the_issue_do_what_it_says() {
+    fn each_documented_key_gives_its_command() {
         assert_eq!(command_for(k(Key::Space)), Some(Command::TogglePlay));
         assert_eq!(command_for(k(Key::Right)), Some(Command::StepForward));
         assert_eq!(command_for(k(Key::Left)), Some(Command::StepBack));

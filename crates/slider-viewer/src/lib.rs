@@ -9,7 +9,7 @@
 //! as a render [`slider_render::frame::Overlay`]: a timeline bar at the bottom, a help
 //! panel (`h`), a message top-right. The keys are in [`input::HELP`] and [`AFTER_HELP`].
 //!
-//! Choices where the issue is silent:
+//! Choices made here:
 //! - MSAA `auto` (the default): 4x on a GPU, 1x on a software adapter, where a 4x frame
 //!   costs about five times the CPU (1280x720 under Xvfb: ~35 fps at 4x, 110+ at 1x).
 //!   Screenshots are always drawn with 4x, so they match `slider-twin render`.
