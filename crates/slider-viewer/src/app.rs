@@ -1,6 +1,8 @@
 //! The winit part: the window, its wgpu surface, input events and the frame loop. The
 //! picture is drawn by the same [`Renderer`] as the off-screen path, into the surface
 //! texture (with MSAA, into a multisampled texture resolved into the surface texture).
+//! The adapter (one that can present to the window's surface), the device and the
+//! screenshot readback come from [`slider_render::device`], as for off-screen rendering.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
