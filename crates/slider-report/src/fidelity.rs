@@ -590,7 +590,7 @@ pub(super) fn ablation_section(
                 let dir = out.join(&rel);
                 let written = std::fs::create_dir_all(&dir)
                     .map_err(|e| e.to_string())
-                    .and_then(|_| plot::write_figure(&fig, &dir, "sweeps"));
+                    .and_then(|_| plot::write_figure(&fig, &dir, "sweeps").map_err(|e| e.to_string()));
                 match written {
                     Ok(()) => {
                         let e = FigureEntry {
@@ -673,6 +673,8 @@ fn sweep_figure(sr: &ScenarioRuns, i: usize, f: &Fidelity) -> Option<Figure> {
                 items,
                 legend: true,
                 equal_aspect: false,
+                x_ticks: Vec::new(),
+                y_ticks: Vec::new(),
             });
         }
     }

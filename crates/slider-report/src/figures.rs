@@ -428,6 +428,8 @@ pub fn xy_figure(name: &str, s: &Scenario, runs: &[RunView]) -> Figure {
                 items,
                 legend: true,
                 equal_aspect: true,
+                x_ticks: Vec::new(),
+                y_ticks: Vec::new(),
             }
         })
         .collect();

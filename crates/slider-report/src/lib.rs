@@ -30,10 +30,10 @@
 #![allow(clippy::needless_range_loop)]
 
 pub use slider_sweep::calibrate::config as calibration;
-pub mod doc;
 pub mod fidelity;
 pub mod figures;
-pub mod plot;
+/// The document writer and the figure style, shared with the sweeps ([`slider_doc`]).
+pub use slider_doc::{doc, plot};
 pub mod versions;
 
 use std::collections::BTreeMap;
@@ -381,7 +381,7 @@ pub fn generate(
     write_tables(&doc, &cfg.out)?;
     let md = cfg.out.join("report.md");
     std::fs::write(&md, doc.to_markdown()).map_err(|e| io_err("write", &md, e))?;
-    let html_text = doc.to_html(&cfg.out).map_err(ReportError::Io)?;
+    let html_text = doc.to_html(&cfg.out).map_err(|e| ReportError::Io(e.to_string()))?;
     let html = cfg.out.join("report.html");
     std::fs::write(&html, html_text).map_err(|e| io_err("write", &html, e))?;
     for f in fig_results.iter().filter_map(|r| r.as_ref().err()) {
@@ -564,7 +564,7 @@ fn scenario_figures(sr: &ScenarioRuns, out: &Path) -> Result<Vec<FigureEntry>, S
     }
     let mut out_figs = Vec::new();
     for (stem, fig, caption) in figs {
-        plot::write_figure(&fig, &dir, &stem)?;
+        plot::write_figure(&fig, &dir, &stem).map_err(|e| e.to_string())?;
         out_figs.push(FigureEntry {
             png: rel.join(format!("{stem}.png")),
             svg: rel.join(format!("{stem}.svg")),
@@ -1329,7 +1329,7 @@ fn remedy_section(doc: &mut Doc, c: &Calibration, demos: &[DemoResult], out: &Pa
             let fig = figures::remedy_figure(&d.title, &off.records, &on.records, &ev);
             match std::fs::create_dir_all(&dir)
                 .map_err(|e| format!("cannot create {}: {e}", dir.display()))
-                .and_then(|_| plot::write_figure(&fig, &dir, "remedy"))
+                .and_then(|_| plot::write_figure(&fig, &dir, "remedy").map_err(|e| e.to_string()))
             {
                 Ok(()) => doc.figure(
                     "Adaptive gains with the remedy off and on (same log axis) and the cumulative delta-V of both runs.",

@@ -1,12 +1,57 @@
-//! The report as a list of blocks, written once as Markdown (`report.md`, figures linked)
-//! and once as HTML (`report.html`, self-contained: figures embedded as base64 PNG data
-//! URIs, styles inline, no script).
+//! A document (the report, a sweep's summary) as a list of blocks, written as Markdown
+//! (`report.md`, `summary.md`: figures linked) and as HTML (`report.html`, self-contained:
+//! figures embedded as base64 PNG data URIs, styles inline, no script).
 //!
 //! Text in paragraphs and table cells is a small Markdown subset: `code`, **bold**,
 //! *emphasis*, blank-line separated paragraphs and `- ` lists; the HTML writer converts
-//! exactly that and escapes everything else.
+//! exactly that and escapes everything else. Tables are written by [`markdown_table`]
+//! (cells escaped: `|` as `\|`, newlines as spaces; a column of numbers is right-aligned,
+//! the rule the HTML writer applies per cell). Level-1 headings become a contents list
+//! under the title.
 
 use std::path::{Path, PathBuf};
+
+/// Why a document could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum DocError {
+    /// A figure's PNG, to be embedded in the HTML, cannot be read.
+    #[error("cannot read figure {}: {source}", path.display())]
+    ReadFigure {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// Whether a cell reads as a number (or `-`, no value): right-aligned.
+fn is_numeric(c: &str) -> bool {
+    c == "-" || c.trim().parse::<f64>().is_ok()
+}
+
+/// A Markdown table: the header, the alignment row (`---:` for a column whose body
+/// cells are all numbers or `-`, else `---`), the rows; cells escaped.
+pub fn markdown_table(header: &[String], rows: &[Vec<String>]) -> String {
+    let cell = |c: &str| c.replace('|', "\\|").replace('\n', " ");
+    let line = |cells: &[String]| {
+        format!(
+            "| {} |\n",
+            cells.iter().map(|c| cell(c)).collect::<Vec<_>>().join(" | ")
+        )
+    };
+    let mut s = line(header);
+    s += "|";
+    for k in 0..header.len() {
+        let right = !rows.is_empty()
+            && rows
+                .iter()
+                .all(|r| r.get(k).is_some_and(|c| is_numeric(c)));
+        s += if right { "---:|" } else { "---|" };
+    }
+    s += "\n";
+    for r in rows {
+        s += &line(r);
+    }
+    s
+}
 
 /// One block of the report.
 #[derive(Debug, Clone)]
@@ -89,22 +134,7 @@ impl Doc {
                 }
                 Block::Text(t) => s += &format!("{}\n\n", t.trim_end()),
                 Block::Table { header, rows, .. } => {
-                    let cell = |c: &str| c.replace('|', "\\|").replace('\n', " ");
-                    s += &format!(
-                        "| {} |\n",
-                        header
-                            .iter()
-                            .map(|c| cell(c))
-                            .collect::<Vec<_>>()
-                            .join(" | ")
-                    );
-                    s += &format!("|{}\n", "---|".repeat(header.len()));
-                    for r in rows {
-                        s += &format!(
-                            "| {} |\n",
-                            r.iter().map(|c| cell(c)).collect::<Vec<_>>().join(" | ")
-                        );
-                    }
+                    s += &markdown_table(header, rows);
                     s += "\n";
                 }
                 Block::Figure { caption, png, svg } => {
@@ -149,7 +179,7 @@ impl Doc {
     }
 
     /// `report.html`; the PNGs are read from `base` (the report's directory) and embedded.
-    pub fn to_html(&self, base: &Path) -> Result<String, String> {
+    pub fn to_html(&self, base: &Path) -> Result<String, DocError> {
         let mut s = String::new();
         s += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
         s += &format!("<title>{}</title>\n", escape(&self.title));
@@ -181,8 +211,7 @@ impl Doc {
                     for r in rows {
                         s += "<tr>";
                         for c in r {
-                            let numeric = c == "-" || c.trim().parse::<f64>().is_ok();
-                            if numeric {
+                            if is_numeric(c) {
                                 s += &format!("<td class=\"num\">{}</td>", inline(c));
                             } else {
                                 s += &format!("<td>{}</td>", inline(c));
@@ -194,8 +223,10 @@ impl Doc {
                 }
                 Block::Figure { caption, png, .. } => {
                     let path = base.join(png);
-                    let bytes = std::fs::read(&path)
-                        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+                    let bytes = std::fs::read(&path).map_err(|source| DocError::ReadFigure {
+                        path: path.clone(),
+                        source,
+                    })?;
                     s += &format!(
                         "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>\n",
                         escape(caption),
@@ -379,6 +410,21 @@ mod tests {
         ] {
             assert_eq!(base64(a.as_bytes()), b);
         }
+    }
+
+    #[test]
+    fn tables_escape_cells_and_right_align_number_columns() {
+        let h = vec!["name".to_string(), "n".to_string(), "rate".to_string()];
+        let rows = vec![
+            vec!["a|b".to_string(), "3".to_string(), "50.0% (1/2)".to_string()],
+            vec!["c\nd".to_string(), "-".to_string(), "1e-3".to_string()],
+        ];
+        assert_eq!(
+            markdown_table(&h, &rows),
+            "| name | n | rate |\n|---|---:|---|\n| a\\|b | 3 | 50.0% (1/2) |\n| c d | - | 1e-3 |\n"
+        );
+        // no rows: nothing to align by
+        assert_eq!(markdown_table(&h, &[]), "| name | n | rate |\n|---|---|---|\n");
     }
 
     #[test]

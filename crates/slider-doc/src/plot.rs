@@ -1,16 +1,29 @@
-//! A small figure model (panels of lines, shaded envelopes, markers, vertical event lines)
-//! drawn with plotters into PNG and SVG from the same description, plus the axis
-//! transform of every panel (`<name>.axes.json`) so a test can map data to pixels and
-//! check what a figure shows.
+//! The figure style of the twin: a small figure model (panels of lines, shaded envelopes,
+//! markers, crosses, filled rectangles and dots, text, vertical event lines) drawn with
+//! plotters into PNG and SVG from the same description, plus the axis transform of every
+//! panel (`<name>.axes.json`) so a test can map data to pixels and check what a figure
+//! shows. The report's figures and the sweeps' plots are both drawn here.
 //!
 //! Text is DejaVu Sans from `assets/fonts/`, compiled in and registered with plotters'
 //! `ab_glyph` renderer on first use: no system font is read. A logarithmic axis is drawn
-//! as log10 of the data on a linear axis with `1e<k>` tick labels.
+//! as log10 of the data on a linear axis with `1e<k>` tick labels. An axis has plotters'
+//! automatic ticks unless the panel gives its own (labelled positions: categories, or
+//! round numbers chosen by the caller).
+//!
+//! Limits: every coordinate, range and tick must be finite; a figure with a NaN or an
+//! infinity anywhere is refused with [`PlotError::NonFinite`] naming the panel, the item
+//! and the value, and nothing is written. Output is deterministic: plotters draws at
+//! integer pixels, so the same figure gives the same bytes.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{
+    BoldPoints, KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter,
+};
+use plotters::coord::types::RangedCoordf64;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use serde::Serialize;
@@ -33,6 +46,28 @@ pub type Rgb = (u8, u8, u8);
 
 pub const BLACK_RGB: Rgb = (0, 0, 0);
 pub const GREY_RGB: Rgb = (110, 110, 110);
+
+/// Why a figure was not drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// A coordinate, range or tick is NaN or infinite.
+    #[error("figure `{figure}`, panel `{panel}`: {what} = {value} is not finite")]
+    NonFinite {
+        figure: String,
+        panel: String,
+        what: String,
+        value: f64,
+    },
+    /// plotters refused to draw (the backend's message).
+    #[error("figure {stem} ({format}): {reason}")]
+    Draw {
+        stem: String,
+        format: &'static str,
+        reason: String,
+    },
+    #[error("cannot write {}: {reason}", path.display())]
+    Write { path: PathBuf, reason: String },
+}
 
 /// One thing drawn in a panel. Coordinates are data units (already log10 on a log axis).
 #[derive(Debug, Clone)]
@@ -60,6 +95,12 @@ pub enum Item {
         colour: Rgb,
         label: Option<String>,
     },
+    /// Crosses (x marks) of half-width 6 px at each point.
+    Crosses {
+        points: Vec<(f64, f64)>,
+        colour: Rgb,
+        label: Option<String>,
+    },
     /// A vertical dashed line over the whole panel at `x`, with an optional text at its top.
     VLine {
         x: f64,
@@ -67,10 +108,68 @@ pub enum Item {
         text: Option<String>,
         label: Option<String>,
     },
+    /// An axis-aligned rectangle between two corners, filled and/or outlined (1 px).
+    Rect {
+        from: (f64, f64),
+        to: (f64, f64),
+        fill: Option<Rgb>,
+        stroke: Option<Rgb>,
+        label: Option<String>,
+    },
+    /// Filled dots of radius 5 px, each in its own colour, outlined in `stroke`.
+    Dots {
+        points: Vec<((f64, f64), Rgb)>,
+        stroke: Rgb,
+        label: Option<String>,
+    },
+    /// Text centred on a point.
+    Text {
+        at: (f64, f64),
+        text: String,
+        colour: Rgb,
+        size_px: u32,
+    },
+    /// A legend entry only (a filled swatch), nothing in the axes: a colour scale's stops.
+    Key { colour: Rgb, label: String },
+}
+
+impl Item {
+    /// Every data coordinate of the item, with what it is (for the finiteness check).
+    fn coordinates(&self) -> Vec<(String, f64)> {
+        let pts = |name: &str, v: &[(f64, f64)]| -> Vec<(String, f64)> {
+            v.iter()
+                .enumerate()
+                .flat_map(|(i, (x, y))| {
+                    [
+                        (format!("{name} point {i} x"), *x),
+                        (format!("{name} point {i} y"), *y),
+                    ]
+                })
+                .collect()
+        };
+        match self {
+            Item::Line { points, .. } => pts("line", points),
+            Item::Band { upper, lower, .. } => {
+                let mut v = pts("band upper", upper);
+                v.extend(pts("band lower", lower));
+                v
+            }
+            Item::Markers { points, .. } => pts("marker", points),
+            Item::Crosses { points, .. } => pts("cross", points),
+            Item::VLine { x, .. } => vec![("vertical line x".into(), *x)],
+            Item::Rect { from, to, .. } => pts("rectangle corner", &[*from, *to]),
+            Item::Dots { points, .. } => {
+                let p: Vec<(f64, f64)> = points.iter().map(|(p, _)| *p).collect();
+                pts("dot", &p)
+            }
+            Item::Text { at, text, .. } => pts(&format!("text {text:?}"), &[*at]),
+            Item::Key { .. } => Vec::new(),
+        }
+    }
 }
 
 /// One set of axes.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Panel {
     pub title: String,
     pub x_label: String,
@@ -84,6 +183,10 @@ pub struct Panel {
     pub legend: bool,
     /// Widen one of the ranges so that both axes have the same scale (m per pixel).
     pub equal_aspect: bool,
+    /// The x axis' ticks (position, label); empty: plotters' automatic ticks.
+    pub x_ticks: Vec<(f64, String)>,
+    /// The y axis' ticks (position, label); empty: plotters' automatic ticks.
+    pub y_ticks: Vec<(f64, String)>,
 }
 
 impl Panel {
@@ -106,7 +209,42 @@ impl Panel {
             items,
             legend: true,
             equal_aspect: false,
+            x_ticks: Vec::new(),
+            y_ticks: Vec::new(),
         }
+    }
+}
+
+impl Figure {
+    /// Refuses the figure when any range, tick or coordinate is NaN or infinite.
+    pub fn check_finite(&self) -> Result<(), PlotError> {
+        for p in &self.panels {
+            let bad = |what: String, value: f64| PlotError::NonFinite {
+                figure: self.title.clone(),
+                panel: p.title.clone(),
+                what,
+                value,
+            };
+            let mut all = vec![
+                ("x range start".to_string(), p.x_range.0),
+                ("x range end".to_string(), p.x_range.1),
+                ("y range start".to_string(), p.y_range.0),
+                ("y range end".to_string(), p.y_range.1),
+            ];
+            all.extend(p.x_ticks.iter().map(|(v, l)| (format!("x tick {l:?}"), *v)));
+            all.extend(p.y_ticks.iter().map(|(v, l)| (format!("y tick {l:?}"), *v)));
+            for (i, it) in p.items.iter().enumerate() {
+                all.extend(
+                    it.coordinates()
+                        .into_iter()
+                        .map(|(w, v)| (format!("item {i}, {w}"), v)),
+                );
+            }
+            if let Some((what, value)) = all.into_iter().find(|(_, v)| !v.is_finite()) {
+                return Err(bad(what, value));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -142,6 +280,7 @@ const X_LABEL_AREA_PX: u32 = 66;
 const Y_LABEL_AREA_PX: u32 = 112;
 const LEGEND_ROW_PX: u32 = 32;
 const MARKER_RADIUS_PX: u32 = 5;
+const CROSS_PX: u32 = 6;
 
 fn colour(c: Rgb) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
@@ -196,6 +335,8 @@ enum Glyph {
     Line(ShapeStyle),
     Band(ShapeStyle),
     Marker(ShapeStyle),
+    Cross(ShapeStyle),
+    Dot(ShapeStyle, ShapeStyle),
 }
 
 fn legend_entries(items: &[Item]) -> Vec<(Glyph, String)> {
@@ -227,6 +368,33 @@ fn legend_entries(items: &[Item]) -> Vec<(Glyph, String)> {
                 label: Some(l),
                 ..
             } => Some((Glyph::Marker(colour(*c).stroke_width(2)), l.clone())),
+            Item::Crosses {
+                colour: c,
+                label: Some(l),
+                ..
+            } => Some((Glyph::Cross(colour(*c).stroke_width(2)), l.clone())),
+            Item::Rect {
+                fill: Some(c),
+                label: Some(l),
+                ..
+            } => Some((Glyph::Band(colour(*c).filled()), l.clone())),
+            Item::Rect {
+                fill: None,
+                stroke: Some(c),
+                label: Some(l),
+                ..
+            } => Some((Glyph::Band(colour(*c).stroke_width(2)), l.clone())),
+            Item::Dots {
+                points,
+                stroke,
+                label: Some(l),
+            } => points.first().map(|(_, c)| {
+                (
+                    Glyph::Dot(colour(*c).filled(), colour(*stroke).stroke_width(1)),
+                    l.clone(),
+                )
+            }),
+            Item::Key { colour: c, label } => Some((Glyph::Band(colour(*c).filled()), label.clone())),
             _ => None,
         })
         .collect()
@@ -277,6 +445,17 @@ fn draw_legend<DB: DrawingBackend>(
                 Glyph::Marker(st) => strip
                     .draw(&Circle::new((*x + 17, y), MARKER_RADIUS_PX, *st))
                     .map_err(err)?,
+                Glyph::Cross(st) => strip
+                    .draw(&Cross::new((*x + 17, y), CROSS_PX, *st))
+                    .map_err(err)?,
+                Glyph::Dot(fill, line) => {
+                    strip
+                        .draw(&Circle::new((*x + 17, y), MARKER_RADIUS_PX, *fill))
+                        .map_err(err)?;
+                    strip
+                        .draw(&Circle::new((*x + 17, y), MARKER_RADIUS_PX, *line))
+                        .map_err(err)?
+                }
             }
             strip
                 .draw(&Text::new(label.clone(), (*x + 42, y), text.clone()))
@@ -332,15 +511,96 @@ fn draw_panel<DB: DrawingBackend>(
             (y0, y1) = (cy - s * ph / 2.0, cy + s * ph / 2.0);
         }
     }
-    let mut chart = ChartBuilder::on(&area)
+    let mut builder = ChartBuilder::on(&area);
+    builder
         .margin(MARGIN_PX)
         .margin_top(4)
         .x_label_area_size(X_LABEL_AREA_PX)
-        .y_label_area_size(Y_LABEL_AREA_PX)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    let log_fmt = |v: &f64| log_tick(*v);
-    let lin_fmt = |v: &f64| lin_tick(*v);
+        .y_label_area_size(Y_LABEL_AREA_PX);
+    let axes = if p.x_ticks.is_empty() && p.y_ticks.is_empty() {
+        let chart = builder
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        draw_in_axes(chart, p, joined, (x0, x1), (y0, y1))?
+    } else {
+        // Both axes carry explicit key points; an axis without ticks of its own gets
+        // plotters' automatic ones (and no light lines).
+        let keyed = |lo: f64, hi: f64, ticks: &[(f64, String)], n: usize| {
+            let r: RangedCoordf64 = (lo..hi).into();
+            let pts: Vec<f64> = if ticks.is_empty() {
+                r.key_points(BoldPoints(n))
+            } else {
+                let (a, b) = (lo.min(hi), lo.max(hi));
+                ticks
+                    .iter()
+                    .map(|t| t.0)
+                    .filter(|v| *v >= a && *v <= b)
+                    .collect()
+            };
+            KeyedAxis { inner: r, ticks: pts }
+        };
+        let chart = builder
+            .build_cartesian_2d(keyed(x0, x1, &p.x_ticks, 12), keyed(y0, y1, &p.y_ticks, 8))
+            .map_err(err)?;
+        draw_in_axes(chart, p, joined, (x0, x1), (y0, y1))?
+    };
+    Ok(axes)
+}
+
+/// A linear axis with bold ticks at given positions only (and no light lines).
+struct KeyedAxis {
+    inner: RangedCoordf64,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for KeyedAxis {
+    type FormatOption = NoDefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+    fn key_points<H: KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.ticks.clone()
+        }
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+}
+
+impl ValueFormatter<f64> for KeyedAxis {
+    fn format(value: &f64) -> String {
+        lin_tick(*value)
+    }
+}
+
+/// The label of tick `v`: the panel's own when it has one there, else the default.
+fn tick_text(ticks: &[(f64, String)], v: f64, log: bool) -> String {
+    match ticks.iter().find(|t| t.0 == v) {
+        Some(t) => t.1.clone(),
+        None if log => log_tick(v),
+        None => lin_tick(v),
+    }
+}
+
+/// Draws the mesh and the items of a panel into its chart (automatic or keyed axes).
+fn draw_in_axes<DB, X, Y>(
+    mut chart: ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    p: &Panel,
+    joined: bool,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<PanelAxes, String>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let x_fmt = |v: &f64| tick_text(&p.x_ticks, *v, false);
+    let y_fmt = |v: &f64| tick_text(&p.y_ticks, *v, p.y_log);
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
@@ -351,12 +611,8 @@ fn draw_panel<DB: DrawingBackend>(
         .bold_line_style(RGBColor(215, 215, 215))
         .x_labels(12)
         .y_labels(8)
-        .x_label_formatter(&lin_fmt);
-    if p.y_log {
-        mesh.y_label_formatter(&log_fmt);
-    } else {
-        mesh.y_label_formatter(&lin_fmt);
-    }
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt);
     mesh.draw().map_err(err)?;
 
     for item in &p.items {
@@ -416,6 +672,14 @@ fn draw_panel<DB: DrawingBackend>(
                     )
                     .map_err(err)?;
             }
+            Item::Crosses {
+                points, colour: c, ..
+            } => {
+                let style = colour(*c).stroke_width(2);
+                chart
+                    .draw_series(points.iter().map(|q| Cross::new(*q, CROSS_PX, style)))
+                    .map_err(err)?;
+            }
             Item::VLine {
                 x, colour: c, text, ..
             } => {
@@ -432,6 +696,58 @@ fn draw_panel<DB: DrawingBackend>(
                         .map_err(err)?;
                 }
             }
+            Item::Rect {
+                from,
+                to,
+                fill,
+                stroke,
+                ..
+            } => {
+                if let Some(f) = fill {
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [*from, *to],
+                            colour(*f).filled(),
+                        )))
+                        .map_err(err)?;
+                }
+                if let Some(c) = stroke {
+                    chart
+                        .draw_series(std::iter::once(Rectangle::new(
+                            [*from, *to],
+                            colour(*c).stroke_width(1),
+                        )))
+                        .map_err(err)?;
+                }
+            }
+            Item::Dots { points, stroke, .. } => {
+                let line = colour(*stroke).stroke_width(1);
+                chart
+                    .draw_series(points.iter().flat_map(|(q, c)| {
+                        [
+                            Circle::new(*q, MARKER_RADIUS_PX, colour(*c).filled()),
+                            Circle::new(*q, MARKER_RADIUS_PX, line),
+                        ]
+                    }))
+                    .map_err(err)?;
+            }
+            Item::Text {
+                at,
+                text,
+                colour: c,
+                size_px,
+            } => {
+                let font = (FAMILY, *size_px)
+                    .into_font()
+                    .color(&colour(*c))
+                    .pos(Pos::new(HPos::Center, VPos::Center));
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at(*at) + Text::new(text.clone(), (0, 0), font),
+                    ))
+                    .map_err(err)?;
+            }
+            Item::Key { .. } => {}
         }
     }
     let a = chart.backend_coord(&(x0, y0));
@@ -446,29 +762,54 @@ fn draw_panel<DB: DrawingBackend>(
     })
 }
 
-/// Writes `<stem>.png`, `<stem>.svg` and `<stem>.axes.json` in `dir`.
-pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), String> {
-    let io = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
-    let (w, h) = (fig.width, fig.height);
+/// The figure as SVG text, with every panel's axis transform; `stem` names it in errors.
+pub fn render_svg(fig: &Figure, stem: &str) -> Result<(String, Vec<PanelAxes>), PlotError> {
+    fig.check_finite()?;
     let mut svg = String::new();
     let axes = draw(
-        SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area(),
+        SVGBackend::with_string(&mut svg, (fig.width, fig.height)).into_drawing_area(),
         fig,
         true,
     )
-    .map_err(|e| format!("figure {stem} (SVG): {e}"))?;
-    let svg_path = dir.join(format!("{stem}.svg"));
-    std::fs::write(&svg_path, svg).map_err(|e| io(&svg_path, e))?;
+    .map_err(|reason| PlotError::Draw {
+        stem: stem.to_string(),
+        format: "SVG",
+        reason,
+    })?;
+    Ok((svg, axes))
+}
 
+/// The figure as RGB pixels (`width x height x 3`, rows top down).
+pub fn render_rgb(fig: &Figure, stem: &str) -> Result<Vec<u8>, PlotError> {
+    fig.check_finite()?;
+    let (w, h) = (fig.width, fig.height);
     let mut rgb = vec![0u8; (w * h * 3) as usize];
     draw(
         BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area(),
         fig,
         false,
     )
-    .map_err(|e| format!("figure {stem} (PNG): {e}"))?;
+    .map_err(|reason| PlotError::Draw {
+        stem: stem.to_string(),
+        format: "PNG",
+        reason,
+    })?;
+    Ok(rgb)
+}
+
+/// Writes `<stem>.png`, `<stem>.svg` and `<stem>.axes.json` in `dir`.
+pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), PlotError> {
+    let io = |p: &Path, e: std::io::Error| PlotError::Write {
+        path: p.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let (svg, axes) = render_svg(fig, stem)?;
+    let svg_path = dir.join(format!("{stem}.svg"));
+    std::fs::write(&svg_path, svg).map_err(|e| io(&svg_path, e))?;
+
+    let rgb = render_rgb(fig, stem)?;
     let png_path = dir.join(format!("{stem}.png"));
-    write_png_rgb(&png_path, w, h, &rgb)?;
+    write_png_rgb(&png_path, fig.width, fig.height, &rgb)?;
 
     let json_path = dir.join(format!("{stem}.axes.json"));
     let json = serde_json::to_string_pretty(&axes).expect("axes serialise") + "\n";
@@ -476,8 +817,11 @@ pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), String> 
     Ok(())
 }
 
-fn write_png_rgb(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), String> {
-    let msg = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+fn write_png_rgb(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
+    let msg = |e: &dyn std::fmt::Display| PlotError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
     let file = std::fs::File::create(path).map_err(|e| msg(&e))?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Rgb);
