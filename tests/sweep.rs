@@ -658,3 +658,154 @@ fn summary_numbers_are_recomputed_from_sweep_csv() {
         );
     }
 }
+
+/// `(cx, cy, fill)` of every filled circle of an SVG file, read from its text.
+fn filled_circles(svg: &str) -> Vec<(f64, f64, String)> {
+    let attr = |el: &str, name: &str| -> Option<String> {
+        let key = format!(" {name}=\"");
+        let i = el.find(&key)? + key.len();
+        Some(el[i..i + el[i..].find('"')?].to_string())
+    };
+    svg.split("<circle")
+        .skip(1)
+        .map(|rest| &rest[..rest.find('>').expect("a closed element")])
+        .filter_map(|el| {
+            let fill = attr(el, "fill")?;
+            (fill != "none").then(|| {
+                let n = |k: &str| attr(el, k).unwrap().parse::<f64>().unwrap();
+                (n("cx"), n("cy"), fill)
+            })
+        })
+        .collect()
+}
+
+/// The colour ramp of the violation map as documented (green 0, yellow 0.5, red 1),
+/// written out here independently of the plot code, as SVG prints it.
+fn ramp(r: f64) -> String {
+    let (g, y, red) = ([44.0, 160.0, 44.0], [240.0, 200.0, 40.0], [214.0, 39.0, 40.0]);
+    let (a, b, u): ([f64; 3], [f64; 3], f64) = if r <= 0.5 {
+        (g, y, r / 0.5)
+    } else {
+        (y, red, (r - 0.5) / 0.5)
+    };
+    let c: Vec<u8> = (0..3)
+        .map(|i| (a[i] + (b[i] - a[i]) * u).round() as u8)
+        .collect();
+    format!("#{:02X}{:02X}{:02X}", c[0], c[1], c[2])
+}
+
+#[test]
+fn violation_scatter_draws_one_dot_per_run_where_and_in_the_colour_of_its_row() {
+    // 2 controllers x 2 masses (one invalid) x 8 samples = 32 cases, two drawn start
+    // coordinates mapped: 32 distinct values > 30, so the map is a scatter plot.
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        r#"
+name = "scatter"
+scenario = "{HOLD_BOX}"
+seed = 11
+samples = 8
+
+[set]
+duration_s = 2.0
+
+[[parameters]]
+key = "controller"
+values = ["blf", "asmc"]
+
+[[parameters]]
+name = "mass_kg"
+key = "payloads[0].mass_kg"
+values = [0.7, -1.0]
+
+[[parameters]]
+name = "x0"
+key = "initial.pose[0]"
+uniform = [0.2, 0.45]
+
+[[parameters]]
+name = "y0"
+key = "initial.pose[1]"
+uniform = [-0.45, -0.2]
+
+[plots]
+map = ["x0", "y0"]
+"#
+    );
+    let sweep = write_sweep(dir.path(), &text);
+    let out = dir.path().join("o");
+    ok(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(out.join("plots/violation_map.svg")).unwrap();
+    assert!(svg.starts_with("<svg"), "an SVG file");
+    let width: f64 = {
+        let i = svg.find("width=\"").unwrap() + 7;
+        svg[i..i + svg[i..].find('"').unwrap()].parse().unwrap()
+    };
+    let dots = filled_circles(&svg);
+    let mut rdr = csv::Reader::from_path(out.join("sweep.csv")).unwrap();
+    let h: Vec<String> = rdr.headers().unwrap().iter().map(String::from).collect();
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 32);
+    assert_eq!(dots.len(), rows.len(), "one dot per case");
+    // the panels side by side in order of first appearance: blf left, asmc right
+    for (k, c) in ["blf", "asmc"].iter().enumerate() {
+        let in_panel = |x: f64| x >= width * k as f64 / 2.0 && x < width * (k + 1) as f64 / 2.0;
+        let mut mine: Vec<&(f64, f64, String)> = dots.iter().filter(|d| in_panel(d.0)).collect();
+        let mut want: Vec<(f64, f64, String)> = rows
+            .iter()
+            .filter(|r| &r[col("controller")] == c)
+            .map(|r| {
+                let fill = if &r[col("status")] == "ok" {
+                    ramp(r[col("violation_time_fraction")].parse().unwrap())
+                } else {
+                    "#999999".to_string()
+                };
+                let n = |k: &str| r[col(k)].parse::<f64>().unwrap();
+                (n("x0"), n("y0"), fill)
+            })
+            .collect();
+        assert_eq!(mine.len(), want.len(), "{c}: dots in its panel");
+        assert_eq!(
+            want.iter().filter(|w| w.2 == "#999999").count(),
+            8,
+            "{c}: the invalid mass gives 8 grey dots"
+        );
+        // colours: the same multiset as the rows'
+        let mut got_fills: Vec<&str> = mine.iter().map(|d| d.2.as_str()).collect();
+        let mut want_fills: Vec<&str> = want.iter().map(|w| w.2.as_str()).collect();
+        got_fills.sort();
+        want_fills.sort();
+        assert_eq!(got_fills, want_fills, "{c}: dot colours");
+        // positions: pixel x is an increasing affine function of x0 (rank-matched, fitted
+        // on the extremes), pixel y a decreasing one of y0; within 1.5 px (integer pixels)
+        for (axis, flip) in [(0usize, false), (1, true)] {
+            let key = |t: &(f64, f64, String)| if axis == 0 { t.0 } else { t.1 };
+            mine.sort_by(|a, b| key(a).total_cmp(&key(b)));
+            want.sort_by(|a, b| key(a).total_cmp(&key(b)));
+            if flip {
+                mine.reverse();
+            }
+            let (p0, p1) = (key(mine[0]), key(mine[mine.len() - 1]));
+            let (v0, v1) = (key(&want[0]), key(&want[want.len() - 1]));
+            assert!(
+                (p1 - p0).abs() > 100.0,
+                "{c}: the dots spread over the panel"
+            );
+            for (d, w) in mine.iter().zip(&want) {
+                let px = p0 + (p1 - p0) * (key(w) - v0) / (v1 - v0);
+                assert!(
+                    (key(d) - px).abs() <= 1.5,
+                    "{c}: axis {axis}: value {} drawn at {} px, expected {px:.1}",
+                    key(w),
+                    key(d)
+                );
+            }
+        }
+    }
+}

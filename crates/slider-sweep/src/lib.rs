@@ -4,7 +4,9 @@
 //! the parameters to vary; every case is the base scenario's TOML with some keys set,
 //! validated like any scenario file, run in memory ([`slider_sim::run::run`]), and reduced to
 //! its metrics. Outputs: `sweep.csv` (one row per case, in case order), `sweep.json`
-//! (what the sweep was, with its hash, for merges), `summary.md` and `plots/*.svg`.
+//! (what the sweep was, with its hash, for merges), `summary.md` and `plots/*.svg`. The summary
+//! is written by the document writer and the plots in the figure style that the report
+//! uses ([`slider_doc`]).
 //!
 //! # The file
 //!
@@ -106,8 +108,11 @@
 //! table per grid axis of 2 to 24 levels; then the cases that did not run), and `plots/`:
 //! `box_plots.svg`, `histograms.svg` (per controller) and `violation_map.svg` (per
 //! controller, over the two parameters of `[plots] map`, by default the first two with
-//! a column; a heat map for grids, a scatter plot for drawn values). The SVG is written
-//! by hand ([`svg`]), no plotting dependency. Statistics use the ok runs only.
+//! a column; a heat map for grids, a scatter plot for drawn values), drawn with plotters
+//! in the report's figure style ([`plots`], [`slider_doc::plot`]). Statistics and plots
+//! use the ok runs only; an ok run has finite metrics (a non-finite metric makes the case
+//! `failed`, and a `sweep.csv` read back for a merge with an ok row that is not finite is
+//! refused), and a figure with a non-finite coordinate is refused, never drawn.
 //!
 //! # Running
 //! `slider-twin sweep SWEEP.toml [--threads N] [--shard I/N] [--out DIR] [--case K]`:
@@ -131,8 +136,8 @@
 pub mod calibrate;
 pub mod cli;
 pub mod report;
+pub mod plots;
 pub mod spec;
-pub mod svg;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -163,6 +168,10 @@ pub enum SweepError {
     Write { path: String, reason: String },
     #[error("sweep-merge: {0}")]
     Merge(String),
+    #[error("sweep-merge: {0}")]
+    ReadCsv(#[from] report::CsvError),
+    #[error("plot: {0}")]
+    Plot(#[from] slider_doc::plot::PlotError),
     #[error("{0}")]
     Other(String),
 }
@@ -546,10 +555,15 @@ pub fn write_outputs(
         )?;
         let plots = dir.join("plots");
         mkdir(&plots)?;
-        put(plots.join("box_plots.svg"), &svg::box_plots(spec, rows))?;
-        put(plots.join("histograms.svg"), &svg::histograms(spec, rows))?;
-        if let Some(m) = svg::violation_map(spec, rows) {
-            put(plots.join("violation_map.svg"), &m)?;
+        let mut figures = vec![
+            ("box_plots", plots::box_plots(spec, rows)),
+            ("histograms", plots::histograms(spec, rows)),
+        ];
+        if let Some(m) = plots::violation_map(spec, rows) {
+            figures.push(("violation_map", m));
+        }
+        for (stem, fig) in figures {
+            put(plots.join(format!("{stem}.svg")), &plots::svg(&fig, stem)?)?;
         }
     }
     Ok(files)
@@ -564,8 +578,7 @@ pub fn read_dir(dir: &Path) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), Swee
     })?;
     let spec = SweepSpec::parse(&meta.sweep_text).map_err(|e| spec_error(&mpath, e))?;
     let cpath = dir.join("sweep.csv");
-    let rows = report::read_csv_text(&spec, &read(&cpath)?, &cpath.display().to_string())
-        .map_err(SweepError::Merge)?;
+    let rows = report::read_csv_text(&spec, &read(&cpath)?, &cpath.display().to_string())?;
     Ok((meta, spec, rows))
 }
 

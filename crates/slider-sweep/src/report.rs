@@ -3,8 +3,9 @@
 //! the same sweep on other threads and its merged shards give the same bytes.
 
 use slider_core::metrics::Metrics;
+use slider_doc::doc::{Doc, markdown_table};
 
-use super::spec::{ParamKind, SweepSpec, TAIL_COLUMNS};
+use super::spec::{Dist, ParamKind, SweepSpec, TAIL_COLUMNS};
 
 /// How a case ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -214,32 +215,66 @@ pub fn csv_text(spec: &SweepSpec, rows: &[CaseRow]) -> String {
     String::from_utf8(w.into_inner().expect("flush to memory")).expect("CSV of UTF-8 cells")
 }
 
-/// Reads `sweep.csv` text written for `spec`; `shown` names it in messages.
-pub fn read_csv_text(spec: &SweepSpec, text: &str, shown: &str) -> Result<Vec<CaseRow>, String> {
+/// Why `sweep.csv` text cannot be read back.
+#[derive(Debug, thiserror::Error)]
+pub enum CsvError {
+    /// Not CSV (the reader's message).
+    #[error("{shown}: {reason}")]
+    Csv { shown: String, reason: String },
+    #[error(
+        "{shown}: the columns are not those of sweep `{sweep}` (expected {expected} columns starting {start:?})"
+    )]
+    Columns {
+        shown: String,
+        sweep: String,
+        expected: usize,
+        start: Vec<String>,
+    },
+    /// A cell that is not what its column holds.
+    #[error("{shown}, line {line}: {what}")]
+    Row {
+        shown: String,
+        line: u64,
+        what: String,
+    },
+}
+
+/// Reads `sweep.csv` text written for `spec`; `shown` names it in messages. A row whose
+/// status is `ok` must have finite metrics (that is what `ok` means, and the summary and
+/// plots use ok rows only), so a NaN or an infinity there is refused naming the column.
+pub fn read_csv_text(spec: &SweepSpec, text: &str, shown: &str) -> Result<Vec<CaseRow>, CsvError> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .from_reader(text.as_bytes());
+    let csv_err = |e: csv::Error| CsvError::Csv {
+        shown: shown.to_string(),
+        reason: e.to_string(),
+    };
     let header: Vec<String> = rdr
         .headers()
-        .map_err(|e| format!("{shown}: {e}"))?
+        .map_err(csv_err)?
         .iter()
         .map(str::to_string)
         .collect();
     let want = spec.header();
     if header != want {
-        return Err(format!(
-            "{shown}: the columns are not those of sweep `{}` (expected {} columns starting {:?})",
-            spec.name,
-            want.len(),
-            &want[..want.len().min(4)]
-        ));
+        return Err(CsvError::Columns {
+            shown: shown.to_string(),
+            sweep: spec.name.clone(),
+            expected: want.len(),
+            start: want[..want.len().min(4)].to_vec(),
+        });
     }
     let np = spec.columns().len();
     let mut rows = Vec::new();
     for rec in rdr.records() {
-        let rec = rec.map_err(|e| format!("{shown}: {e}"))?;
+        let rec = rec.map_err(csv_err)?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let bad = |what: String| format!("{shown}, line {line}: {what}");
+        let bad = |what: String| CsvError::Row {
+            shown: shown.to_string(),
+            line,
+            what,
+        };
         let c: Vec<&str> = rec.iter().collect();
         let case = c[0]
             .parse::<usize>()
@@ -252,6 +287,13 @@ pub fn read_csv_text(spec: &SweepSpec, text: &str, shown: &str) -> Result<Vec<Ca
         } else {
             Some(RowMetrics::from_cells(&tail[3..]).map_err(bad)?)
         };
+        if status == Status::Ok
+            && let Some((name, v)) = metrics.as_ref().and_then(|m| m.first_non_finite())
+        {
+            return Err(bad(format!(
+                "case {case} has status ok but `{name}` = {v} is not finite"
+            )));
+        }
         rows.push(CaseRow {
             case,
             seed: c[1].to_string(),
@@ -420,12 +462,28 @@ fn mean_pct(ok: &[&RowMetrics]) -> String {
         .unwrap_or_else(|| "-".into())
 }
 
-/// The per-controller overview table (markdown): runs by status, violation rate, and
-/// the means of RMS position, peaks and delta-V.
-pub fn overview_table(rows: &[CaseRow]) -> String {
-    let mut s = String::new();
-    s += "| controller | runs | ok | invalid | failed | violation rate | violation time mean | RMS position mean (m) | RMS e_theta mean (rad) | peak e_x mean (m) | peak e_y mean (m) | delta-V mean (m/s) |\n";
-    s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+fn cells(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+/// The per-controller overview table: runs by status, violation rate, and the means of
+/// RMS position, peaks and delta-V (header, rows).
+pub fn overview(rows: &[CaseRow]) -> (Vec<String>, Vec<Vec<String>>) {
+    let header = cells(&[
+        "controller",
+        "runs",
+        "ok",
+        "invalid",
+        "failed",
+        "violation rate",
+        "violation time mean",
+        "RMS position mean (m)",
+        "RMS e_theta mean (rad)",
+        "peak e_x mean (m)",
+        "peak e_y mean (m)",
+        "delta-V mean (m/s)",
+    ]);
+    let mut out = Vec::new();
     for c in controllers(rows) {
         let mine: Vec<&CaseRow> = rows.iter().filter(|r| r.controller == c).collect();
         let count = |st: Status| mine.iter().filter(|r| r.status == st).count();
@@ -437,13 +495,12 @@ pub fn overview_table(rows: &[CaseRow]) -> String {
                 .map(|s| sig4(s.mean))
                 .unwrap_or_else(|| "-".into())
         };
-        s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            if c.is_empty() { "(none)" } else { &c },
-            mine.len(),
-            ok.len(),
-            count(Status::Invalid),
-            count(Status::Failed),
+        out.push(vec![
+            if c.is_empty() { "(none)".into() } else { c.clone() },
+            mine.len().to_string(),
+            ok.len().to_string(),
+            count(Status::Invalid).to_string(),
+            count(Status::Failed).to_string(),
             rate(viol, ok.len()),
             mean_pct(&ok),
             mean(|m| m.rms_position_m()),
@@ -451,101 +508,120 @@ pub fn overview_table(rows: &[CaseRow]) -> String {
             mean(|m| m.peak[0]),
             mean(|m| m.peak[1]),
             mean(|m| m.delta_v_mps),
-        );
+        ]);
     }
-    s
+    (header, out)
 }
 
-/// `summary.md`.
+/// The per-controller overview table as Markdown (printed at the end of a sweep).
+pub fn overview_table(rows: &[CaseRow]) -> String {
+    let (header, body) = overview(rows);
+    markdown_table(&header, &body)
+}
+
+/// How a parameter varies, for the summary's list.
+fn param_how(kind: &ParamKind) -> String {
+    match kind {
+        ParamKind::Axis(l) => {
+            let labels: Vec<&str> = l.iter().map(|l| l.label.as_str()).collect();
+            if labels.len() <= 12 {
+                format!("grid {}", labels.join(", "))
+            } else {
+                format!(
+                    "grid of {} values, {} to {}",
+                    labels.len(),
+                    labels[0],
+                    labels[labels.len() - 1]
+                )
+            }
+        }
+        ParamKind::Draw { dist, .. } => match dist {
+            Dist::Uniform { low, high } => format!("uniform in [{low}, {high})"),
+            Dist::Normal {
+                mean,
+                std,
+                min,
+                max,
+            } => format!("normal mean {mean} std {std}, clamped to [{min}, {max}]"),
+            Dist::Choice(v) => format!("one of {} values, uniformly", v.len()),
+        },
+    }
+}
+
+/// `summary.md`, written by the document writer ([`slider_doc::doc`]): the sweep, the
+/// per-controller overview, each controller's distributions over its ok runs, a table
+/// per grid axis of 2 to 24 levels, and the cases that did not run to the end (at most
+/// 50 listed).
 pub fn summary_md(spec: &SweepSpec, hash: &str, rows: &[CaseRow]) -> String {
-    let mut s = format!("# Sweep `{}`\n\n", spec.name);
+    summary_doc(spec, hash, rows).to_markdown()
+}
+
+/// The summary as a document.
+pub fn summary_doc(spec: &SweepSpec, hash: &str, rows: &[CaseRow]) -> Doc {
+    let mut d = Doc {
+        title: format!("Sweep `{}`", spec.name),
+        blocks: Vec::new(),
+    };
     if !spec.description.is_empty() {
-        s += &format!("{}\n\n", spec.description);
+        d.p(spec.description.clone());
     }
     let count = |st: Status| rows.iter().filter(|r| r.status == st).count();
-    s += &format!(
-        "Base scenario `{}`, sweep seed {}, {} cases ({} grid points x {} samples), sweep hash `{hash}`.\n",
+    d.p(format!(
+        "Base scenario `{}`, sweep seed {}, {} cases ({} grid points x {} samples), sweep hash `{hash}`.\nStatus: {} ok, {} invalid, {} failed.",
         spec.scenario,
         spec.seed,
         rows.len(),
         spec.grid_points(),
-        spec.samples
-    );
-    s += &format!(
-        "Status: {} ok, {} invalid, {} failed.\n\n",
+        spec.samples,
         count(Status::Ok),
         count(Status::Invalid),
         count(Status::Failed)
-    );
-    let params: Vec<String> = spec
-        .params
-        .iter()
-        .map(|p| {
-            let how = match &p.kind {
-                ParamKind::Axis(l) => {
-                    let labels: Vec<&str> = l.iter().map(|l| l.label.as_str()).collect();
-                    if labels.len() <= 12 {
-                        format!("grid {}", labels.join(", "))
-                    } else {
-                        format!(
-                            "grid of {} values, {} to {}",
-                            labels.len(),
-                            labels[0],
-                            labels[labels.len() - 1]
-                        )
-                    }
-                }
-                ParamKind::Draw { dist, .. } => match dist {
-                    super::spec::Dist::Uniform { low, high } => {
-                        format!("uniform in [{low}, {high})")
-                    }
-                    super::spec::Dist::Normal {
-                        mean,
-                        std,
-                        min,
-                        max,
-                    } => format!("normal mean {mean} std {std}, clamped to [{min}, {max}]"),
-                    super::spec::Dist::Choice(v) => format!("one of {} values, uniformly", v.len()),
-                },
-            };
-            format!("- `{}`: {how}\n", p.name)
-        })
-        .collect();
-    if !params.is_empty() {
-        s += "Parameters:\n\n";
-        s += &params.concat();
-        s += "\n";
+    ));
+    if !spec.params.is_empty() {
+        d.p("Parameters:");
+        let list: Vec<String> = spec
+            .params
+            .iter()
+            .map(|p| format!("- `{}`: {}", p.name, param_how(&p.kind)))
+            .collect();
+        d.p(list.join("\n"));
     }
-    s += "## Per controller\n\n";
-    s += &overview_table(rows);
-    s += "\nViolation rate: share of the controller's ok runs with at least one tick where an error (position, heading or a rate) was at or beyond its bound; violation time: the mean share of a run's ticks with such an error. Means and distributions are over ok runs only.\n";
+    d.h(1, "Per controller");
+    let (header, body) = overview(rows);
+    d.table(header, body);
+    d.p("Violation rate: share of the controller's ok runs with at least one tick where an error (position, heading or a rate) was at or beyond its bound; violation time: the mean share of a run's ticks with such an error. Means and distributions are over ok runs only.");
     for c in controllers(rows) {
         let ok: Vec<&RowMetrics> = rows
             .iter()
             .filter(|r| r.controller == c)
             .filter_map(|r| r.ok_metrics())
             .collect();
-        s += &format!("\n## `{c}`: distributions over {} ok runs\n\n", ok.len());
+        d.h(1, format!("`{c}`: distributions over {} ok runs", ok.len()));
         if ok.is_empty() {
-            s += "No ok runs.\n";
+            d.p("No ok runs.");
             continue;
         }
-        s += "| metric | unit | mean | min | p5 | median | p95 | max |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
-        for d in &SUMMARY_METRICS {
-            let v: Vec<f64> = ok.iter().map(|m| (d.get)(m)).collect();
-            let st = stats(&v).expect("not empty");
-            s += &format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                d.label,
-                d.unit,
-                sig4(st.mean),
-                sig4(st.min),
-                sig4(st.p5),
-                sig4(st.median),
-                sig4(st.p95),
-                sig4(st.max)
-            );
-        }
+        let header = cells(&[
+            "metric", "unit", "mean", "min", "p5", "median", "p95", "max",
+        ]);
+        let body = SUMMARY_METRICS
+            .iter()
+            .map(|m| {
+                let v: Vec<f64> = ok.iter().map(|r| (m.get)(r)).collect();
+                let st = stats(&v).expect("not empty");
+                vec![
+                    m.label.to_string(),
+                    m.unit.to_string(),
+                    sig4(st.mean),
+                    sig4(st.min),
+                    sig4(st.p5),
+                    sig4(st.median),
+                    sig4(st.p95),
+                    sig4(st.max),
+                ]
+            })
+            .collect();
+        d.table(header, body);
     }
     // breakdown over each grid axis with a column and few levels
     for (pi, p) in spec.params.iter().enumerate() {
@@ -559,24 +635,31 @@ pub fn summary_md(spec: &SweepSpec, hash: &str, rows: &[CaseRow]) -> String {
             .iter()
             .filter(|q| q.column.is_some())
             .count();
-        s += &format!("\n## By `{col}`\n\n");
-        s += &format!(
-            "| {col} | controller | ok | violation rate | violation time mean | RMS position mean (m) | peak e_x mean (m) | peak e_y mean (m) | delta-V mean (m/s) |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n"
-        );
+        d.h(1, format!("By `{col}`"));
+        let header = cells(&[
+            col,
+            "controller",
+            "ok",
+            "violation rate",
+            "violation time mean",
+            "RMS position mean (m)",
+            "peak e_x mean (m)",
+            "peak e_y mean (m)",
+            "delta-V mean (m/s)",
+        ]);
+        let mut body = Vec::new();
         for l in levels {
             for c in controllers(rows) {
-                let ok: Vec<&RowMetrics> = rows
-                    .iter()
-                    .filter(|r| r.controller == c && r.params[ci] == l.label)
-                    .filter_map(|r| r.ok_metrics())
-                    .collect();
-                let n_all = rows
-                    .iter()
-                    .filter(|r| r.controller == c && r.params[ci] == l.label)
-                    .count();
+                let at_level = |r: &&CaseRow| r.controller == c && r.params[ci] == l.label;
+                let n_all = rows.iter().filter(at_level).count();
                 if n_all == 0 {
                     continue;
                 }
+                let ok: Vec<&RowMetrics> = rows
+                    .iter()
+                    .filter(at_level)
+                    .filter_map(|r| r.ok_metrics())
+                    .collect();
                 let viol = ok.iter().filter(|m| m.violation_ticks > 0).count();
                 let mean = |f: fn(&RowMetrics) -> f64| -> String {
                     let v: Vec<f64> = ok.iter().map(|m| f(m)).collect();
@@ -584,37 +667,46 @@ pub fn summary_md(spec: &SweepSpec, hash: &str, rows: &[CaseRow]) -> String {
                         .map(|s| sig4(s.mean))
                         .unwrap_or_else(|| "-".into())
                 };
-                s += &format!(
-                    "| {} | {c} | {}/{n_all} | {} | {} | {} | {} | {} | {} |\n",
-                    l.label.replace('|', "\\|"),
-                    ok.len(),
+                body.push(vec![
+                    l.label.clone(),
+                    c.clone(),
+                    format!("{}/{n_all}", ok.len()),
                     rate(viol, ok.len()),
                     mean_pct(&ok),
                     mean(|m| m.rms_position_m()),
                     mean(|m| m.peak[0]),
                     mean(|m| m.peak[1]),
                     mean(|m| m.delta_v_mps),
-                );
+                ]);
             }
         }
+        d.table(header, body);
     }
     let bad: Vec<&CaseRow> = rows.iter().filter(|r| r.status != Status::Ok).collect();
     if !bad.is_empty() {
-        s += "\n## Cases that did not run to the end\n\n| case | status | controller | reason |\n|---:|---|---|---|\n";
-        for r in bad.iter().take(50) {
-            s += &format!(
-                "| {} | {} | {} | {} |\n",
-                r.case,
-                r.status.as_str(),
-                r.controller,
-                r.reason.replace('|', "\\|")
-            );
-        }
+        d.h(1, "Cases that did not run to the end");
+        let header = cells(&["case", "status", "controller", "reason"]);
+        let body = bad
+            .iter()
+            .take(50)
+            .map(|r| {
+                vec![
+                    r.case.to_string(),
+                    r.status.as_str().to_string(),
+                    r.controller.clone(),
+                    r.reason.clone(),
+                ]
+            })
+            .collect();
+        d.table(header, body);
         if bad.len() > 50 {
-            s += &format!("\n... and {} more (see sweep.csv).\n", bad.len() - 50);
+            d.p(format!(
+                "... and {} more (see sweep.csv).",
+                bad.len() - 50
+            ));
         }
     }
-    s
+    d
 }
 
 #[cfg(test)]
