@@ -707,7 +707,8 @@ seed = 11
 samples = 8
 
 [set]
-duration_s = 2.0
+duration_s = 3.0
+"metrics.peak_after_s" = 1.0
 
 [[parameters]]
 key = "controller"
@@ -759,7 +760,7 @@ map = ["x0", "y0"]
         let mut mine: Vec<&(f64, f64, String)> = dots.iter().filter(|d| in_panel(d.0)).collect();
         let mut want: Vec<(f64, f64, String)> = rows
             .iter()
-            .filter(|r| &r[col("controller")] == c)
+            .filter(|r| &r[col("controller")] == *c)
             .map(|r| {
                 let fill = if &r[col("status")] == "ok" {
                     ramp(r[col("violation_time_fraction")].parse().unwrap())
