@@ -682,7 +682,11 @@ fn filled_circles(svg: &str) -> Vec<(f64, f64, String)> {
 /// The colour ramp of the violation map as documented (green 0, yellow 0.5, red 1),
 /// written out here independently of the plot code, as SVG prints it.
 fn ramp(r: f64) -> String {
-    let (g, y, red) = ([44.0, 160.0, 44.0], [240.0, 200.0, 40.0], [214.0, 39.0, 40.0]);
+    let (g, y, red) = (
+        [44.0, 160.0, 44.0],
+        [240.0, 200.0, 40.0],
+        [214.0, 39.0, 40.0],
+    );
     let (a, b, u): ([f64; 3], [f64; 3], f64) = if r <= 0.5 {
         (g, y, r / 0.5)
     } else {

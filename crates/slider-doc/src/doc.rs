@@ -34,16 +34,18 @@ pub fn markdown_table(header: &[String], rows: &[Vec<String>]) -> String {
     let line = |cells: &[String]| {
         format!(
             "| {} |\n",
-            cells.iter().map(|c| cell(c)).collect::<Vec<_>>().join(" | ")
+            cells
+                .iter()
+                .map(|c| cell(c))
+                .collect::<Vec<_>>()
+                .join(" | ")
         )
     };
     let mut s = line(header);
     s += "|";
     for k in 0..header.len() {
-        let right = !rows.is_empty()
-            && rows
-                .iter()
-                .all(|r| r.get(k).is_some_and(|c| is_numeric(c)));
+        let right =
+            !rows.is_empty() && rows.iter().all(|r| r.get(k).is_some_and(|c| is_numeric(c)));
         s += if right { "---:|" } else { "---|" };
     }
     s += "\n";
@@ -416,7 +418,11 @@ mod tests {
     fn tables_escape_cells_and_right_align_number_columns() {
         let h = vec!["name".to_string(), "n".to_string(), "rate".to_string()];
         let rows = vec![
-            vec!["a|b".to_string(), "3".to_string(), "50.0% (1/2)".to_string()],
+            vec![
+                "a|b".to_string(),
+                "3".to_string(),
+                "50.0% (1/2)".to_string(),
+            ],
             vec!["c\nd".to_string(), "-".to_string(), "1e-3".to_string()],
         ];
         assert_eq!(
@@ -424,7 +430,10 @@ mod tests {
             "| name | n | rate |\n|---|---:|---|\n| a\\|b | 3 | 50.0% (1/2) |\n| c d | - | 1e-3 |\n"
         );
         // no rows: nothing to align by
-        assert_eq!(markdown_table(&h, &[]), "| name | n | rate |\n|---|---|---|\n");
+        assert_eq!(
+            markdown_table(&h, &[]),
+            "| name | n | rate |\n|---|---|---|\n"
+        );
     }
 
     #[test]

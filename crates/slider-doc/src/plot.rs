@@ -23,9 +23,9 @@ use plotters::coord::ranged1d::{
     BoldPoints, KeyPointHint, NoDefaultFormatting, Ranged, ValueFormatter,
 };
 use plotters::coord::types::RangedCoordf64;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::Serialize;
 
 /// The font every figure's text uses (see `assets/fonts/README.md`).
@@ -394,7 +394,9 @@ fn legend_entries(items: &[Item]) -> Vec<(Glyph, String)> {
                     l.clone(),
                 )
             }),
-            Item::Key { colour: c, label } => Some((Glyph::Band(colour(*c).filled()), label.clone())),
+            Item::Key { colour: c, label } => {
+                Some((Glyph::Band(colour(*c).filled()), label.clone()))
+            }
             _ => None,
         })
         .collect()
@@ -518,9 +520,7 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(X_LABEL_AREA_PX)
         .y_label_area_size(Y_LABEL_AREA_PX);
     let axes = if p.x_ticks.is_empty() && p.y_ticks.is_empty() {
-        let chart = builder
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
+        let chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
         draw_in_axes(chart, p, joined, (x0, x1), (y0, y1))?
     } else {
         // Both axes carry explicit key points; an axis without ticks of its own gets
@@ -537,7 +537,10 @@ fn draw_panel<DB: DrawingBackend>(
                     .filter(|v| *v >= a && *v <= b)
                     .collect()
             };
-            KeyedAxis { inner: r, ticks: pts }
+            KeyedAxis {
+                inner: r,
+                ticks: pts,
+            }
         };
         let chart = builder
             .build_cartesian_2d(keyed(x0, x1, &p.x_ticks, 12), keyed(y0, y1, &p.y_ticks, 8))

@@ -590,7 +590,9 @@ pub(super) fn ablation_section(
                 let dir = out.join(&rel);
                 let written = std::fs::create_dir_all(&dir)
                     .map_err(|e| e.to_string())
-                    .and_then(|_| plot::write_figure(&fig, &dir, "sweeps").map_err(|e| e.to_string()));
+                    .and_then(|_| {
+                        plot::write_figure(&fig, &dir, "sweeps").map_err(|e| e.to_string())
+                    });
                 match written {
                     Ok(()) => {
                         let e = FigureEntry {

@@ -381,7 +381,9 @@ pub fn generate(
     write_tables(&doc, &cfg.out)?;
     let md = cfg.out.join("report.md");
     std::fs::write(&md, doc.to_markdown()).map_err(|e| io_err("write", &md, e))?;
-    let html_text = doc.to_html(&cfg.out).map_err(|e| ReportError::Io(e.to_string()))?;
+    let html_text = doc
+        .to_html(&cfg.out)
+        .map_err(|e| ReportError::Io(e.to_string()))?;
     let html = cfg.out.join("report.html");
     std::fs::write(&html, html_text).map_err(|e| io_err("write", &html, e))?;
     for f in fig_results.iter().filter_map(|r| r.as_ref().err()) {

@@ -135,8 +135,8 @@
 
 pub mod calibrate;
 pub mod cli;
-pub mod report;
 pub mod plots;
+pub mod report;
 pub mod spec;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -362,9 +362,8 @@ pub fn violation_map(spec: &SweepSpec, rows: &[CaseRow]) -> Option<Figure> {
             };
             p.x_range = range(0);
             p.y_range = if axes.len() > 1 { range(1) } else { (0.0, 1.0) };
-            let in_range = |(lo, hi): (f64, f64)| {
-                move |v: &f64| *v >= lo - 1e-12 && *v <= hi + 1e-12
-            };
+            let in_range =
+                |(lo, hi): (f64, f64)| move |v: &f64| *v >= lo - 1e-12 && *v <= hi + 1e-12;
             let xt: Vec<f64> = ticks(p.x_range.0, p.x_range.1)
                 .into_iter()
                 .filter(in_range(p.x_range))
@@ -400,8 +399,7 @@ pub fn violation_map(spec: &SweepSpec, rows: &[CaseRow]) -> Option<Figure> {
                 stroke: DOT_STROKE,
                 label: None,
             });
-            p.items
-                .extend(scale_keys(NO_OK_DOT, "invalid or failed"));
+            p.items.extend(scale_keys(NO_OK_DOT, "invalid or failed"));
         } else {
             let nx = lv[0].len();
             let ny = if axes.len() > 1 { lv[1].len() } else { 1 };

@@ -496,7 +496,11 @@ pub fn overview(rows: &[CaseRow]) -> (Vec<String>, Vec<Vec<String>>) {
                 .unwrap_or_else(|| "-".into())
         };
         out.push(vec![
-            if c.is_empty() { "(none)".into() } else { c.clone() },
+            if c.is_empty() {
+                "(none)".into()
+            } else {
+                c.clone()
+            },
             mine.len().to_string(),
             ok.len().to_string(),
             count(Status::Invalid).to_string(),
@@ -700,10 +704,7 @@ pub fn summary_doc(spec: &SweepSpec, hash: &str, rows: &[CaseRow]) -> Doc {
             .collect();
         d.table(header, body);
         if bad.len() > 50 {
-            d.p(format!(
-                "... and {} more (see sweep.csv).",
-                bad.len() - 50
-            ));
+            d.p(format!("... and {} more (see sweep.csv).", bad.len() - 50));
         }
     }
     d
