@@ -1,0 +1,74 @@
+//! The workspace's layering, read from the crates' manifests: the physics engine, the
+//! GPU and the window system each stay in their own crate, and no crate depends on one
+//! above it. The compiler enforces whatever the manifests allow; this test keeps the
+//! manifests from allowing more.
+
+use std::collections::BTreeMap;
+
+fn manifests() -> BTreeMap<String, Vec<String>> {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut out = BTreeMap::new();
+    for e in std::fs::read_dir(format!("{root}/crates")).unwrap() {
+        let path = e.unwrap().path().join("Cargo.toml");
+        let t: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+        let name = t["package"]["name"].as_str().unwrap().to_string();
+        let deps = t
+            .get("dependencies")
+            .and_then(|d| d.as_table())
+            .map(|d| d.keys().cloned().collect())
+            .unwrap_or_default();
+        out.insert(name, deps);
+    }
+    out
+}
+
+#[test]
+fn heavy_dependencies_stay_in_their_layer() {
+    let m = manifests();
+    assert_eq!(m.len(), 8, "{:?}", m.keys());
+    let users = |dep: &str| -> Vec<&str> {
+        m.iter()
+            .filter(|(_, d)| d.iter().any(|x| x == dep))
+            .map(|(n, _)| n.as_str())
+            .collect()
+    };
+    assert_eq!(users("rapier2d"), ["slider-plant"]);
+    assert_eq!(users("winit"), ["slider-viewer"]);
+    assert_eq!(users("wgpu"), ["slider-render", "slider-viewer"]);
+    assert_eq!(users("plotters"), ["slider-doc"]);
+}
+
+#[test]
+fn each_crate_uses_only_the_layers_below_it() {
+    // Rank of each layer; a crate may depend only on crates of lower rank.
+    let rank: BTreeMap<&str, u8> = [
+        ("slider-core", 0),
+        ("slider-doc", 0),
+        ("slider-plant", 1),
+        ("slider-render", 1),
+        ("slider-sim", 2),
+        ("slider-viewer", 3),
+        ("slider-sweep", 3),
+        ("slider-report", 4),
+    ]
+    .into();
+    for (name, deps) in manifests() {
+        for d in deps.iter().filter(|d| d.starts_with("slider-")) {
+            assert!(
+                rank[d.as_str()] < rank[name.as_str()],
+                "{name} depends on {d}, which is not below it"
+            );
+        }
+    }
+    let m = manifests();
+    // The renderer knows log rows and frames, not the loop, the plant or the scenario runs.
+    let ours = |c: &str| -> Vec<String> {
+        m[c].iter()
+            .filter(|d| d.starts_with("slider-"))
+            .cloned()
+            .collect()
+    };
+    assert_eq!(ours("slider-render"), ["slider-core"]);
+    assert_eq!(ours("slider-plant"), ["slider-core"]);
+    assert!(m["slider-core"].iter().all(|d| !d.starts_with("slider-")));
+}
