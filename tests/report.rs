@@ -177,7 +177,7 @@ fn report_writes_every_table_and_figure_file() {
             "{p}"
         );
     }
-    // the renderer's overview: Mesa's software adapter is always there (.ci/run installs
+    // the renderer's overview: Mesa's software adapter is always there (scripts/test installs
     // it), so a missing overview is a failure, not a note; and it is a real picture (a
     // blank or one-colour image would pass a file check)
     let md = read(&dir.join("report.md"));

@@ -5,7 +5,7 @@
 //! a live run whose log equals `run`'s byte for byte, a push by mouse, and the frame rate
 //! at 1280x720 on the software adapter against a floor.
 //!
-//! The Xvfb tests fail when `Xvfb` is not installed (`.ci/run` installs it; the message
+//! The Xvfb tests fail when `Xvfb` is not installed (`scripts/test` installs it; the message
 //! names the install command), unless `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1` makes that a
 //! printed skip (`system_tools`). They run one at a time (a lock), each on its own
 //! display that Xvfb chooses (`-displayfd`).

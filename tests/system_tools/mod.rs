@@ -1,7 +1,7 @@
 //! System programs some tests need beyond the Rust toolchain (Xvfb for the window
 //! viewer, ffmpeg and ffprobe for MP4): shared by every test that runs one, so that a
 //! missing program fails the test, naming the program and the install command, instead
-//! of passing without having checked anything. `.ci/run` installs them.
+//! of passing without having checked anything. `scripts/test` installs them.
 //!
 //! Only `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1` turns that failure into a printed skip
 //! (`SKIPPED: <test>: <tool> missing`), for a machine where the programs cannot be
@@ -69,7 +69,7 @@ pub fn require_with(
         return false;
     }
     panic!(
-        "{test}: `{missing}` is not on PATH; install it with `{INSTALL}` (as .ci/run does), \
+        "{test}: `{missing}` is not on PATH; install it with `{INSTALL}` (as scripts/test does), \
          or set {ALLOW_MISSING_VAR}=1 to skip this test on purpose"
     );
 }
