@@ -281,7 +281,11 @@ fn render_dir(
             anyhow::bail!("{name} {v} must be a finite time in seconds");
         }
     }
-    let replay = Replay::load(log_dir)?;
+    let run = slider_core::rundir::read_run_dir(log_dir)?;
+    for w in &run.warnings {
+        eprintln!("warning: {w}");
+    }
+    let replay = Replay::of_run(run)?;
     let (t0, t1) = replay.time_range();
     for (name, v) in [("--still", still), ("--from", from), ("--to", to)] {
         if let Some(v) = v.filter(|v| *v < t0 - 1e-9 || *v > t1 + 1e-9) {

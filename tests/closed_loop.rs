@@ -198,7 +198,7 @@ fn a_written_log_reads_back_to_the_same_numbers() {
     // No column the test does not know of: a new column must be added here.
     assert_eq!(header.len(), 60, "{header:?}");
 
-    let back = slider_twin::log::read_csv(text, "mem").unwrap();
+    let back = slider_twin::log::read_csv(text, "mem").unwrap().records;
     assert_eq!(back.len(), r.rows.len());
     for (a, b) in r.rows.iter().zip(&back) {
         assert_eq!(a.t_s, b.t_s);

@@ -453,7 +453,13 @@ fn check_inner(text: &str, scenario: &Scenario, tally: &mut Tally) -> Result<(),
             tally.refused_by_reader += 1;
             return Ok(());
         }
-        Ok(r) => r,
+        Ok(r) => {
+            // a dropped line is only ever the last one, named in a warning
+            for w in &r.warnings {
+                prop_assert!(w.to_string().contains("line"));
+            }
+            r.records
+        }
     };
     prop_assert!(!records.is_empty());
     let path = records

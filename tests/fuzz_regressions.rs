@@ -41,7 +41,7 @@ fn log_with(overrides: &[(&str, [&str; 2])]) -> String {
 
 fn replay_of(text: &str) -> Replay {
     let s = hold_box();
-    let records = read_csv(text, "t.csv").unwrap();
+    let records = read_csv(text, "t.csv").unwrap().records;
     let mut r = Replay::empty(&s.run_info(), Vec::new(), DEFAULT_TABLE_SIZE_M);
     for rec in records {
         r.push(rec).unwrap();
@@ -89,7 +89,7 @@ fn degenerate_mass_in_log_is_refused_by_the_reader() {
 #[test]
 fn huge_time_range_in_log_does_not_panic_the_renderer() {
     let text = log_with(&[("t_s", ["0", "1e300"])]);
-    let Ok(records) = read_csv(&text, "t.csv") else {
+    let Ok(records) = read_csv(&text, "t.csv").map(|r| r.records) else {
         return; // refused by the reader: fine too
     };
     let s = hold_box();
@@ -108,13 +108,81 @@ fn huge_time_range_in_log_does_not_panic_the_renderer() {
 /// -1e308 and 1e308 overflow `b - a` to infinity, so the frame between them is not
 /// finite and `FrameDesc::validate` refuses it. Fix in `src/render/replay.rs`
 /// `lerp_pose`: `a * (1 - u) + b * u` (finite for finite ends and u in [0, 1]), or refuse
-/// such magnitudes in the reader.
+/// such magnitudes in the reader. The reader now refuses them (`|x| <= 1000 m`); the
+/// replay is still checked with the records pushed directly.
 #[test]
 fn huge_opposite_poses_in_log_interpolate_finitely() {
     let text = log_with(&[("x_m", ["-1e308", "1e308"])]);
-    let r = replay_of(&text);
+    let e = read_csv(&text, "t.csv").unwrap_err().to_string();
+    assert!(
+        e.contains("x_m") && e.contains("-1e308") && e.contains("line 2"),
+        "{e}"
+    );
+    let mut records = read_csv(&log_with(&[]), "t.csv").unwrap().records;
+    records[0].pose[0] = -1e308;
+    records[1].pose[0] = 1e308;
+    let s = hold_box();
+    let mut r = Replay::empty(&s.run_info(), Vec::new(), DEFAULT_TABLE_SIZE_M);
+    for rec in records {
+        r.push(rec).unwrap();
+    }
     let f = r.frame_at(0.05).unwrap();
     f.validate(&r.scene).unwrap();
+}
+
+/// Cause (fuzz finding): `log::read_csv` accepted any finite, increasing `t_s`, so a
+/// log whose time column ramps to 1e300 was read and then asked the renderer for 8.7e302
+/// video frames; likewise any finite position, speed, mass or thrust. Fix in
+/// `crates/slider-core/src/log.rs`: every time, length, angle, rate, mass and force
+/// column has a physical range (`MAX_LOG_DURATION_S` = 7 days, `MAX_LOG_POSITION_M`,
+/// ...; README, log format), and the error names the column, the line and the value.
+#[test]
+fn log_time_ramping_to_1e300_is_refused_by_the_reader() {
+    let text = log_with(&[("t_s", ["0", "1e300"])]);
+    let e = read_csv(&text, "t.csv").unwrap_err().to_string();
+    assert!(
+        e.contains("t_s") && e.contains("1e300") && e.contains("line 3") && e.contains("604800"),
+        "{e}"
+    );
+    // a ramp: every row after 7 days is refused at the first of them
+    let mut s = COLUMNS.join(",") + "\n";
+    let mut t = 1.0f64;
+    let mut line = 1;
+    let mut first_bad = None;
+    while t < 1e300 {
+        line += 1;
+        if t > slider_twin::log::MAX_LOG_DURATION_S && first_bad.is_none() {
+            first_bad = Some((line, t));
+        }
+        let row: Vec<String> = COLUMNS
+            .iter()
+            .map(|c| match *c {
+                "t_s" => format!("{t}"),
+                "payloads" => "box".into(),
+                "barrier_clamped" => "000000".into(),
+                _ => "0.5".into(),
+            })
+            .collect();
+        s += &row.join(",");
+        s.push('\n');
+        t *= 1e10;
+    }
+    let (line, t) = first_bad.unwrap();
+    assert_eq!((line, t), (3, 1e10));
+    let e = read_csv(&s, "t.csv").unwrap_err().to_string();
+    assert!(
+        e.contains(&format!("line {line}")) && e.contains("10000000000"),
+        "{e}"
+    );
+    // the longest accepted log still fits the renderer's frame limit at 30 fps
+    let ok = log_with(&[("t_s", ["0", "604800"])]);
+    let records = read_csv(&ok, "t.csv").unwrap().records;
+    let hb = hold_box();
+    let mut r = Replay::empty(&hb.run_info(), Vec::new(), DEFAULT_TABLE_SIZE_M);
+    for rec in records {
+        r.push(rec).unwrap();
+    }
+    assert_eq!(r.time_range(), (0.0, 604800.0));
 }
 
 #[test]

@@ -135,7 +135,7 @@ fn the_log_has_the_measured_columns_after_the_existing_ones() {
     let mut bytes = Vec::new();
     write_csv(&mut bytes, &r.rows).unwrap();
     let text = String::from_utf8(bytes).unwrap();
-    let back = slider_twin::log::read_csv(&text, "t.csv").unwrap();
+    let back = slider_twin::log::read_csv(&text, "t.csv").unwrap().records;
     assert_eq!(back.len(), 20);
     let row = text.lines().nth(10).unwrap();
     let fields: Vec<&str> = row.split(',').collect();

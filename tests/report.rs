@@ -432,7 +432,9 @@ fn near(a: (f64, f64), b: (f64, f64)) -> bool {
 }
 
 fn log_of(dir: &Path, c: &str) -> Vec<LogRecord> {
-    read_log(&dir.join(format!("runs/short-tracking/{c}/log.csv"))).unwrap()
+    read_log(&dir.join(format!("runs/short-tracking/{c}/log.csv")))
+        .unwrap()
+        .records
 }
 
 #[test]

@@ -389,7 +389,7 @@ fn replay_screenshots_show_the_slider_where_the_log_says_and_the_offscreen_pixel
     let shots = screenshots(&out, dir.path());
     assert_eq!(shots.len(), 2, "{}", stderr(&out));
 
-    let records = read_log(&run.join("log.csv")).unwrap();
+    let records = read_log(&run.join("log.csv")).unwrap().records;
     let last = records.last().unwrap();
     let first = records.first().unwrap();
     let (t, frame_png) = &shots[0];
@@ -465,7 +465,7 @@ fn resize_and_scale_factor_two_keep_the_aspect_and_the_slider_in_place() {
     let (_, s) = short_scenario(dir.path(), 2.0);
     let run = dir.path().join("run");
     run_to_dir(&s, &run, |_, _| {}).unwrap();
-    let records = read_log(&run.join("log.csv")).unwrap();
+    let records = read_log(&run.join("log.csv")).unwrap().records;
     let replay = Replay::load(&run).unwrap();
 
     // Resized to 900x700 by the script.

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::log::{LogReadError, LogRecord, read_log};
+use crate::log::{LogReadError, LogRecord, LogWarning, read_log};
 use crate::payload::PayloadSpec;
 use crate::platform::Platform;
 use crate::scenario::{Scenario, ScenarioError};
@@ -55,6 +55,8 @@ impl Scenario {
 pub struct RunDir {
     pub info: RunInfo,
     pub records: Vec<LogRecord>,
+    /// What the log reader tolerated (a truncated last line), for the caller to show.
+    pub warnings: Vec<LogWarning>,
 }
 
 /// Why a run directory cannot be read.
@@ -85,9 +87,10 @@ pub fn read_run_dir(dir: &Path) -> Result<RunDir, RunDirError> {
     };
     let log = need("log.csv")?;
     let scenario = Scenario::load(&need("scenario.toml")?)?;
-    let records = read_log(&log)?;
+    let read = read_log(&log)?;
     Ok(RunDir {
         info: scenario.run_info(),
-        records,
+        records: read.records,
+        warnings: read.warnings,
     })
 }

@@ -167,8 +167,10 @@ fn run_into(s: &Scenario, dir: &Path) -> RunData {
         Ok(Err(e)) => (None, Some(e.to_string())),
         Err(p) => (None, Some(format!("the run panicked: {}", panic_text(p)))),
     };
+    // the log was just written whole (`write_log` renames a finished file into place), so
+    // it has no truncated line to warn of
     let records = match read_log(&dir.join("log.csv")) {
-        Ok(r) => r,
+        Ok(r) => r.records,
         Err(e) => {
             if error.is_none() {
                 error = Some(e.to_string());
