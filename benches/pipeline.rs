@@ -1,9 +1,13 @@
-//! Speed of the pipeline (criterion): a whole 180 s tracking run headless, one allocation
-//! solve (fast path and clarabel), one controller update, and bare rapier stepping of the
+//! Speed of the pipeline (criterion): a whole 180 s tracking run headless, the same run
+//! writing its run directory (`log.csv`, the real `run_to_dir`), one allocation solve
+//! (fast path and clarabel), one controller update, and bare rapier stepping of the
 //! same body for the same simulated time (the floor the pipeline is compared against).
+//! After the run group it prints the medians of its own samples: the real-time factor of
+//! the run with its log and its ratio to bare rapier stepping.
 
 use std::hint::black_box;
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
@@ -22,6 +26,16 @@ fn tracking() -> Scenario {
     Scenario::load(Path::new("assets/scenarios/tracking.toml")).unwrap()
 }
 
+/// Median time of one iteration over the samples criterion took (`iter_custom`).
+fn median_per_iter(samples: &[(u64, Duration)]) -> f64 {
+    let mut v: Vec<f64> = samples
+        .iter()
+        .map(|(n, d)| d.as_secs_f64() / *n as f64)
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 fn bench_run(c: &mut Criterion) {
     let s = tracking();
     let mut g = c.benchmark_group("tracking_180s");
@@ -32,18 +46,56 @@ fn bench_run(c: &mut Criterion) {
             black_box(sim.run(|_, _| {}).rows.len())
         })
     });
-    let steps = s.n_ticks() * s.steps_per_tick();
-    g.bench_function("bare_rapier_steps", |b| {
-        b.iter(|| {
-            let f = &s.file;
-            let mut plant =
-                Plant::new(&s.platform, &f.payloads, &f.initial, f.timing.physics_dt_s).unwrap();
-            for _ in 0..steps {
-                plant.step_free();
+    // the whole run as `slider-twin run` does it: log.csv, scenario.toml, metrics.json
+    let dir = tempfile::tempdir().unwrap();
+    let mut with_log: Vec<(u64, Duration)> = Vec::new();
+    g.bench_function("pipeline_blf_writing_run_dir", |b| {
+        b.iter_custom(|n| {
+            let t0 = Instant::now();
+            for _ in 0..n {
+                let r = slider_twin::run::run_to_dir(&s, dir.path(), |_, _| {}).unwrap();
+                black_box(r.rows.len());
             }
-            black_box(plant.state())
+            let d = t0.elapsed();
+            with_log.push((n, d));
+            d
         })
     });
+    let steps = s.n_ticks() * s.steps_per_tick();
+    // a `Plant` stepped as many physics steps with zero thrust (valves closed)
+    let mut bare: Vec<(u64, Duration)> = Vec::new();
+    g.bench_function("bare_rapier_steps", |b| {
+        b.iter_custom(|n| {
+            let t0 = Instant::now();
+            for _ in 0..n {
+                let f = &s.file;
+                let mut plant =
+                    Plant::new(&s.platform, &f.payloads, &f.initial, f.timing.physics_dt_s)
+                        .unwrap();
+                for _ in 0..steps {
+                    plant.step_free();
+                }
+                black_box(plant.state());
+            }
+            let d = t0.elapsed();
+            bare.push((n, d));
+            d
+        })
+    });
+    // (`--profile-time` takes no samples: nothing to print)
+    if with_log.is_empty() || bare.is_empty() {
+        g.finish();
+        return;
+    }
+    let (run_s, bare_s) = (median_per_iter(&with_log), median_per_iter(&bare));
+    let sim_s = s.n_ticks() as f64 * s.file.timing.control_period_s;
+    println!(
+        "tracking {sim_s} s with its run directory: median {:.1} ms = {:.0}x real time; bare rapier ({steps} steps, zero thrust): median {:.1} ms; ratio run / bare rapier = {:.2}",
+        run_s * 1e3,
+        sim_s / run_s,
+        bare_s * 1e3,
+        run_s / bare_s
+    );
     // The same body with the same colliders over the run: payloads attached and detached
     // at the scenario's times, nothing else applied.
     g.bench_function("bare_rapier_steps_with_payload_schedule", |b| {

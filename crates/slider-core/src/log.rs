@@ -184,25 +184,39 @@ impl LogRow {
     /// The first column holding NaN or an infinity, if any (checked on every tick, so it
     /// allocates nothing unless a value is bad).
     pub fn first_non_finite(&self) -> Option<&'static str> {
-        let all_finite = [self.t_s, self.state.mass_kg, self.state.izz_com_kgm2]
-            .iter()
-            .chain(&self.state.com_in_body_m)
-            .chain(self.state.pose_in_world.iter())
-            .chain(self.state.vel_in_world.iter())
-            .chain(self.reference.pose_in_world.iter())
-            .chain(self.error.e.iter())
-            .chain(self.error.ed.iter())
-            .chain(self.bounds.b.iter())
-            .chain(self.bounds.bd.iter())
-            .chain(self.control.tau_in_world.iter())
-            .chain(self.delivered.wrench_in_body.iter())
-            .chain(&self.delivered.thrust_n)
-            .chain(self.control.gains.iter().flatten())
-            .chain(self.cmd.wrench_achieved_in_body.iter())
-            .chain([self.measurement.t_s].iter())
-            .chain(self.measurement.pose_in_world.iter())
-            .chain(self.measurement.vel_in_world.iter())
-            .all(|x| x.is_finite());
+        // `x * 0.0` is NaN exactly when `x` is NaN or infinite (and +-0 otherwise), and a
+        // NaN survives the sum: one branch-free pass instead of a chain of iterators.
+        let mut acc = 0.0f64;
+        let mut add = |xs: &[f64]| {
+            for x in xs {
+                acc += *x * 0.0;
+            }
+        };
+        let s = &self.state;
+        add(&[self.t_s, s.mass_kg, s.izz_com_kgm2]);
+        add(&s.com_in_body_m);
+        for v in [
+            &s.pose_in_world,
+            &s.vel_in_world,
+            &self.reference.pose_in_world,
+            &self.error.e,
+            &self.error.ed,
+            &self.bounds.b,
+            &self.bounds.bd,
+            &self.control.tau_in_world,
+            &self.delivered.wrench_in_body,
+            &self.cmd.wrench_achieved_in_body,
+            &self.measurement.pose_in_world,
+            &self.measurement.vel_in_world,
+        ] {
+            add(v.as_slice());
+        }
+        add(&self.delivered.thrust_n);
+        add(&[self.measurement.t_s]);
+        for g in self.control.gains.iter().flatten() {
+            add(&[*g]);
+        }
+        let all_finite = acc == 0.0;
         if all_finite {
             return None;
         }
@@ -323,7 +337,7 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     // significant digits and the position of the decimal point.
     let (mantissa, exp) = match s.iter().position(|b| *b == b'e') {
         Some(i) => (&s[..i], parse_exp(&s[i + 1..])),
-        None => (&s[..], 0),
+        None => (s, 0),
     };
     // value = 0.<all mantissa digits> x 10^(digits before the dot + exp); leading zeros
     // dropped from the digits move the point left by one each
@@ -628,7 +642,8 @@ impl LogWriter {
         self.line = line;
         r?;
         self.rows += 1;
-        if self.rows % LOG_FLUSH_CHECK_ROWS == 0 && self.last_flush.elapsed() >= LOG_FLUSH_INTERVAL
+        if self.rows.is_multiple_of(LOG_FLUSH_CHECK_ROWS)
+            && self.last_flush.elapsed() >= LOG_FLUSH_INTERVAL
         {
             self.flush()?;
         }
@@ -783,9 +798,12 @@ pub enum LogWarning {
 impl LogRead {
     /// The line number of the dropped truncated last line, if one was.
     pub fn dropped_last_line(&self) -> Option<u64> {
-        self.warnings.iter().find_map(|w| match w {
-            LogWarning::TruncatedLastLine { line, .. } => Some(*line),
-        })
+        self.warnings
+            .iter()
+            .map(|w| match w {
+                LogWarning::TruncatedLastLine { line, .. } => *line,
+            })
+            .next()
     }
 }
 
@@ -816,7 +834,7 @@ pub fn read_csv(text: &str, path: &str) -> Result<LogRead, LogReadError> {
     let fields: Vec<String> = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
-        .from_reader(text[tail..].as_bytes())
+        .from_reader(&text.as_bytes()[tail..])
         .records()
         .next()
         .and_then(|r| r.ok())
@@ -1443,9 +1461,12 @@ mod writer_tests {
         let mut line = Vec::new();
         row.push_csv_line(&mut line);
         assert_eq!(String::from_utf8(line).unwrap(), expected);
-        let text = String::from_utf8(new_bytes(&[row.clone()])).unwrap();
+        let text = String::from_utf8(new_bytes(std::slice::from_ref(&row))).unwrap();
         assert_eq!(text, format!("{}\n{expected}", COLUMNS.join(",")));
-        assert_eq!(new_bytes(&[row.clone()]), csv_crate_bytes(&[row]));
+        assert_eq!(
+            new_bytes(std::slice::from_ref(&row)),
+            csv_crate_bytes(&[row])
+        );
     }
 
     #[test]
@@ -1454,7 +1475,7 @@ mod writer_tests {
         for name in ["a,b", "say \"hi\"", "cr\rlf\n", "none", "", "plain+x"] {
             let row = row_of(&x, [None; N_GAINS], name, false, 0, [false; 6]);
             assert_eq!(
-                new_bytes(&[row.clone()]),
+                new_bytes(std::slice::from_ref(&row)),
                 csv_crate_bytes(&[row]),
                 "{name:?}"
             );
@@ -1532,6 +1553,55 @@ mod writer_tests {
                 assert_eq!(std::str::from_utf8(&b).unwrap(), format!("{x}"));
             }
         }
+    }
+
+    #[test]
+    fn first_non_finite_names_each_column() {
+        let x = [0.5; 55];
+        let gains = [Some(1.0); N_GAINS];
+        let good = row_of(&x, gains, "box", false, 0, [false; 6]);
+        assert_eq!(good.first_non_finite(), None);
+        // every numeric column in turn, each non-finite kind
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (k, name) in good.numbers().iter().map(|(n, _)| *n).enumerate() {
+                let mut r = good.clone();
+                // set the k-th number through the same order `numbers` lists them
+                set_number(&mut r, k, bad);
+                assert_eq!(r.first_non_finite(), Some(name), "{name} = {bad}");
+            }
+        }
+        // huge but finite values are finite
+        let mut r = good.clone();
+        r.state.pose_in_world.x = f64::MAX;
+        r.delivered.thrust_n[7] = -f64::MAX;
+        assert_eq!(r.first_non_finite(), None);
+    }
+
+    /// Sets the `k`-th value of `LogRow::numbers` (all gains set).
+    fn set_number(r: &mut LogRow, k: usize, v: f64) {
+        let s = &mut r.state;
+        let mut slots: Vec<&mut f64> = vec![&mut r.t_s];
+        slots.extend(s.pose_in_world.iter_mut());
+        slots.extend(s.vel_in_world.iter_mut());
+        slots.extend(r.reference.pose_in_world.iter_mut());
+        slots.extend(r.error.e.iter_mut());
+        slots.extend(r.error.ed.iter_mut());
+        slots.extend(r.bounds.b.iter_mut());
+        slots.extend(r.bounds.bd.iter_mut());
+        slots.extend(r.control.tau_in_world.iter_mut());
+        slots.extend(r.delivered.wrench_in_body.iter_mut());
+        slots.extend(r.delivered.thrust_n.iter_mut());
+        slots.extend(r.control.gains.iter_mut().map(|g| g.as_mut().unwrap()));
+        slots.push(&mut s.mass_kg);
+        slots.push(&mut s.izz_com_kgm2);
+        let [cx, cy] = &mut s.com_in_body_m;
+        slots.push(cx);
+        slots.push(cy);
+        slots.extend(r.cmd.wrench_achieved_in_body.iter_mut());
+        slots.push(&mut r.measurement.t_s);
+        slots.extend(r.measurement.pose_in_world.iter_mut());
+        slots.extend(r.measurement.vel_in_world.iter_mut());
+        *slots[k] = v;
     }
 
     #[test]
