@@ -238,7 +238,9 @@ fn an_interrupted_run_keeps_its_rows_says_so_in_one_line_and_replays() {
     );
     // Every row the run made is in log.csv, and they are the rows of the same scenario
     // run for that many ticks in memory, byte for byte.
-    let rows = slider_twin::log::read_log(&out.join("log.csv")).unwrap();
+    let rows = slider_twin::log::read_log(&out.join("log.csv"))
+        .unwrap()
+        .records;
     let n = rows.len();
     assert!((30..36_000).contains(&n), "{n} rows");
     let s = slider_twin::scenario::Scenario::load(&scenario).unwrap();
@@ -278,6 +280,7 @@ fn a_terminated_run_exits_143_and_keeps_its_rows() {
     assert!(stderr.contains("interrupted by SIGTERM"), "{stderr}");
     let n = slider_twin::log::read_log(&out.join("log.csv"))
         .unwrap()
+        .records
         .len();
     assert!(n >= 10, "{n} rows");
     let m: serde_json::Value =

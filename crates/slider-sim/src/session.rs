@@ -14,15 +14,13 @@
 //! `log.csv` holds them, `metrics.json` says `"complete": false` and the reason, and
 //! [`RunOutcome::stop`] says why. Nothing is lost except the tick that failed.
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use slider_core::log::{COLUMNS, LogRow};
+use slider_core::log::{LOG_FLUSH_INTERVAL, LogError, LogRow, LogWriter};
 use slider_core::metrics::Metrics;
 use slider_core::scenario::Scenario;
 
@@ -30,7 +28,7 @@ use crate::run::metrics_of;
 use crate::sim::{Sim, SimError};
 
 /// The log is flushed to disk at least this often (wall time) while a run streams.
-pub const FLUSH_EVERY: Duration = Duration::from_secs(1);
+pub const FLUSH_EVERY: Duration = LOG_FLUSH_INTERVAL;
 
 /// Something done by hand to a live run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,6 +166,8 @@ pub enum Stop {
 pub enum SessionError {
     #[error("{0}")]
     Sim(#[from] SimError),
+    #[error("{0}")]
+    Log(#[from] LogError),
     #[error("cannot {what} {path}: {reason}")]
     Io {
         what: &'static str,
@@ -184,51 +184,10 @@ fn io_error(what: &'static str, path: &Path, e: impl ToString) -> SessionError {
     }
 }
 
-/// `log.csv` written as rows come.
-struct LogStream {
-    path: PathBuf,
-    out: csv::Writer<BufWriter<File>>,
-    last_flush: Instant,
-}
-
-impl LogStream {
-    fn create(path: &Path) -> Result<Self, SessionError> {
-        let file = File::create(path).map_err(|e| io_error("create", path, e))?;
-        let mut out = csv::WriterBuilder::new()
-            .terminator(csv::Terminator::Any(b'\n'))
-            .from_writer(BufWriter::new(file));
-        out.write_record(COLUMNS)
-            .map_err(|e| io_error("write", path, e))?;
-        Ok(Self {
-            path: path.to_path_buf(),
-            out,
-            last_flush: Instant::now(),
-        })
-    }
-
-    fn write(&mut self, row: &LogRow) -> Result<(), SessionError> {
-        self.out
-            .write_record(row.record())
-            .map_err(|e| io_error("write", &self.path, e))?;
-        if self.last_flush.elapsed() >= FLUSH_EVERY {
-            self.flush()?;
-        }
-        Ok(())
-    }
-
-    fn flush(&mut self) -> Result<(), SessionError> {
-        self.out
-            .flush()
-            .map_err(|e| io_error("write", &self.path, e))?;
-        self.last_flush = Instant::now();
-        Ok(())
-    }
-}
-
 /// A run directory being written.
 struct RunDirOut {
     dir: PathBuf,
-    log: LogStream,
+    log: LogWriter,
 }
 
 /// How a session ended.
@@ -286,7 +245,7 @@ impl<'a> RunSession<'a> {
         }
         s.out = Some(RunDirOut {
             dir: dir.to_path_buf(),
-            log: LogStream::create(&dir.join("log.csv"))?,
+            log: LogWriter::create(&dir.join("log.csv"))?,
         });
         Ok(s)
     }
@@ -374,10 +333,10 @@ impl<'a> RunSession<'a> {
             }
         };
         if let Some(out) = self.out.as_mut()
-            && let Err(e) = out.log.write(&row)
+            && let Err(e) = out.log.write_row(&row)
         {
             self.stop = Some(Stop::Ended(e.to_string()));
-            return Err(e);
+            return Err(e.into());
         }
         let progress = Progress {
             done: tick + 1,
@@ -462,19 +421,18 @@ impl<'a> RunSession<'a> {
     /// rows, the metrics and why it stopped.
     pub fn finish(mut self) -> Result<RunOutcome, SessionError> {
         self.save()?;
-        if let Some(out) = self.out.as_mut() {
-            out.log
-                .out
-                .get_ref()
-                .get_ref()
-                .sync_all()
-                .map_err(|e| io_error("sync", &out.log.path, e))?;
-        }
+        let dir = match self.out.take() {
+            Some(out) => {
+                out.log.finish()?;
+                Some(out.dir)
+            }
+            None => None,
+        };
         Ok(RunOutcome {
             metrics: self.metrics(),
             rows: self.rows,
             stop: self.stop,
-            dir: self.out.map(|o| o.dir),
+            dir,
         })
     }
 }
@@ -552,7 +510,7 @@ mod tests {
         let out = session.finish().unwrap();
         assert!(matches!(out.stop, Some(Stop::Interrupted { signal: 15 })));
         assert_eq!(out.rows.len(), 7);
-        let back = read_log(&dir.path().join("log.csv")).unwrap();
+        let back = read_log(&dir.path().join("log.csv")).unwrap().records;
         assert_eq!(back.len(), 7);
         assert!((back[6].t_s - 0.6).abs() < 1e-12, "{}", back[6].t_s);
         let m = metrics_json(dir.path());
@@ -581,7 +539,10 @@ mod tests {
             let out = session.finish().unwrap();
             // The row was written before its observers saw it.
             assert_eq!(out.rows.len(), 4);
-            assert_eq!(read_log(&dir.path().join("log.csv")).unwrap().len(), 4);
+            assert_eq!(
+                read_log(&dir.path().join("log.csv")).unwrap().records.len(),
+                4
+            );
             let m = metrics_json(dir.path());
             assert_eq!(m["complete"], false);
             let reason = m["stop_reason"].as_str().unwrap().to_string();
