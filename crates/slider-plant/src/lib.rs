@@ -322,11 +322,15 @@ impl Plant {
                 ang_impulse += self.ang_impulse_n_m_s[l] * (t / self.thrust_max_n);
             }
         }
-        let rb = &mut self.world.bodies[self.body];
-        let impulse_in_world = rb.rotation().transform_vector(impulse_in_body);
-        // Both are no-ops for a zero argument (all valves closed).
-        rb.apply_impulse(impulse_in_world, true);
-        rb.apply_torque_impulse(ang_impulse, true);
+        // All valves closed: no impulse, and no mutable access to the body either (any
+        // mutable access makes rapier rebuild its solver caches for the step; the body
+        // never sleeps, so the wake-up flag of a zero impulse changes nothing).
+        if delivered.iter().any(|t| *t > 0.0) {
+            let rb = &mut self.world.bodies[self.body];
+            let impulse_in_world = rb.rotation().transform_vector(impulse_in_body);
+            rb.apply_impulse(impulse_in_world, true);
+            rb.apply_torque_impulse(ang_impulse, true);
+        }
         self.step_free();
         delivered
     }
