@@ -20,7 +20,7 @@ use slider_twin::control::blf::Blf;
 use slider_twin::msg::{ControlInput, Measurement, Vec3};
 use slider_twin::plant::Plant;
 use slider_twin::scenario::Scenario;
-use slider_twin::sim::Sim;
+use slider_twin::session::RunSession;
 
 fn tracking() -> Scenario {
     Scenario::load(Path::new("assets/scenarios/tracking.toml")).unwrap()
@@ -42,8 +42,9 @@ fn bench_run(c: &mut Criterion) {
     g.sample_size(20);
     g.bench_function("pipeline_blf", |b| {
         b.iter(|| {
-            let mut sim = Sim::new(&s).unwrap();
-            black_box(sim.run(|_, _| {}).rows.len())
+            let mut session = RunSession::new(&s).unwrap();
+            session.run_to_end().unwrap();
+            black_box(session.rows().len())
         })
     });
     // the whole run as `slider-twin run` does it: log.csv, scenario.toml, metrics.json
@@ -141,7 +142,7 @@ fn bench_run(c: &mut Criterion) {
         let dt = f.timing.physics_dt_s;
         let spt = s.steps_per_tick();
         assert_eq!(f.pwm.period_s, f.timing.control_period_s);
-        let rows = Sim::new(&s).unwrap().run(|_, _| {}).rows;
+        let rows = slider_twin::run::run(&s, |_, _| {}).unwrap().rows;
         let tmax = s.platform.thrust_max_n;
         let on_steps: Vec<[usize; 8]> = rows
             .iter()

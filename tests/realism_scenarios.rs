@@ -13,7 +13,7 @@ use std::path::Path;
 use slider_twin::log::write_csv;
 use slider_twin::run::with_controller;
 use slider_twin::scenario::Scenario;
-use slider_twin::sim::Sim;
+use slider_twin::session::RunSession;
 
 const TRACKING: &str = "tests/fixtures/base/tracking.toml";
 
@@ -29,13 +29,13 @@ fn load(extra: &str) -> Result<Scenario, String> {
     .map_err(|e| e.to_string())
 }
 
-fn csv_of(s: &Scenario) -> (Vec<u8>, Sim) {
-    let mut sim = Sim::new(s).unwrap();
-    let out = sim.run(|_, _| {});
-    assert!(out.error.is_none());
+fn csv_of(s: &Scenario) -> (Vec<u8>, RunSession<'static>) {
+    let mut session = RunSession::new(s).unwrap();
+    session.run_to_end().unwrap();
+    assert!(session.stopped().is_none());
     let mut bytes = Vec::new();
-    write_csv(&mut bytes, &out.rows).unwrap();
-    (bytes, sim)
+    write_csv(&mut bytes, session.rows()).unwrap();
+    (bytes, session)
 }
 
 /// Every new key, written out with its neutral value.
@@ -73,10 +73,12 @@ fn defaults_off_neutral_tables_run_the_models_and_give_the_same_bytes() {
         slider_twin::control::ControllerKind::Asmc,
     ] {
         let (reference, sim0) = csv_of(&with_controller(&plain, kind));
+        let sim0 = sim0.sim();
         assert!(sim0.motion_capture().is_none() && sim0.actuators().is_none());
         for extra in [ZEROED, "[measurement]\n[actuators]\n[disturbances]\n"] {
             let s = with_controller(&load(extra).unwrap(), kind);
-            let (bytes, sim) = csv_of(&s);
+            let (bytes, session) = csv_of(&s);
+            let sim = session.sim();
             // The models really ran: the motion capture took a sample every physics step.
             let mocap = sim
                 .motion_capture()
@@ -462,10 +464,14 @@ fn the_largest_validated_values_run_to_the_end_without_a_non_finite_value() {
             slider_twin::control::ControllerKind::Asmc,
         ] {
             let s = with_controller(&load(extra).unwrap(), kind);
-            let mut sim = Sim::new(&s).unwrap();
-            let out = sim.run(|_, _| {});
-            assert!(out.error.is_none(), "{kind:?} {extra}: {:?}", out.error);
-            assert_eq!(out.rows.len(), 1800);
+            let mut session = RunSession::new(&s).unwrap();
+            session.run_to_end().unwrap();
+            assert!(
+                session.stopped().is_none(),
+                "{kind:?} {extra}: {:?}",
+                session.stopped()
+            );
+            assert_eq!(session.rows().len(), 1800);
         }
     }
 }
