@@ -11,8 +11,8 @@
 //! - [`slider_sweep`]: sweeps and the calibration; [`slider_report`]: the report.
 
 pub use slider_core::{
-    actuation, config, control, disturbance, log, metrics, mocap, msg, paper, payload, platform,
-    random, scenario,
+    actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
+    platform, random, scenario,
 };
 pub use slider_plant as plant;
 pub use slider_render as render;

@@ -22,6 +22,7 @@ use slider_twin::render::video::{
 };
 use slider_twin::run::{default_out_dir, run_to_dir, run_to_dir_observed, with_controller};
 use slider_twin::scenario::Scenario;
+use slider_twin::sim::check;
 
 #[derive(Parser)]
 #[command(
@@ -416,6 +417,7 @@ fn run_and_render(
 
 fn parse_controller(s: &str) -> Result<ControllerKind, String> {
     s.parse()
+        .map_err(|e: slider_twin::control::UnknownController| e.to_string())
 }
 
 fn progress_bar(label: String, total: usize) -> Option<ProgressBar> {
@@ -597,6 +599,8 @@ fn real_main(cli: Cli) -> Result<()> {
             if let Some(c) = controller {
                 s = with_controller(&s, c);
             }
+            // Every stage builds before any directory is created.
+            check(&s)?;
             let m = if render {
                 let out = out.unwrap_or_else(|| default_out_dir(&s));
                 run_and_render(&s, &out, &video)?
@@ -621,6 +625,8 @@ fn real_main(cli: Cli) -> Result<()> {
             let parent = out.unwrap_or_else(|| PathBuf::from("captures").join(&s.file.name));
             let blf = with_controller(&s, ControllerKind::Blf);
             let asmc = with_controller(&s, ControllerKind::Asmc);
+            check(&blf)?;
+            check(&asmc)?;
             let mb = run_one(&blf, Some(parent.join("blf")))?;
             let ma = run_one(&asmc, Some(parent.join("asmc")))?;
             println!("{}", compare_table(&mb, &ma));
@@ -640,6 +646,7 @@ fn real_main(cli: Cli) -> Result<()> {
         Command::Calibrate(a) => calibrate_command(a)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
+            check(&s)?;
             println!(
                 "{}: ok ({} s, {} ticks of {} s, physics step {} s, controller {})",
                 scenario.display(),

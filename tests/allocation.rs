@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use slider_twin::actuation::allocation::{
     AllocError, AllocationConfig, Allocator, ClarabelAllocator, SolverChoice,
 };
+use slider_twin::config::ConfigError;
 use slider_twin::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
 use slider_twin::platform::Platform;
 
@@ -614,8 +615,8 @@ fn huge_commands_are_scaled_down_keeping_their_direction() {
 #[test]
 fn bad_weights_are_refused_naming_key_and_value() {
     let cases: [(usize, f64, &str); 4] = [
-        (3, 0.0, "0"),
-        (0, -1.0, "-1"),
+        (3, 0.0, "0.0"),
+        (0, -1.0, "-1.0"),
         (7, f64::NAN, "NaN"),
         (5, f64::INFINITY, "inf"),
     ];
@@ -628,9 +629,9 @@ fn bad_weights_are_refused_naming_key_and_value() {
             ClarabelAllocator::new(&ltu(), &c).err().unwrap(),
         ] {
             match &err {
-                AllocError::Invalid {
+                AllocError::Config(ConfigError {
                     key: k, value: v, ..
-                } => {
+                }) => {
                     assert_eq!(k, &key);
                     assert_eq!(v, shown);
                 }
@@ -645,11 +646,11 @@ fn bad_weights_are_refused_naming_key_and_value() {
     let err = Allocator::new(&ltu(), &c).err().unwrap();
     assert_eq!(
         err,
-        AllocError::Invalid {
+        AllocError::Config(ConfigError {
             key: "allocation.wrench_weights[2]".into(),
             value: "-0.5".into(),
-            what: "a finite number greater than zero".into()
-        }
+            rule: "in [0.000001, 1000000]".into()
+        })
     );
 }
 

@@ -5,8 +5,9 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slider_twin::control::asmc::{Asmc, AsmcConfig, AsmcConfigError};
-use slider_twin::control::blf::{Blf, BlfConfig, BlfConfigError, GAIN_CAP, Remedy};
+use slider_twin::config::ConfigError;
+use slider_twin::control::asmc::{Asmc, AsmcConfig};
+use slider_twin::control::blf::{Blf, BlfConfig, GAIN_CAP, Remedy};
 use slider_twin::control::{Controller, tracking_error};
 use slider_twin::msg::{
     BoundsNow, ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3,
@@ -666,14 +667,14 @@ fn heading_error_wraps_and_torque_takes_the_short_way_round() {
 fn blf_invalid(cfg: BlfConfig) -> (String, String, String) {
     let err = cfg.validate().unwrap_err();
     let msg = err.to_string();
-    let BlfConfigError::Invalid { key, value, .. } = err;
+    let ConfigError { key, value, .. } = err;
     (key, value, msg)
 }
 
 fn asmc_invalid(cfg: AsmcConfig) -> (String, String, String) {
     let err = cfg.validate().unwrap_err();
     let msg = err.to_string();
-    let AsmcConfigError::Invalid { key, value, .. } = err;
+    let ConfigError { key, value, .. } = err;
     (key, value, msg)
 }
 
@@ -688,7 +689,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.phi[2]",
-            "-1",
+            "-1.0",
         ),
         (
             BlfConfig {
@@ -696,7 +697,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.lambda[1]",
-            "0",
+            "0.0",
         ),
         (
             BlfConfig {
@@ -704,7 +705,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.k0[3]",
-            "0",
+            "0.0",
         ),
         (
             BlfConfig {
@@ -712,7 +713,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.k0[0]",
-            "10000000000000",
+            "1e13",
         ),
         (
             BlfConfig {
@@ -744,7 +745,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.barrier_margin",
-            "1",
+            "1.0",
         ),
         (
             BlfConfig {
@@ -752,7 +753,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.barrier_margin",
-            "0",
+            "0.0",
         ),
     ];
     for (cfg, key, value) in cases {
@@ -789,7 +790,7 @@ fn asmc_config_validation_names_key_and_value() {
                 ..asmc_cfg(0.01)
             },
             "asmc.lambda[2]",
-            "0",
+            "0.0",
         ),
         (
             AsmcConfig {
@@ -797,9 +798,9 @@ fn asmc_config_validation_names_key_and_value() {
                 ..asmc_cfg(0.01)
             },
             "asmc.k0[1]",
-            "-1",
+            "-1.0",
         ),
-        (asmc_cfg(0.0), "asmc.eps", "0"),
+        (asmc_cfg(0.0), "asmc.eps", "0.0"),
     ];
     for (cfg, key, value) in cases {
         let (k, v, msg) = asmc_invalid(cfg.clone());

@@ -848,6 +848,7 @@ fn refused(extra: &str, key: &str, value: &str) {
     let path = "tests/fixtures/base/hold_noload.toml";
     let text = std::fs::read_to_string(path).unwrap();
     let e = Scenario::from_str_at(&format!("{text}\n{extra}"), Some(Path::new(path)))
+        .and_then(|s| slider_twin::sim::check(&s))
         .err()
         .unwrap_or_else(|| panic!("accepted: {extra}"))
         .to_string();

@@ -778,7 +778,7 @@ fn reason_key(msg: &str) -> String {
     if msg.contains("TOML parse error") {
         return "TOML syntax".into();
     }
-    // "`key` = value: must be ...": the key without indices
+    // "`key` = value must be ...": the key without indices
     if let Some(a) = msg.find('`')
         && let Some(b) = msg[a + 1..].find('`')
     {
@@ -791,7 +791,11 @@ fn reason_key(msg: &str) -> String {
 /// Checks one input; `Err` is a finding.
 fn check_inner(text: &str, path: &Path, tally: &mut Tally) -> Result<(), TestCaseError> {
     tally.inputs += 1;
-    let s = match Scenario::from_str_at(text, Some(path)) {
+    // Accepted = parsed and every stage built (`sim::check`).
+    let s = match Scenario::from_str_at(text, Some(path)).and_then(|s| {
+        slider_twin::sim::check(&s)?;
+        Ok(s)
+    }) {
         Err(e) => {
             let msg = e.to_string();
             prop_assert!(msg.len() > 10, "a refusal without a message: {msg:?}");

@@ -4,7 +4,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slider_twin::actuation::pwm::{MinOnPolicy, Pwm, PwmConfig, PwmError};
+use slider_twin::actuation::pwm::{MinOnPolicy, Pwm, PwmConfig};
+use slider_twin::config::ConfigError;
 use slider_twin::msg::{AllocPath, N_THRUSTERS, ThrustCmd, ValveState, Vec3};
 
 const TMAX: f64 = 0.7;
@@ -235,11 +236,11 @@ fn delivered_impulse_matches_the_command_within_one_step() {
 
 #[test]
 fn bad_configuration_is_refused_naming_key_and_value() {
-    let check = |r: Result<Pwm, PwmError>, key: &str, value: &str| {
+    let check = |r: Result<Pwm, ConfigError>, key: &str, value: &str| {
         let e = r
             .err()
             .unwrap_or_else(|| panic!("expected an error for {key}"));
-        let PwmError::Invalid {
+        let ConfigError {
             key: k, value: v, ..
         } = &e;
         assert_eq!((k.as_str(), v.as_str()), (key, value));
@@ -247,7 +248,7 @@ fn bad_configuration_is_refused_naming_key_and_value() {
         assert!(msg.contains(key) && msg.contains(value), "{msg}");
     };
     let d = MinOnPolicy::Drop;
-    check(Pwm::new(&cfg(0.0, 0.0, d), DT, TMAX), "pwm.period_s", "0");
+    check(Pwm::new(&cfg(0.0, 0.0, d), DT, TMAX), "pwm.period_s", "0.0");
     check(
         Pwm::new(&cfg(-0.1, 0.0, d), DT, TMAX),
         "pwm.period_s",
@@ -288,16 +289,20 @@ fn bad_configuration_is_refused_naming_key_and_value() {
         "pwm.min_on_time_s",
         "NaN",
     );
-    check(Pwm::new(&cfg(0.1, 0.0, d), 0.0, TMAX), "physics_dt_s", "0");
+    check(
+        Pwm::new(&cfg(0.1, 0.0, d), 0.0, TMAX),
+        "timing.physics_dt_s",
+        "0.0",
+    );
     check(
         Pwm::new(&cfg(0.1, 0.0, d), f64::NAN, TMAX),
-        "physics_dt_s",
+        "timing.physics_dt_s",
         "NaN",
     );
     check(
         Pwm::new(&cfg(0.1, 0.0, d), DT, 0.0),
         "platform.thrust_max_n",
-        "0",
+        "0.0",
     );
     check(
         Pwm::new(&cfg(0.1, 0.0, d), DT, -1.0),

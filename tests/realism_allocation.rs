@@ -327,7 +327,7 @@ fn invalid_limits_are_refused_with_index_and_value() {
         let mut l = nominal();
         l[3] = lim;
         let e = a.set_thrust_limits(&l).unwrap_err();
-        assert!(matches!(e, AllocError::Invalid { .. }));
+        assert!(matches!(e, AllocError::Config(_)));
         let msg = e.to_string();
         assert!(msg.contains(key) && msg.contains(value), "{msg}");
         assert_eq!(

@@ -21,12 +21,15 @@ fn tracking_text() -> String {
     common::without_measurement(&std::fs::read_to_string(TRACKING).unwrap())
 }
 
+/// The tracking fixture with `extra` appended, loaded and its stages built.
 fn load(extra: &str) -> Result<Scenario, String> {
-    Scenario::from_str_at(
+    let s = Scenario::from_str_at(
         &format!("{}\n{extra}", tracking_text()),
         Some(Path::new(TRACKING)),
     )
-    .map_err(|e| e.to_string())
+    .map_err(|e| e.to_string())?;
+    slider_twin::sim::check(&s).map_err(|e| e.to_string())?;
+    Ok(s)
 }
 
 fn csv_of(s: &Scenario) -> (Vec<u8>, Sim) {

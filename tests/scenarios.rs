@@ -17,9 +17,12 @@ fn tracking_text() -> String {
     std::fs::read_to_string(TRACKING).unwrap()
 }
 
-/// Loads modified tracking text and returns the error message (panics if it loads).
+/// Loads modified tracking text and builds its stages; returns the error message (panics
+/// if both succeed).
 fn refused(text: &str) -> String {
-    match Scenario::from_str_at(text, Some(Path::new(TRACKING))) {
+    match Scenario::from_str_at(text, Some(Path::new(TRACKING)))
+        .and_then(|s| slider_twin::sim::check(&s))
+    {
         Ok(_) => panic!("scenario was accepted but should be refused:\n{text}"),
         Err(e) => e.to_string(),
     }

@@ -46,6 +46,15 @@ impl ConfigError {
 pub mod check {
     use super::ConfigError;
 
+    /// ` unit`, or nothing for a pure number.
+    fn sfx(unit: &str) -> String {
+        if unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {unit}")
+        }
+    }
+
     /// `v` in its shortest round-trip form (`0.1`, `1e300`, `NaN`, `inf`).
     pub fn num(v: f64) -> String {
         format!("{v:?}")
@@ -83,9 +92,26 @@ pub mod check {
     pub fn positive_at_most(key: &str, v: f64, max: f64, unit: &str) -> Result<(), ConfigError> {
         positive(key, v)?;
         if v > max {
-            return Err(ConfigError::number(key, v, format!("at most {max} {unit}")));
+            return Err(ConfigError::number(
+                key,
+                v,
+                format!("at most {max}{}", sfx(unit)),
+            ));
         }
         Ok(())
+    }
+
+    /// `v` finite and `|v| <= max` (in `unit`).
+    pub fn magnitude_at_most(key: &str, v: f64, max: f64, unit: &str) -> Result<(), ConfigError> {
+        if v.is_finite() && v.abs() <= max {
+            Ok(())
+        } else {
+            Err(ConfigError::number(
+                key,
+                v,
+                format!("at most {max}{} in magnitude", sfx(unit)),
+            ))
+        }
     }
 
     /// `v` finite and in `[lo, hi]` (in `unit`).
@@ -96,7 +122,7 @@ pub mod check {
             Err(ConfigError::number(
                 key,
                 v,
-                format!("in [{lo}, {hi}] {unit}"),
+                format!("in [{lo}, {hi}]{}", sfx(unit)),
             ))
         }
     }
@@ -122,6 +148,12 @@ mod tests {
         assert!(check::positive("x", 0.0).is_err());
         assert!(check::positive_at_most("m", 100.0, 100.0, "kg").is_ok());
         assert!(check::positive_at_most("m", 100.5, 100.0, "kg").is_err());
+        assert!(check::magnitude_at_most("x", -100.0, 100.0, "m").is_ok());
+        let e = check::magnitude_at_most("x", -100.5, 100.0, "m").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "`x` = -100.5 must be at most 100 m in magnitude"
+        );
         assert_eq!(ConfigError::new("k", 1, "r").under("t").key, "t.k");
         assert_eq!(ConfigError::new("t.k", 1, "r").under("t").key, "t.k");
     }

@@ -75,6 +75,7 @@
 
 use serde::Deserialize;
 
+use crate::config::{ConfigError, check};
 use crate::msg::{DisturbanceWrench, PlantState};
 use crate::random::{StdNormal, Stream, stream_rng};
 
@@ -186,28 +187,11 @@ pub struct DisturbanceConfig {
     pub table_waves: Vec<TableWave>,
 }
 
-/// A bad `[disturbances]` value.
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum DisturbanceError {
-    #[error("disturbances: `{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
-}
-
 impl DisturbanceConfig {
     /// Checks every key (errors name `disturbances.<key>` and the value). The run-relative
     /// check (a push starts inside the run) is the scenario's.
-    pub fn validate(&self) -> Result<(), DisturbanceError> {
-        let bad = |key: String, v: f64, what: String| {
-            Err(DisturbanceError::Invalid {
-                key,
-                value: v.to_string(),
-                what,
-            })
-        };
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |key: String, v: f64, what: String| Err(ConfigError::number(key, v, what));
         for (i, &a) in self.tilt_rad.iter().enumerate() {
             if !(a.is_finite() && a.abs() <= MAX_TILT_RAD) {
                 return bad(
@@ -320,11 +304,11 @@ impl DisturbanceConfig {
             )?;
         }
         if self.table_waves.len() > MAX_TABLE_WAVES {
-            return Err(DisturbanceError::Invalid {
-                key: "disturbances.table_waves".into(),
-                value: format!("{} entries", self.table_waves.len()),
-                what: format!("at most {MAX_TABLE_WAVES} entries"),
-            });
+            return Err(ConfigError::new(
+                "disturbances.table_waves",
+                format!("{} entries", self.table_waves.len()),
+                format!("at most {MAX_TABLE_WAVES} entries"),
+            ));
         }
         let (l_lo, l_hi) = WAVELENGTH_RANGE_M;
         let tau = std::f64::consts::TAU;
@@ -440,18 +424,8 @@ pub struct Disturbances {
 impl Disturbances {
     /// Validates `cfg` for this physics step; the random parts draw from their streams of
     /// `seed` ([`crate::random`]).
-    pub fn new(
-        cfg: &DisturbanceConfig,
-        physics_dt_s: f64,
-        seed: u64,
-    ) -> Result<Self, DisturbanceError> {
-        if !(physics_dt_s.is_finite() && physics_dt_s > 0.0) {
-            return Err(DisturbanceError::Invalid {
-                key: "timing.physics_dt_s".into(),
-                value: physics_dt_s.to_string(),
-                what: "a finite number greater than zero".into(),
-            });
-        }
+    pub fn new(cfg: &DisturbanceConfig, physics_dt_s: f64, seed: u64) -> Result<Self, ConfigError> {
+        check::positive("timing.physics_dt_s", physics_dt_s)?;
         cfg.validate()?;
         Ok(Self {
             cfg: cfg.clone(),

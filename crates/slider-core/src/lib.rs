@@ -17,6 +17,7 @@ pub mod actuation;
 pub mod config;
 pub mod control;
 pub mod disturbance;
+pub mod limits;
 pub mod log;
 pub mod metrics;
 pub mod mocap;

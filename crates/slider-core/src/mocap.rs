@@ -68,6 +68,7 @@ use std::collections::BinaryHeap;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
+use crate::config::{ConfigError, check};
 use crate::control::wrap_angle;
 use crate::msg::{Measurement, PlantState, Vec3};
 use crate::random::{StdNormal, Stream, stream_rng, uniform01};
@@ -127,17 +128,6 @@ pub struct MeasurementConfig {
     pub velocity_cutoff_hz: Option<f64>,
 }
 
-/// A bad `[measurement]` value.
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum MeasurementError {
-    #[error("measurement: `{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
-}
-
 /// Largest noise standard deviation (m or rad).
 pub const MAX_NOISE_STD: f64 = 1.0;
 /// Largest fixed latency and jitter scale (s).
@@ -151,14 +141,8 @@ pub const MAX_CUTOFF_HZ: f64 = 1e6;
 
 impl MeasurementConfig {
     /// Checks every key (errors name `measurement.<key>` and the value).
-    pub fn validate(&self, physics_dt_s: f64) -> Result<(), MeasurementError> {
-        let bad = |key: String, v: f64, what: String| {
-            Err(MeasurementError::Invalid {
-                key,
-                value: v.to_string(),
-                what,
-            })
-        };
+    pub fn validate(&self, physics_dt_s: f64) -> Result<(), ConfigError> {
+        let bad = |key: String, v: f64, what: String| Err(ConfigError::number(key, v, what));
         let within = |v: f64, lo: f64, hi: f64| v.is_finite() && v >= lo && v <= hi;
         for (i, &s) in self.noise_std.iter().enumerate() {
             if !within(s, 0.0, MAX_NOISE_STD) {
@@ -208,11 +192,11 @@ impl MeasurementConfig {
         }
         match (self.velocity, self.velocity_cutoff_hz) {
             (VelocitySource::Differentiated, None) => {
-                return Err(MeasurementError::Invalid {
-                    key: "measurement.velocity_cutoff_hz".into(),
-                    value: "(missing)".into(),
-                    what: "given (in Hz) with velocity = \"differentiated\"".into(),
-                });
+                return Err(ConfigError::new(
+                    "measurement.velocity_cutoff_hz",
+                    "(missing)",
+                    "given (in Hz) with velocity = \"differentiated\"",
+                ));
             }
             (VelocitySource::Differentiated, Some(f)) => {
                 if !(f.is_finite() && f > 0.0 && f <= MAX_CUTOFF_HZ) {
@@ -324,18 +308,8 @@ pub struct MocapStats {
 
 impl MotionCapture {
     /// Validates `cfg` for this physics step; `seed` is the scenario's.
-    pub fn new(
-        cfg: &MeasurementConfig,
-        physics_dt_s: f64,
-        seed: u64,
-    ) -> Result<Self, MeasurementError> {
-        if !(physics_dt_s.is_finite() && physics_dt_s > 0.0) {
-            return Err(MeasurementError::Invalid {
-                key: "timing.physics_dt_s".into(),
-                value: physics_dt_s.to_string(),
-                what: "a finite number greater than zero".into(),
-            });
-        }
+    pub fn new(cfg: &MeasurementConfig, physics_dt_s: f64, seed: u64) -> Result<Self, ConfigError> {
+        check::positive("timing.physics_dt_s", physics_dt_s)?;
         cfg.validate(physics_dt_s)?;
         let filter_tau_s = match cfg.velocity {
             VelocitySource::Differentiated => cfg

@@ -9,6 +9,11 @@ use nalgebra::SMatrix;
 use serde::Deserialize;
 use std::path::Path;
 
+use crate::config::{ConfigError, check};
+use crate::limits::{
+    MAX_DIRECTION_DEG, MAX_PLATFORM_IZZ_KGM2, MAX_PLATFORM_MASS_KG, MAX_PLATFORM_SIZE_M,
+    MAX_THRUST_N,
+};
 use crate::msg::{N_THRUSTERS, Vec3};
 
 /// The allocation matrix `W` (3 x 8): column `l` is the body wrench of thruster `l` at 1 N.
@@ -51,12 +56,9 @@ pub enum PlatformError {
     Read { path: String, reason: String },
     #[error("platform file {path}: {reason}")]
     Parse { path: String, reason: String },
-    #[error("platform: `{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
+    /// A refused value; the key is the platform file's own (`mass_kg`, `thrusters[2].direction_deg`).
+    #[error("platform file {path}: {error}")]
+    Invalid { path: String, error: ConfigError },
 }
 
 impl Platform {
@@ -70,7 +72,12 @@ impl Platform {
             path: path.display().to_string(),
             reason: e.to_string(),
         })?;
-        platform.validate()?;
+        platform
+            .validate()
+            .map_err(|error| PlatformError::Invalid {
+                path: path.display().to_string(),
+                error,
+            })?;
         Ok(platform)
     }
 
@@ -83,44 +90,32 @@ impl Platform {
         p
     }
 
-    /// Checks every number: positive masses, inertia, thrust and footprint, finite
-    /// positions and directions, exactly eight thrusters.
-    pub fn validate(&self) -> Result<(), PlatformError> {
-        let bad = |key: &str, value: String, what: &str| {
-            Err(PlatformError::Invalid {
-                key: key.into(),
-                value,
-                what: what.into(),
-            })
-        };
-        for (key, v) in [
-            ("mass_kg", self.mass_kg),
-            ("izz_kgm2", self.izz_kgm2),
-            ("thrust_max_n", self.thrust_max_n),
-            ("footprint_m[0]", self.footprint_m[0]),
-            ("footprint_m[1]", self.footprint_m[1]),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(key, v.to_string(), "a finite number greater than zero");
-            }
+    /// Checks every number against its physical range ([`crate::limits`]): mass in
+    /// (0, 1000] kg, inertia in (0, 1000] kg m^2, thrust in (0, 1000] N, footprint sides
+    /// in (0, 10] m, thruster positions at most 10 m and directions at most 360 deg in
+    /// magnitude, exactly eight thrusters. Keys are the platform table's own (`mass_kg`);
+    /// a scenario puts them under `platform` ([`ConfigError::under`]).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check::positive_at_most("mass_kg", self.mass_kg, MAX_PLATFORM_MASS_KG, "kg")?;
+        check::positive_at_most("izz_kgm2", self.izz_kgm2, MAX_PLATFORM_IZZ_KGM2, "kg m^2")?;
+        check::positive_at_most("thrust_max_n", self.thrust_max_n, MAX_THRUST_N, "N")?;
+        for (i, &v) in self.footprint_m.iter().enumerate() {
+            check::positive_at_most(&format!("footprint_m[{i}]"), v, MAX_PLATFORM_SIZE_M, "m")?;
         }
         if self.thrusters.len() != N_THRUSTERS {
-            return bad(
+            return Err(ConfigError::new(
                 "thrusters",
                 format!("{} entries", self.thrusters.len()),
                 "exactly 8 entries",
-            );
+            ));
         }
         for (l, t) in self.thrusters.iter().enumerate() {
-            for (k, v) in [
-                ("position_in_body_m[0]", t.position_in_body_m[0]),
-                ("position_in_body_m[1]", t.position_in_body_m[1]),
-                ("direction_deg", t.direction_deg),
-            ] {
-                if !v.is_finite() {
-                    return bad(&format!("thrusters[{l}].{k}"), v.to_string(), "finite");
-                }
+            for (i, &v) in t.position_in_body_m.iter().enumerate() {
+                let key = format!("thrusters[{l}].position_in_body_m[{i}]");
+                check::magnitude_at_most(&key, v, MAX_PLATFORM_SIZE_M, "m")?;
             }
+            let key = format!("thrusters[{l}].direction_deg");
+            check::magnitude_at_most(&key, t.direction_deg, MAX_DIRECTION_DEG, "deg")?;
         }
         Ok(())
     }

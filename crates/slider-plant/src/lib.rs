@@ -117,7 +117,7 @@ use rapier2d::prelude::{
 use slider_core::config::{ConfigError, check};
 use slider_core::msg::{DisturbanceWrench, N_THRUSTERS, PlantState, ValveState, Vec3};
 pub use slider_core::payload::{InitialState, PayloadShape, PayloadSpec};
-use slider_core::platform::{Platform, PlatformError};
+use slider_core::platform::Platform;
 
 /// Number of rapier solver substeps per physics step (`num_solver_iterations`). There are
 /// no contacts to converge, so substeps would only shrink the linearised-rotation error
@@ -126,8 +126,6 @@ pub const SOLVER_SUBSTEPS: usize = 1;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum PlantError {
-    #[error("plant: {0}")]
-    Config(#[from] ConfigError),
     /// A payload operation that does not apply (see [`Plant::try_attach`]).
     #[error("plant: payload {index} ({name}) {what}")]
     Payload {
@@ -173,21 +171,16 @@ fn omega_cross(omega: f64, r: Vector) -> Vector {
 impl Plant {
     /// Builds the world with the body at `initial` and every payload detached.
     ///
-    /// Errors name the offending key and value: `physics_dt_s`, `initial.pose[2]`,
+    /// Errors name the offending key and value: `timing.physics_dt_s`, `initial.pose[2]`,
     /// `payloads[1].mass_kg`, `platform.mass_kg` ...
     pub fn new(
         platform: &Platform,
         payloads: &[PayloadSpec],
         initial: &InitialState,
         physics_dt_s: f64,
-    ) -> Result<Self, PlantError> {
-        platform.validate().map_err(|e| match e {
-            PlatformError::Invalid { key, value, what } => {
-                ConfigError::new(format!("platform.{key}"), value, what)
-            }
-            other => ConfigError::new("platform", other, "valid"),
-        })?;
-        check::positive("physics_dt_s", physics_dt_s)?;
+    ) -> Result<Self, ConfigError> {
+        platform.validate().map_err(|e| e.under("platform"))?;
+        check::positive("timing.physics_dt_s", physics_dt_s)?;
         for (i, v) in initial.pose.iter().enumerate() {
             check::finite(&format!("initial.pose[{i}]"), *v)?;
         }
@@ -568,55 +561,47 @@ mod tests {
         let err = Plant::new(&p, &[disk(), bad], &rest(), 0.01).err().unwrap();
         assert_eq!(
             err,
-            PlantError::Config(ConfigError::new(
+            ConfigError::new(
                 "payloads[1].mass_kg",
                 "-1.0",
                 "a finite number greater than zero"
-            ))
+            )
         );
         assert!(err.to_string().contains("payloads[1].mass_kg") && err.to_string().contains("-1"));
 
         for dt in [0.0, -0.1, f64::NAN, f64::INFINITY] {
             let e = Plant::new(&p, &[], &rest(), dt).err().unwrap();
             assert!(
-                matches!(e, PlantError::Config(ConfigError { ref key, .. }) if key == "physics_dt_s"),
+                matches!(e, ConfigError { ref key, .. } if key == "timing.physics_dt_s"),
                 "{e}"
             );
         }
         let mut r = disk();
         r.shape = PayloadShape::Disk { radius_m: 0.0 };
         let e = Plant::new(&p, &[r], &rest(), 0.01).err().unwrap();
-        assert!(
-            matches!(e, PlantError::Config(ConfigError { ref key, .. }) if key == "payloads[0].shape.radius_m")
-        );
+        assert!(matches!(e, ConfigError { ref key, .. } if key == "payloads[0].shape.radius_m"));
         let mut b = disk();
         b.shape = PayloadShape::Box {
             size_m: [0.2, f64::NAN],
         };
         let e = Plant::new(&p, &[b], &rest(), 0.01).err().unwrap();
-        assert!(
-            matches!(e, PlantError::Config(ConfigError { ref key, .. }) if key == "payloads[0].shape.size_m[1]")
-        );
+        assert!(matches!(e, ConfigError { ref key, .. } if key == "payloads[0].shape.size_m[1]"));
         let mut q = disk();
         q.position_in_body_m = [0.0, f64::INFINITY];
         let e = Plant::new(&p, &[q], &rest(), 0.01).err().unwrap();
         assert!(
-            matches!(e, PlantError::Config(ConfigError { ref key, .. }) if key == "payloads[0].position_in_body_m[1]")
+            matches!(e, ConfigError { ref key, .. } if key == "payloads[0].position_in_body_m[1]")
         );
         let init = InitialState {
             pose: [0.0, 0.0, f64::NAN],
             velocity: [0.0; 3],
         };
         let e = Plant::new(&p, &[], &init, 0.01).err().unwrap();
-        assert!(
-            matches!(e, PlantError::Config(ConfigError { ref key, .. }) if key == "initial.pose[2]")
-        );
+        assert!(matches!(e, ConfigError { ref key, .. } if key == "initial.pose[2]"));
         let mut plat = p.clone();
         plat.izz_kgm2 = 0.0;
         let e = Plant::new(&plat, &[], &rest(), 0.01).err().unwrap();
-        assert!(
-            matches!(e, PlantError::Config(ConfigError { ref key, .. }) if key == "platform.izz_kgm2")
-        );
+        assert!(matches!(e, ConfigError { ref key, .. } if key == "platform.izz_kgm2"));
     }
 
     #[test]

@@ -226,6 +226,7 @@ pub fn generate(
     let mut scenarios = Vec::new();
     for p in &cfg.scenarios {
         let s = Scenario::load(p)?;
+        slider_sim::sim::check(&s)?;
         if let Some((q, _)) = scenarios
             .iter()
             .find(|(_, o): &&(PathBuf, Scenario)| o.file.name == s.file.name)

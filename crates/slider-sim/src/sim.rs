@@ -17,9 +17,10 @@
 //! the same bytes. The loop stops with [`SimError::NonFinite`] (keeping the rows so far)
 //! if any value of a row is not finite, so no NaN or infinity reaches a log.
 
-use slider_core::actuation::allocation::Allocator;
+use slider_core::actuation::allocation::{AllocError, Allocator};
 use slider_core::actuation::pwm::Pwm;
 use slider_core::actuation::thrusters::Actuators;
+use slider_core::config::ConfigError;
 use slider_core::control::asmc::Asmc;
 use slider_core::control::blf::Blf;
 use slider_core::control::pd::Pd;
@@ -30,7 +31,8 @@ use slider_core::mocap::MotionCapture;
 use slider_core::msg::{
     ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits,
 };
-use slider_core::scenario::Scenario;
+use slider_core::platform::Platform;
+use slider_core::scenario::{Scenario, ScenarioError};
 use slider_plant::Plant;
 
 /// One payload event in physics steps.
@@ -43,7 +45,8 @@ struct StepEvent {
     arrival_velocity_in_body_mps: Option<[f64; 2]>,
 }
 
-/// A run in progress. Build it with [`Sim::new`], then [`Sim::run`] or [`Sim::tick`].
+/// A run in progress. Build it with [`Sim::new`] (or [`Sim::with`] on a built
+/// [`Pipeline`]), then [`Sim::run`] or [`Sim::tick`].
 pub struct Sim {
     scenario: Scenario,
     /// The platform the plant and the delivered wrench use: the scenario's, changed by the
@@ -77,8 +80,17 @@ pub enum SimError {
         t_s: f64,
         column: &'static str,
     },
-    #[error("{0}")]
-    Build(String),
+    /// The scenario's stages could not be built ([`Pipeline::build`]).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The allocator refused the thrust limits of a fault it was told of (a bug: the
+    /// valve model only gives limits in `[0, T_max]`).
+    #[error("at tick {tick}: {source}")]
+    Limits {
+        tick: usize,
+        #[source]
+        source: AllocError,
+    },
 }
 
 /// The rows of a run and how it ended.
@@ -87,7 +99,8 @@ pub struct RunOutput {
     pub error: Option<SimError>,
 }
 
-/// Builds the controller a scenario (or an override) names.
+/// Builds the controller a scenario (or an override) names, without checking its gains
+/// ([`Pipeline::build`] checks them).
 pub fn make_controller(s: &Scenario, kind: ControllerKind) -> Box<dyn Controller> {
     match kind {
         ControllerKind::Blf => Box::new(Blf::new(s.file.blf.clone())),
@@ -96,65 +109,154 @@ pub fn make_controller(s: &Scenario, kind: ControllerKind) -> Box<dyn Controller
     }
 }
 
-impl Sim {
-    /// Builds every stage from a validated scenario with its `controller`.
-    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+/// Every stage of a scenario, each built once: building is validating. [`Pipeline::build`]
+/// returns the first value a stage refuses, with the scenario's path; [`Sim::with`] runs
+/// the result.
+pub struct Pipeline {
+    /// The platform the plant and the delivered wrench use: the scenario's, changed by the
+    /// `[actuators]` geometry errors ([`Actuators::as_built`]); allocation keeps the nominal.
+    pub as_built: Platform,
+    pub plant: Plant,
+    /// The scenario's `controller`.
+    pub controller: Box<dyn Controller>,
+    pub allocator: Allocator,
+    pub pwm: Pwm,
+    /// `[measurement]`, `[actuators]`, `[disturbances]`: `None` when the table is absent.
+    pub mocap: Option<MotionCapture>,
+    pub actuators: Option<Actuators>,
+    pub disturbances: Option<Disturbances>,
+    /// The payload events in physics steps, in the order they act.
+    events: Vec<StepEvent>,
+}
+
+impl Pipeline {
+    /// Builds every stage from `scenario` (its scenario-level rules were checked by
+    /// [`Scenario::load`]): the valve model, the plant on the as-built platform, the
+    /// allocator, the PWM, the motion capture, the disturbances and the controller. All
+    /// three controller tables are checked, whichever is used, so a sweep or the viewer
+    /// can switch to any of them. The first refused value is [`ScenarioError::Invalid`]
+    /// naming the scenario key and the value.
+    pub fn build(scenario: &Scenario) -> Result<Self, ScenarioError> {
         let f = &scenario.file;
         let dt = f.timing.physics_dt_s;
-        let b = |e: &dyn std::fmt::Display| SimError::Build(e.to_string());
+        let refuse = |e: ConfigError| scenario.refuse(e);
         let actuators = f
             .actuators
             .as_ref()
             .map(|a| Actuators::new(a, scenario.platform.thrust_max_n, dt, f.seed))
             .transpose()
-            .map_err(|e| b(&e))?;
+            .map_err(refuse)?;
         let as_built = actuators.as_ref().map_or_else(
             || scenario.platform.clone(),
             |a| a.as_built(&scenario.platform),
         );
-        let plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(|e| b(&e))?;
-        let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| b(&e))?;
-        let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(|e| b(&e))?;
+        let plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(refuse)?;
+        let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| match e {
+            AllocError::Config(e) => scenario.refuse(e),
+            other => ScenarioError::Allocation {
+                path: scenario.shown(),
+                source: other,
+            },
+        })?;
+        let pwm = Pwm::new(&f.pwm, dt, scenario.platform.thrust_max_n).map_err(refuse)?;
         let mocap = f
             .measurement
             .as_ref()
             .map(|m| MotionCapture::new(m, dt, f.seed))
             .transpose()
-            .map_err(|e| b(&e))?;
+            .map_err(refuse)?;
         let disturbances = f
             .disturbances
             .as_ref()
             .map(|d| Disturbances::new(d, dt, f.seed))
             .transpose()
-            .map_err(|e| b(&e))?;
-        let limits_in_use = allocator.nominal_thrust_limits();
-        let mut events = Vec::new();
-        for ev in &f.events {
-            let payload = f
-                .payloads
-                .iter()
-                .position(|p| p.name == ev.payload)
-                .expect("validated");
-            let to_step = |t: f64| (t / dt - 1e-9).ceil().max(0.0) as u64;
+            .map_err(refuse)?;
+        f.blf.validate().map_err(refuse)?;
+        f.asmc.validate().map_err(refuse)?;
+        f.pd.validate().map_err(refuse)?;
+        let controller = make_controller(scenario, f.controller);
+        let events = step_events(scenario).map_err(refuse)?;
+        Ok(Pipeline {
+            as_built,
+            plant,
+            controller,
+            allocator,
+            pwm,
+            mocap,
+            actuators,
+            disturbances,
+            events,
+        })
+    }
+}
+
+/// Builds every stage of `scenario` and drops them: `Ok` exactly when [`Sim::new`]
+/// accepts it. For callers that only need to know that a scenario runs (sweep cases,
+/// calibration, the report, the CLI before it creates a run directory).
+pub fn check(scenario: &Scenario) -> Result<(), ScenarioError> {
+    Pipeline::build(scenario).map(drop)
+}
+
+/// The payload events in physics steps: detach before attach at the same step, then by
+/// payload, a fixed, documented order.
+fn step_events(scenario: &Scenario) -> Result<Vec<StepEvent>, ConfigError> {
+    let f = &scenario.file;
+    let dt = f.timing.physics_dt_s;
+    let mut events = Vec::new();
+    for (k, ev) in f.events.iter().enumerate() {
+        let payload = f
+            .payloads
+            .iter()
+            .position(|p| p.name == ev.payload)
+            .ok_or_else(|| {
+                ConfigError::new(
+                    format!("events[{k}].payload"),
+                    format!("{:?}", ev.payload),
+                    "one of the declared payloads",
+                )
+            })?;
+        let to_step = |t: f64| (t / dt - 1e-9).ceil().max(0.0) as u64;
+        events.push(StepEvent {
+            step: to_step(ev.attach_s),
+            payload,
+            attach: true,
+            arrival_velocity_in_body_mps: ev.arrival_velocity_in_body_mps,
+        });
+        if let Some(d) = ev.detach_s {
             events.push(StepEvent {
-                step: to_step(ev.attach_s),
+                step: to_step(d),
                 payload,
-                attach: true,
-                arrival_velocity_in_body_mps: ev.arrival_velocity_in_body_mps,
+                attach: false,
+                arrival_velocity_in_body_mps: None,
             });
-            if let Some(d) = ev.detach_s {
-                events.push(StepEvent {
-                    step: to_step(d),
-                    payload,
-                    attach: false,
-                    arrival_velocity_in_body_mps: None,
-                });
-            }
         }
-        // Detach before attach at the same step, then by payload: a fixed, documented order.
-        events.sort_by_key(|e| (e.step, e.attach, e.payload));
-        Ok(Sim {
-            controller: make_controller(scenario, f.controller),
+    }
+    events.sort_by_key(|e| (e.step, e.attach, e.payload));
+    Ok(events)
+}
+
+impl Sim {
+    /// Builds every stage of `scenario` once ([`Pipeline::build`]) and starts the run.
+    pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
+        Ok(Sim::with(scenario, Pipeline::build(scenario)?))
+    }
+
+    /// Starts a run of `scenario` on the stages `pipeline` built from it.
+    pub fn with(scenario: &Scenario, pipeline: Pipeline) -> Self {
+        let Pipeline {
+            as_built,
+            plant,
+            controller,
+            allocator,
+            pwm,
+            mocap,
+            actuators,
+            disturbances,
+            events,
+        } = pipeline;
+        Sim {
+            limits_in_use: allocator.nominal_thrust_limits(),
+            controller,
             scenario: scenario.clone(),
             as_built,
             plant,
@@ -163,13 +265,12 @@ impl Sim {
             mocap,
             actuators,
             disturbances,
-            limits_in_use,
             events,
             next_event: 0,
             tick: 0,
             n_ticks: scenario.n_ticks(),
             steps_per_tick: scenario.steps_per_tick(),
-        })
+        }
     }
 
     pub fn scenario(&self) -> &Scenario {
@@ -287,7 +388,7 @@ impl Sim {
             if limits != self.limits_in_use {
                 self.allocator
                     .set_thrust_limits(&limits)
-                    .map_err(|e| SimError::Build(e.to_string()))?;
+                    .map_err(|source| SimError::Limits { tick: k, source })?;
                 self.limits_in_use = limits;
             }
         }
@@ -378,7 +479,8 @@ impl Sim {
 }
 
 /// Applies every event due at or before `step`, in order; attaching an attached payload
-/// (or detaching a detached one) cannot happen after validation and is ignored.
+/// (or detaching a detached one) cannot happen with the scenario's events (they may not
+/// overlap) and is ignored.
 fn apply_due_events(plant: &mut Plant, events: &[StepEvent], next: &mut usize, step: u64) {
     while let Some(ev) = events.get(*next).copied() {
         if ev.step > step {

@@ -349,7 +349,11 @@ impl Sweep {
         let scenario = table.and_then(|t| {
             let text =
                 toml::to_string(&t).map_err(|e| format!("cannot write the case's TOML: {e}"))?;
-            Scenario::from_str_at(&text, Some(&self.base_path)).map_err(|e| e.to_string())
+            let s =
+                Scenario::from_str_at(&text, Some(&self.base_path)).map_err(|e| e.to_string())?;
+            // A case is valid when every stage builds, not only when it parses.
+            slider_sim::sim::check(&s).map_err(|e| e.to_string())?;
+            Ok(s)
         });
         CaseInput {
             index: k,

@@ -633,7 +633,7 @@ impl SweepSpec {
             if err.is_none()
                 && let Err(e) = p.set(t, v)
             {
-                err = Some(e);
+                err = Some(e.into());
             }
         };
         set(
@@ -740,12 +740,12 @@ mod tests {
             .unwrap()
             .set(&mut t, 3.into())
             .unwrap_err();
-        assert!(e.contains("a[5]") && e.contains("beyond"), "{e}");
+        assert!(e.0.contains("a[5]") && e.0.contains("beyond"), "{e}");
         let e = KeyPath::parse("b.c.x")
             .unwrap()
             .set(&mut t, 3.into())
             .unwrap_err();
-        assert!(e.contains("`b.c` is not a table"), "{e}");
+        assert!(e.0.contains("`b.c` is not a table"), "{e}");
     }
 
     #[test]

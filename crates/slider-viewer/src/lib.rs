@@ -292,6 +292,7 @@ fn parse_msaa(s: &str) -> Result<Msaa, String> {
 
 fn parse_controller(s: &str) -> Result<ControllerKind, String> {
     s.parse()
+        .map_err(|e: slider_core::control::UnknownController| e.to_string())
 }
 
 /// What `slider-twin view --help` prints after the options.

@@ -121,6 +121,8 @@ use clarabel::solver::{
 use nalgebra::SMatrix;
 use serde::Deserialize;
 
+use crate::config::{ConfigError, check};
+use crate::limits::{MAX_THRUST_N, WEIGHT_RANGE};
 use crate::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
 use crate::platform::{AllocationMatrix, Platform};
 
@@ -194,12 +196,9 @@ impl Default for AllocationConfig {
 /// Errors building an allocator (never returned by `allocate`).
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum AllocError {
-    #[error("allocation: `{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
+    /// A refused value (`allocation.thrust_weights[3]`, `thrust_limits[2]`, ...).
+    #[error(transparent)]
+    Config(#[from] ConfigError),
     /// clarabel refused to set up the problem (a bug: the dimensions are fixed).
     #[error("allocation: clarabel setup failed: {reason}")]
     SolverSetup { reason: String },
@@ -273,32 +272,35 @@ struct Core {
 
 impl Core {
     fn new(platform: &Platform, cfg: &AllocationConfig) -> Result<Self, AllocError> {
-        let invalid = |key: String, v: f64| AllocError::Invalid {
-            key,
-            value: v.to_string(),
-            what: "a finite number greater than zero".into(),
-        };
+        let (w_lo, w_hi) = WEIGHT_RANGE;
         for (l, &v) in cfg.thrust_weights.iter().enumerate() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(format!("allocation.thrust_weights[{l}]"), v));
-            }
+            check::within(
+                &format!("allocation.thrust_weights[{l}]"),
+                v,
+                w_lo,
+                w_hi,
+                "",
+            )?;
         }
         for (i, &v) in cfg.wrench_weights.iter().enumerate() {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(invalid(format!("allocation.wrench_weights[{i}]"), v));
-            }
+            check::within(
+                &format!("allocation.wrench_weights[{i}]"),
+                v,
+                w_lo,
+                w_hi,
+                "",
+            )?;
         }
         let tmax = platform.thrust_max_n;
-        if !(tmax.is_finite() && tmax > 0.0) {
-            return Err(invalid("platform.thrust_max_n".into(), tmax));
-        }
+        check::positive_at_most("platform.thrust_max_n", tmax, MAX_THRUST_N, "N")?;
         let w = platform.allocation_matrix();
         if w.iter().any(|v| !v.is_finite()) {
-            return Err(AllocError::Invalid {
-                key: "platform.thrusters".into(),
-                value: "a non-finite allocation matrix".into(),
-                what: "finite".into(),
-            });
+            return Err(ConfigError::new(
+                "platform.thrusters",
+                "a non-finite allocation matrix",
+                "finite",
+            )
+            .into());
         }
         let mut rows = [[0.0; N]; M_EQ];
         let mut capacity = [0.0; M_EQ];
@@ -313,11 +315,12 @@ impl Core {
         }
         let cap_scale = capacity.iter().fold(0.0_f64, |a, &b| a.max(b));
         if cap_scale <= 0.0 {
-            return Err(AllocError::Invalid {
-                key: "platform.thrusters".into(),
-                value: "an all-zero allocation matrix".into(),
-                what: "able to produce some wrench".into(),
-            });
+            return Err(ConfigError::new(
+                "platform.thrusters",
+                "an all-zero allocation matrix",
+                "able to produce some wrench",
+            )
+            .into());
         }
         let qm = SMatrix::<f64, M_EQ, M_EQ>::from_diagonal(&cfg.wrench_weights.into());
         let rm = SMatrix::<f64, N, N>::from_diagonal(&cfg.thrust_weights.into());
@@ -408,10 +411,8 @@ impl Core {
     /// Validates and installs new per-thruster bounds (see [`Allocator::set_thrust_limits`]).
     fn set_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError> {
         for (l, &(lo, hi)) in limits.iter().enumerate() {
-            let bad = |v: f64, what: String| AllocError::Invalid {
-                key: format!("thrust_limits[{l}]"),
-                value: v.to_string(),
-                what,
+            let bad = |v: f64, what: String| -> AllocError {
+                ConfigError::number(format!("thrust_limits[{l}]"), v, what).into()
             };
             if !(lo.is_finite() && (0.0..=self.tmax).contains(&lo)) {
                 return Err(bad(
@@ -1493,11 +1494,12 @@ impl Allocator {
         if let Some(c) = cfg.max_torque_nm
             && !(c.is_finite() && c > 0.0 && c <= 10.0)
         {
-            return Err(AllocError::Invalid {
-                key: "allocation.max_torque_nm".into(),
-                value: c.to_string(),
-                what: "a torque in (0, 10] N m".into(),
-            });
+            return Err(ConfigError::number(
+                "allocation.max_torque_nm",
+                c,
+                "a torque in (0, 10] N m",
+            )
+            .into());
         }
         let core = Core::new(platform, cfg)?;
         let fast = match cfg.solver {

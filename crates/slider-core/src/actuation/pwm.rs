@@ -40,6 +40,8 @@
 
 use serde::Deserialize;
 
+use crate::config::{ConfigError, check};
+use crate::limits::MAX_CONTROL_PERIOD_S;
 use crate::msg::{N_THRUSTERS, ThrustCmd, ValveState};
 
 /// What happens to a pulse shorter than the minimum on-time.
@@ -65,16 +67,6 @@ pub struct PwmConfig {
     pub min_on_policy: MinOnPolicy,
 }
 
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum PwmError {
-    #[error("pwm: `{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
-}
-
 /// Relative tolerance of "the period is an integer multiple of the physics step".
 pub const PERIOD_MULTIPLE_TOL_REL: f64 = 1e-9;
 
@@ -95,47 +87,33 @@ pub struct Pwm {
 
 impl Pwm {
     /// Validates the configuration (errors name the key and the value): every number
-    /// finite, `period_s > 0`, `physics_dt_s > 0`, `0 <= min_on_time_s <= period_s`,
-    /// `period_s` an integer multiple of `physics_dt_s` (to `1e-9` relative),
-    /// `thrust_max_n > 0`.
-    pub fn new(cfg: &PwmConfig, physics_dt_s: f64, thrust_max_n: f64) -> Result<Self, PwmError> {
-        let bad = |key: &str, v: f64, what: String| {
-            Err(PwmError::Invalid {
-                key: key.into(),
-                value: v.to_string(),
-                what,
-            })
-        };
-        let positive = || "a finite number greater than zero".to_string();
-        if !(cfg.period_s.is_finite() && cfg.period_s > 0.0) {
-            return bad("pwm.period_s", cfg.period_s, positive());
-        }
-        if !(physics_dt_s.is_finite() && physics_dt_s > 0.0) {
-            return bad("physics_dt_s", physics_dt_s, positive());
-        }
-        if !(thrust_max_n.is_finite() && thrust_max_n > 0.0) {
-            return bad("platform.thrust_max_n", thrust_max_n, positive());
-        }
+    /// finite, `0 < period_s <= 1 s` ([`MAX_CONTROL_PERIOD_S`]), `physics_dt_s > 0`,
+    /// `0 <= min_on_time_s <= period_s`, `period_s` an integer multiple of `physics_dt_s`
+    /// (to `1e-9` relative), `thrust_max_n > 0`.
+    pub fn new(cfg: &PwmConfig, physics_dt_s: f64, thrust_max_n: f64) -> Result<Self, ConfigError> {
+        check::positive_at_most("pwm.period_s", cfg.period_s, MAX_CONTROL_PERIOD_S, "s")?;
+        check::positive("timing.physics_dt_s", physics_dt_s)?;
+        check::positive("platform.thrust_max_n", thrust_max_n)?;
         let m = cfg.min_on_time_s;
         if !(m.is_finite() && m >= 0.0 && m <= cfg.period_s) {
-            return bad(
+            return Err(ConfigError::number(
                 "pwm.min_on_time_s",
                 m,
                 format!(
-                    "finite, at least 0 and at most pwm.period_s = {}",
+                    "finite, at least 0 and no longer than the PWM period pwm.period_s = {}",
                     cfg.period_s
                 ),
-            );
+            ));
         }
         let k = (cfg.period_s / physics_dt_s).round();
         if !(k >= 1.0 && k <= u32::MAX as f64)
             || (cfg.period_s - k * physics_dt_s).abs() > PERIOD_MULTIPLE_TOL_REL * cfg.period_s
         {
-            return bad(
+            return Err(ConfigError::number(
                 "pwm.period_s",
                 cfg.period_s,
-                format!("an integer multiple of the physics step {physics_dt_s} s"),
-            );
+                format!("an integer multiple of timing.physics_dt_s = {physics_dt_s} s"),
+            ));
         }
         let period_steps = k as u32;
         let min_on_steps = ((m / physics_dt_s - 1e-9).ceil().max(0.0) as u32).min(period_steps);

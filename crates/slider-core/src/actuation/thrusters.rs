@@ -78,6 +78,7 @@
 
 use serde::Deserialize;
 
+use crate::config::{ConfigError, check};
 use crate::msg::{N_THRUSTERS, ThrustLimits, ValveState};
 use crate::platform::Platform;
 use crate::random::{StdNormal, Stream, stream_rng};
@@ -169,33 +170,16 @@ pub struct ActuatorConfig {
     pub point_offset_in_body_m: Option<[[f64; 2]; N_THRUSTERS]>,
 }
 
-/// A bad `[actuators]` value.
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum ActuatorError {
-    #[error("actuators: `{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
-}
-
 impl ActuatorConfig {
     /// Checks every key (errors name `actuators.<key>` and the value). The run-relative
     /// check (a fault starts inside the run) is the scenario's.
-    pub fn validate(&self) -> Result<(), ActuatorError> {
-        let bad = |key: String, v: String, what: String| {
-            Err(ActuatorError::Invalid {
-                key,
-                value: v,
-                what,
-            })
-        };
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = |key: String, v: String, what: String| Err(ConfigError::new(key, v, what));
         let s = self.thrust_scatter_rel_std;
         if !(s.is_finite() && (0.0..=MAX_SCATTER_REL_STD).contains(&s)) {
             return bad(
                 "actuators.thrust_scatter_rel_std".into(),
-                s.to_string(),
+                check::num(s),
                 format!("in [0, {MAX_SCATTER_REL_STD}]"),
             );
         }
@@ -203,7 +187,7 @@ impl ActuatorConfig {
             if s > 0.0 {
                 return bad(
                     "actuators.thrust_scatter_rel_std".into(),
-                    s.to_string(),
+                    check::num(s),
                     "0 when actuators.thrust_factors are given (one or the other)".into(),
                 );
             }
@@ -211,7 +195,7 @@ impl ActuatorConfig {
                 if !(f.is_finite() && (0.0..=MAX_THRUST_FACTOR).contains(&f)) {
                     return bad(
                         format!("actuators.thrust_factors[{l}]"),
-                        f.to_string(),
+                        check::num(f),
                         format!("in [0, {MAX_THRUST_FACTOR}]"),
                     );
                 }
@@ -226,7 +210,7 @@ impl ActuatorConfig {
             if !(v.is_finite() && (0.0..=MAX_ACTUATOR_TIME_S).contains(&v)) {
                 return bad(
                     format!("actuators.{key}"),
-                    v.to_string(),
+                    check::num(v),
                     format!("in [0, {MAX_ACTUATOR_TIME_S}] s"),
                 );
             }
@@ -235,7 +219,7 @@ impl ActuatorConfig {
             if let Some(sd) = self.misalignment_std_rad {
                 return bad(
                     "actuators.misalignment_std_rad".into(),
-                    sd.to_string(),
+                    check::num(sd),
                     "absent when actuators.misalignment_rad is given (one or the other)".into(),
                 );
             }
@@ -243,7 +227,7 @@ impl ActuatorConfig {
                 if !(a.is_finite() && a.abs() <= MAX_MISALIGNMENT_RAD) {
                     return bad(
                         format!("actuators.misalignment_rad[{l}]"),
-                        a.to_string(),
+                        check::num(a),
                         format!("an angle with |angle| <= {MAX_MISALIGNMENT_RAD} rad"),
                     );
                 }
@@ -254,7 +238,7 @@ impl ActuatorConfig {
         {
             return bad(
                 "actuators.misalignment_std_rad".into(),
-                sd.to_string(),
+                check::num(sd),
                 format!("in [0, {MAX_MISALIGNMENT_RAD}] rad"),
             );
         }
@@ -264,7 +248,7 @@ impl ActuatorConfig {
                     if !(d.is_finite() && d.abs() <= MAX_POINT_OFFSET_M) {
                         return bad(
                             format!("actuators.point_offset_in_body_m[{l}][{i}]"),
-                            d.to_string(),
+                            check::num(d),
                             format!("at most {MAX_POINT_OFFSET_M} m in magnitude"),
                         );
                     }
@@ -276,7 +260,7 @@ impl ActuatorConfig {
                 if !(x.is_finite() && x >= 0.0) {
                     return bad(
                         format!("actuators.leakage_n[{l}]"),
-                        x.to_string(),
+                        check::num(x),
                         format!("in [0, {MAX_LEAKAGE_REL} T_max] N"),
                     );
                 }
@@ -292,14 +276,14 @@ impl ActuatorConfig {
                 );
             }
             if !(f.at_s.is_finite() && f.at_s >= 0.0) {
-                return bad(key("at_s"), f.at_s.to_string(), "zero or more".into());
+                return bad(key("at_s"), check::num(f.at_s), "zero or more".into());
             }
             if let Some(u) = f.until_s
                 && !(u.is_finite() && u > f.at_s)
             {
                 return bad(
                     key("until_s"),
-                    u.to_string(),
+                    check::num(u),
                     format!("later than actuators.faults[{k}].at_s = {}", f.at_s),
                 );
             }
@@ -313,13 +297,13 @@ impl ActuatorConfig {
                 }
                 (FaultKind::Degraded, Some(x)) => {
                     if !(x.is_finite() && (0.0..=1.0).contains(&x)) {
-                        return bad(key("fraction"), x.to_string(), "in [0, 1]".into());
+                        return bad(key("fraction"), check::num(x), "in [0, 1]".into());
                     }
                 }
                 (_, Some(x)) => {
                     return bad(
                         key("fraction"),
-                        x.to_string(),
+                        check::num(x),
                         "absent unless kind = \"degraded\"".into(),
                     );
                 }
@@ -330,7 +314,7 @@ impl ActuatorConfig {
                 if other.thruster == f.thruster && f.at_s < end(other) && other.at_s < end(f) {
                     return bad(
                         key("at_s"),
-                        f.at_s.to_string(),
+                        check::num(f.at_s),
                         format!(
                             "outside actuators.faults[{j}] of the same thruster T{} ({} s to {})",
                             f.thruster,
@@ -405,20 +389,9 @@ impl Actuators {
         thrust_max_n: f64,
         physics_dt_s: f64,
         seed: u64,
-    ) -> Result<Self, ActuatorError> {
-        let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(ActuatorError::Invalid {
-                    key: key.into(),
-                    value: v.to_string(),
-                    what: "a finite number greater than zero".into(),
-                })
-            }
-        };
-        positive("timing.physics_dt_s", physics_dt_s)?;
-        positive("platform.thrust_max_n", thrust_max_n)?;
+    ) -> Result<Self, ConfigError> {
+        check::positive("timing.physics_dt_s", physics_dt_s)?;
+        check::positive("platform.thrust_max_n", thrust_max_n)?;
         cfg.validate()?;
         let factors = match cfg.thrust_factors {
             Some(f) => f,
@@ -439,14 +412,14 @@ impl Actuators {
         let leakage_n = cfg.leakage_n.unwrap_or([0.0; N_THRUSTERS]);
         for (l, &x) in leakage_n.iter().enumerate() {
             if x > MAX_LEAKAGE_REL * thrust_max_n {
-                return Err(ActuatorError::Invalid {
-                    key: format!("actuators.leakage_n[{l}]"),
-                    value: x.to_string(),
-                    what: format!(
+                return Err(ConfigError::number(
+                    format!("actuators.leakage_n[{l}]"),
+                    x,
+                    format!(
                         "in [0, {MAX_LEAKAGE_REL} T_max] = [0, {}] N",
                         MAX_LEAKAGE_REL * thrust_max_n
                     ),
-                });
+                ));
             }
         }
         let misalignment_rad = match (cfg.misalignment_rad, cfg.misalignment_std_rad) {
@@ -468,13 +441,13 @@ impl Actuators {
             ("actuators.close_delay_s", cfg.close_delay_s),
         ] {
             if d / dt > MAX_DELAY_STEPS as f64 {
-                return Err(ActuatorError::Invalid {
-                    key: key.into(),
-                    value: d.to_string(),
-                    what: format!(
+                return Err(ConfigError::number(
+                    key,
+                    d,
+                    format!(
                         "at most {MAX_DELAY_STEPS} physics steps of {dt} s (the valve history is kept per step)"
                     ),
-                });
+                ));
             }
         }
         let open_steps = (cfg.open_delay_s / dt).round() as usize;

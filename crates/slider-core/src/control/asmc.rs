@@ -31,6 +31,8 @@ use serde::Deserialize;
 use super::Controller;
 use super::blf::{GAIN_CAP, TERM_CAP, bound_violations, cap, cap_mul, zoh_leaky_step};
 use super::sat;
+use crate::config::{ConfigError, check};
+use crate::limits::MAX_RATE_PER_S;
 use crate::msg::{ControlInput, ControlOutput, TrackingError, Vec3};
 
 /// Errors are clamped to `+-ERROR_CAP` (m, m/s, rad, rad/s) before use: far beyond
@@ -53,50 +55,22 @@ pub struct AsmcConfig {
     pub eps: f64,
 }
 
-/// What is wrong with an [`AsmcConfig`].
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum AsmcConfigError {
-    /// `key` names the field and index, e.g. `asmc.alpha[0]`.
-    #[error("`{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
-}
-
 impl AsmcConfig {
-    /// Checks every number: all finite; `phi`, `lambda`, `alpha`, `eps` > 0;
-    /// `0 < k0 <= GAIN_CAP`.
-    pub fn validate(&self) -> Result<(), AsmcConfigError> {
-        let bad = |key: String, v: f64, what: &str| {
-            Err(AsmcConfigError::Invalid {
-                key,
-                value: v.to_string(),
-                what: what.into(),
-            })
-        };
-        const POSITIVE: &str = "a finite number greater than zero";
-        for (name, values) in [
-            ("phi", &self.phi),
-            ("lambda", &self.lambda),
-            ("alpha", &self.alpha),
+    /// Checks every number: all finite; `phi` and `alpha` rates in (0, 100] 1/s
+    /// ([`MAX_RATE_PER_S`]); `lambda`, `k0` and `eps` in (0, GAIN_CAP]. Errors name
+    /// `asmc.<key>[i]` and the value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, values, max, unit) in [
+            ("phi", &self.phi, MAX_RATE_PER_S, "1/s"),
+            ("lambda", &self.lambda, GAIN_CAP, ""),
+            ("alpha", &self.alpha, MAX_RATE_PER_S, "1/s"),
+            ("k0", &self.k0, GAIN_CAP, ""),
         ] {
             for (i, &v) in values.iter().enumerate() {
-                if !(v.is_finite() && v > 0.0) {
-                    return bad(format!("asmc.{name}[{i}]"), v, POSITIVE);
-                }
+                check::positive_at_most(&format!("asmc.{name}[{i}]"), v, max, unit)?;
             }
         }
-        for (n, &v) in self.k0.iter().enumerate() {
-            if !(v.is_finite() && v > 0.0 && v <= GAIN_CAP) {
-                return bad(format!("asmc.k0[{n}]"), v, "a finite number in (0, 1e12]");
-            }
-        }
-        if !(self.eps.is_finite() && self.eps > 0.0) {
-            return bad("asmc.eps".into(), self.eps, POSITIVE);
-        }
-        Ok(())
+        check::positive_at_most("asmc.eps", self.eps, GAIN_CAP, "")
     }
 }
 
@@ -153,7 +127,7 @@ impl Asmc {
         }
     }
     /// [`Asmc::new`] after [`AsmcConfig::validate`].
-    pub fn try_new(cfg: AsmcConfig) -> Result<Self, AsmcConfigError> {
+    pub fn try_new(cfg: AsmcConfig) -> Result<Self, ConfigError> {
         cfg.validate()?;
         Ok(Asmc::new(cfg))
     }

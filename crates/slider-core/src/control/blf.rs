@@ -109,6 +109,8 @@
 use serde::Deserialize;
 
 use super::{Controller, sat};
+use crate::config::{ConfigError, check};
+use crate::limits::MAX_RATE_PER_S;
 use crate::msg::{BoundsNow, ControlInput, ControlOutput, N_GAINS, TrackingError, Vec3};
 
 /// Largest magnitude of any intermediate product of the law and of `tau`; only reached
@@ -176,57 +178,29 @@ pub enum Remedy {
     FreezeOnSaturation,
 }
 
-/// What is wrong with a [`BlfConfig`].
-#[derive(Debug, thiserror::Error, PartialEq)]
-pub enum BlfConfigError {
-    /// `key` names the field and index, e.g. `blf.phi[2]`.
-    #[error("`{key}` = {value} must be {what}")]
-    Invalid {
-        key: String,
-        value: String,
-        what: String,
-    },
-}
-
 impl BlfConfig {
-    /// Checks every number: all finite; `phi`, `lambda`, `eta`, `eps` > 0;
-    /// `0 < k0 <= GAIN_CAP`; `0 < barrier_margin < 1`.
-    pub fn validate(&self) -> Result<(), BlfConfigError> {
-        let bad = |key: String, v: f64, what: &str| {
-            Err(BlfConfigError::Invalid {
-                key,
-                value: v.to_string(),
-                what: what.into(),
-            })
-        };
-        const POSITIVE: &str = "a finite number greater than zero";
-        let named = [
-            ("phi", &self.phi[..]),
-            ("lambda", &self.lambda[..]),
-            ("eta", &self.eta[..]),
-        ];
-        for (name, values) in named {
+    /// Checks every number: all finite; `phi` and `eta` rates in (0, 100] 1/s
+    /// ([`MAX_RATE_PER_S`]); `lambda`, `eps` and `k0` in (0, GAIN_CAP];
+    /// `0 < barrier_margin < 1`. Errors name `blf.<key>[i]` and the value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, values, max, unit) in [
+            ("phi", &self.phi[..], MAX_RATE_PER_S, "1/s"),
+            ("lambda", &self.lambda[..], GAIN_CAP, ""),
+            ("eta", &self.eta[..], MAX_RATE_PER_S, "1/s"),
+            ("k0", &self.k0[..], GAIN_CAP, ""),
+        ] {
             for (i, &v) in values.iter().enumerate() {
-                if !(v.is_finite() && v > 0.0) {
-                    return bad(format!("blf.{name}[{i}]"), v, POSITIVE);
-                }
+                check::positive_at_most(&format!("blf.{name}[{i}]"), v, max, unit)?;
             }
         }
-        for (j, &v) in self.k0.iter().enumerate() {
-            if !(v.is_finite() && v > 0.0 && v <= GAIN_CAP) {
-                return bad(format!("blf.k0[{j}]"), v, "a finite number in (0, 1e12]");
-            }
-        }
-        if !(self.eps.is_finite() && self.eps > 0.0) {
-            return bad("blf.eps".into(), self.eps, POSITIVE);
-        }
+        check::positive_at_most("blf.eps", self.eps, GAIN_CAP, "")?;
         let m = self.barrier_margin;
         if !(m.is_finite() && m > 0.0 && m < 1.0) {
-            return bad(
-                "blf.barrier_margin".into(),
+            return Err(ConfigError::number(
+                "blf.barrier_margin",
                 m,
                 "a number strictly between 0 and 1",
-            );
+            ));
         }
         Ok(())
     }
@@ -402,7 +376,7 @@ impl Blf {
         }
     }
     /// [`Blf::new`] after [`BlfConfig::validate`].
-    pub fn try_new(cfg: BlfConfig) -> Result<Self, BlfConfigError> {
+    pub fn try_new(cfg: BlfConfig) -> Result<Self, ConfigError> {
         cfg.validate()?;
         Ok(Blf::new(cfg))
     }

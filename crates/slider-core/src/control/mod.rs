@@ -93,16 +93,19 @@ impl ControllerKind {
     }
 }
 
+/// A controller name that is not `blf`, `asmc` or `pd`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown controller `{0}` (expected blf, asmc or pd)")]
+pub struct UnknownController(pub String);
+
 impl std::str::FromStr for ControllerKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownController;
+    fn from_str(s: &str) -> Result<Self, UnknownController> {
         match s {
             "blf" => Ok(ControllerKind::Blf),
             "asmc" => Ok(ControllerKind::Asmc),
             "pd" => Ok(ControllerKind::Pd),
-            other => Err(format!(
-                "unknown controller `{other}` (expected blf, asmc or pd)"
-            )),
+            other => Err(UnknownController(other.to_string())),
         }
     }
 }

@@ -16,6 +16,8 @@ use serde::Deserialize;
 
 use super::Controller;
 use super::blf::bound_violations;
+use crate::config::{ConfigError, check};
+use crate::limits::{MAX_DAMPING_RATIO, MAX_NATURAL_FREQUENCY_RADPS};
 use crate::msg::{ControlInput, ControlOutput, Vec3};
 use crate::platform::Platform;
 
@@ -43,30 +45,22 @@ impl Default for PdConfig {
     }
 }
 
-/// What is wrong with a [`PdConfig`].
-#[derive(Debug, thiserror::Error, PartialEq)]
-#[error("`{key}` = {value} must be a finite number greater than zero")]
-pub struct PdConfigError {
-    /// The field and index, e.g. `pd.damping_ratio[2]`.
-    pub key: String,
-    pub value: f64,
-}
-
 impl PdConfig {
-    /// Every number finite and `> 0`.
-    pub fn validate(&self) -> Result<(), PdConfigError> {
-        let named = [
-            ("natural_frequency_radps", &self.natural_frequency_radps),
-            ("damping_ratio", &self.damping_ratio),
-        ];
-        for (name, values) in named {
+    /// `natural_frequency_radps` in (0, 100] rad/s, `damping_ratio` in (0, 100]
+    /// ([`MAX_NATURAL_FREQUENCY_RADPS`], [`MAX_DAMPING_RATIO`]); errors name
+    /// `pd.<key>[i]` and the value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (name, values, max, unit) in [
+            (
+                "natural_frequency_radps",
+                &self.natural_frequency_radps,
+                MAX_NATURAL_FREQUENCY_RADPS,
+                "rad/s",
+            ),
+            ("damping_ratio", &self.damping_ratio, MAX_DAMPING_RATIO, ""),
+        ] {
             for (i, &v) in values.iter().enumerate() {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(PdConfigError {
-                        key: format!("pd.{name}[{i}]"),
-                        value: v,
-                    });
-                }
+                check::positive_at_most(&format!("pd.{name}[{i}]"), v, max, unit)?;
             }
         }
         Ok(())
@@ -100,6 +94,11 @@ impl Pd {
             kd,
             invalid_inputs: 0,
         }
+    }
+    /// [`Pd::new`] after [`PdConfig::validate`].
+    pub fn try_new(cfg: &PdConfig, platform: &Platform) -> Result<Self, ConfigError> {
+        cfg.validate()?;
+        Ok(Pd::new(cfg, platform))
     }
     /// `(Kp, Kd)` as used.
     pub fn gains(&self) -> (Vec3, Vec3) {

@@ -1,6 +1,18 @@
 //! Editing a scenario as a TOML table by key path (`blf.eps`, `payloads[1].mass_kg`):
 //! what sweeps, the calibration and the report use to derive one scenario from another.
 
+/// A key path that does not parse, or a value it cannot be set at (the message names the
+/// path).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct KeyPathError(pub String);
+
+impl From<KeyPathError> for String {
+    fn from(e: KeyPathError) -> String {
+        e.0
+    }
+}
+
 /// One step of a key path: a table key or an array index.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Seg {
@@ -18,8 +30,8 @@ pub struct KeyPath {
 
 impl KeyPath {
     /// Parses `key(.key | [index])*`; keys are bare TOML keys (letters, digits, `_`, `-`).
-    pub fn parse(s: &str) -> Result<Self, String> {
-        let bad = |why: &str| Err(format!("key path `{s}`: {why}"));
+    pub fn parse(s: &str) -> Result<Self, KeyPathError> {
+        let bad = |why: &str| Err(KeyPathError(format!("key path `{s}`: {why}")));
         let b = s.as_bytes();
         let mut segs = Vec::new();
         let mut i = 0;
@@ -53,7 +65,7 @@ impl KeyPath {
                 }
                 let n: usize = s[start..i]
                     .parse()
-                    .map_err(|_| format!("key path `{s}`: index too large"))?;
+                    .map_err(|_| KeyPathError(format!("key path `{s}`: index too large")))?;
                 segs.push(Seg::Index(n));
                 i += 1;
             } else {
@@ -72,13 +84,13 @@ impl KeyPath {
     /// Sets the value at this path in `root`, creating missing tables (and arrays, for
     /// an index 0) on the way; an index may replace an element or append one (index
     /// equal to the length), never leave a gap.
-    pub fn set(&self, root: &mut toml::Table, value: toml::Value) -> Result<(), String> {
+    pub fn set(&self, root: &mut toml::Table, value: toml::Value) -> Result<(), KeyPathError> {
         let mut v = toml::Value::Table(std::mem::take(root));
         let r = set_in(&mut v, &self.segs, value, "");
         if let toml::Value::Table(t) = v {
             *root = t;
         }
-        r.map_err(|e| format!("cannot set `{}`: {e}", self.text))
+        r.map_err(|e| KeyPathError(format!("cannot set `{}`: {e}", self.text)))
     }
 }
 

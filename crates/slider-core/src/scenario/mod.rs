@@ -8,8 +8,13 @@
 //! `[measurement]` (motion capture), `[actuators]` (valves and faults) and
 //! `[disturbances]` (tilt, uneven table, drag, pushes, biases, random force and torque),
 //! each absent by default, which gives exactly the
-//! ideal twin. Their random parts draw from separate streams of the seed ([`random`]). [`Scenario::load`] returns either a fully checked
-//! scenario or a [`ScenarioError`] that names the key and the value that were wrong.
+//! ideal twin. Their random parts draw from separate streams of the seed ([`random`]).
+//!
+//! [`Scenario::load`] checks the scenario-level rules (names, the timing, the bounds of
+//! Eq. 6, the reference, payloads and events, the initial state, faults and pushes inside
+//! the run; the ranges of [`crate::limits`]); each stage checks its own keys when it is
+//! built, once (`slider_sim::sim::Pipeline::build`, or `slider_sim::sim::check` to build
+//! and drop). Either way a refusal is a [`ScenarioError`] naming the key and the value.
 
 pub mod edit;
 pub mod reference;
@@ -17,19 +22,25 @@ pub mod reference;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+use crate::actuation::allocation::AllocError;
 use crate::actuation::allocation::AllocationConfig;
 use crate::actuation::pwm::PwmConfig;
-use crate::actuation::thrusters::{ActuatorConfig, ActuatorError};
+use crate::actuation::thrusters::ActuatorConfig;
+use crate::config::{ConfigError, check};
 use crate::control::asmc::AsmcConfig;
 use crate::control::blf::BlfConfig;
 use crate::control::bounds::BoundsConfig;
 use crate::control::pd::PdConfig;
 use crate::control::{ControllerKind, tracking_error};
-use crate::disturbance::{DisturbanceConfig, DisturbanceError};
-use crate::mocap::{MeasurementConfig, MeasurementError};
+use crate::disturbance::DisturbanceConfig;
+use crate::limits::{
+    MAX_CONTROL_PERIOD_S, MAX_DURATION_S, MAX_HEADING_BOUND_RAD, MAX_HEADING_RAD, MAX_PHYSICS_DT_S,
+    MAX_POSITION_M, MAX_RATE_PER_S, MAX_RATE_RADPS, MAX_SPEED_MPS, MIN_PHYSICS_DT_S,
+};
+use crate::mocap::MeasurementConfig;
 use crate::msg::Measurement;
 use crate::payload::{InitialState, PayloadSpec, validate_payload};
-use crate::platform::Platform;
+use crate::platform::{Platform, PlatformError};
 pub use reference::ReferenceSpec;
 
 /// Where the platform comes from.
@@ -174,7 +185,8 @@ pub struct ScenarioFile {
     pub disturbances: Option<DisturbanceConfig>,
 }
 
-/// A loaded, fully validated scenario.
+/// A loaded scenario: parsed, its scenario-level rules checked (the stages check their
+/// own keys when they are built, see the module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     pub file: ScenarioFile,
@@ -192,19 +204,42 @@ pub enum ScenarioError {
     Read { path: String, reason: String },
     #[error("scenario {path}: {reason}")]
     Parse { path: String, reason: String },
-    #[error("scenario {path}: `{key}` = {value}: must be {what}")]
-    Invalid {
-        path: String,
-        key: String,
-        value: String,
-        what: String,
-    },
+    /// A refused value: ``scenario PATH: `key` = value must be rule``.
+    #[error("scenario {path}: {error}")]
+    Invalid { path: String, error: ConfigError },
+    /// The platform file cannot be read, parsed, or has a refused value.
     #[error("scenario {path}: {source}")]
     Platform {
         path: String,
         #[source]
-        source: crate::platform::PlatformError,
+        source: PlatformError,
     },
+    /// The allocator could not set up its solver (a bug: its dimensions are fixed); a
+    /// refused allocation value is [`ScenarioError::Invalid`].
+    #[error("scenario {path}: {source}")]
+    Allocation {
+        path: String,
+        #[source]
+        source: AllocError,
+    },
+}
+
+impl ScenarioError {
+    /// The refused value, if that is what is wrong (also one in the platform file).
+    pub fn config(&self) -> Option<&ConfigError> {
+        match self {
+            ScenarioError::Invalid { error, .. } => Some(error),
+            ScenarioError::Platform {
+                source: PlatformError::Invalid { error, .. },
+                ..
+            } => Some(error),
+            ScenarioError::Allocation {
+                source: AllocError::Config(error),
+                ..
+            } => Some(error),
+            _ => None,
+        }
+    }
 }
 
 impl Scenario {
@@ -234,9 +269,9 @@ impl Scenario {
         })?;
         let platform = match &file.platform {
             PlatformSource::Inline(p) => {
-                p.validate().map_err(|e| ScenarioError::Platform {
+                p.validate().map_err(|e| ScenarioError::Invalid {
                     path: shown.clone(),
-                    source: e,
+                    error: e.under("platform"),
                 })?;
                 p.clone()
             }
@@ -258,72 +293,40 @@ impl Scenario {
         Ok(s)
     }
 
-    fn shown(&self) -> String {
+    /// Where the scenario came from, as error messages show it (`<text>` if not a file).
+    pub fn shown(&self) -> String {
         self.source
             .as_ref()
             .map(|p| p.display().to_string())
             .unwrap_or_else(|| "<text>".into())
     }
 
-    fn invalid(
-        &self,
-        key: impl Into<String>,
-        value: impl ToString,
-        what: impl Into<String>,
-    ) -> ScenarioError {
+    /// `error` as this scenario's [`ScenarioError::Invalid`] (its path and the value).
+    pub fn refuse(&self, error: ConfigError) -> ScenarioError {
         ScenarioError::Invalid {
             path: self.shown(),
-            key: key.into(),
-            value: value.to_string(),
-            what: what.into(),
+            error,
         }
     }
 
-    /// Every check that needs more than one key, plus the per-stage checks, so that a
-    /// scenario that loads is one that runs.
+    fn invalid(
+        &self,
+        key: impl Into<String>,
+        value: impl std::fmt::Display,
+        rule: impl Into<String>,
+    ) -> ScenarioError {
+        self.refuse(ConfigError::new(key, value, rule))
+    }
+
+    /// The scenario-level rules, those that need more than one stage's keys or none:
+    /// the name, the timing (ranges of [`crate::limits`], whole numbers of steps and
+    /// ticks), the metrics window, the bounds of Eq. (6), the reference, the payloads and
+    /// their events, the initial state (Eq. 6 at t = 0), and that scheduled faults and
+    /// pushes lie inside the run. Each stage's own keys are checked when the stage is
+    /// built (`slider_sim::sim::Pipeline::build`), once.
     fn validate(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
-        let positive = |key: &str, v: f64| {
-            if v > 0.0 {
-                Ok(())
-            } else {
-                Err(self.invalid(key, v, "greater than zero"))
-            }
-        };
-        positive("duration_s", f.duration_s)?;
-        positive("timing.physics_dt_s", f.timing.physics_dt_s)?;
-        positive("timing.control_period_s", f.timing.control_period_s)?;
-        positive("pwm.period_s", f.pwm.period_s)?;
-        if f.pwm.min_on_time_s < 0.0 {
-            return Err(self.invalid("pwm.min_on_time_s", f.pwm.min_on_time_s, "zero or more"));
-        }
-        if f.pwm.min_on_time_s > f.pwm.period_s {
-            return Err(self.invalid(
-                "pwm.min_on_time_s",
-                f.pwm.min_on_time_s,
-                format!(
-                    "no longer than the PWM period pwm.period_s = {}",
-                    f.pwm.period_s
-                ),
-            ));
-        }
-        let multiple = |key: &str, v: f64| {
-            let n = v / f.timing.physics_dt_s;
-            if (n - n.round()).abs() <= 1e-9 * n.max(1.0) && n.round() >= 1.0 {
-                Ok(())
-            } else {
-                Err(self.invalid(
-                    key,
-                    v,
-                    format!(
-                        "an integer multiple of timing.physics_dt_s = {}",
-                        f.timing.physics_dt_s
-                    ),
-                ))
-            }
-        };
-        multiple("timing.control_period_s", f.timing.control_period_s)?;
-        multiple("pwm.period_s", f.pwm.period_s)?;
+        let r = |e: ConfigError| self.refuse(e);
         if !is_plain_name(&f.name) {
             return Err(self.invalid(
                 "name",
@@ -331,131 +334,185 @@ impl Scenario {
                 "a plain name (letters, digits, - _ . ; not starting with a dot; it names the output directory)",
             ));
         }
+        check::positive_at_most("duration_s", f.duration_s, MAX_DURATION_S, "s").map_err(r)?;
+        let dt = f.timing.physics_dt_s;
+        check::within(
+            "timing.physics_dt_s",
+            dt,
+            MIN_PHYSICS_DT_S,
+            MAX_PHYSICS_DT_S,
+            "s",
+        )
+        .map_err(r)?;
+        check::positive_at_most(
+            "timing.control_period_s",
+            f.timing.control_period_s,
+            MAX_CONTROL_PERIOD_S,
+            "s",
+        )
+        .map_err(r)?;
+        let n = f.timing.control_period_s / dt;
+        if !((n - n.round()).abs() <= 1e-9 * n.max(1.0) && n.round() >= 1.0) {
+            return Err(self.invalid(
+                "timing.control_period_s",
+                check::num(f.timing.control_period_s),
+                format!("an integer multiple of timing.physics_dt_s = {dt}"),
+            ));
+        }
         let ticks = f.duration_s / f.timing.control_period_s;
         if (ticks - ticks.round()).abs() > 1e-9 * ticks.max(1.0) {
             return Err(self.invalid(
                 "duration_s",
-                f.duration_s,
+                check::num(f.duration_s),
                 format!(
                     "a whole number of control periods (timing.control_period_s = {})",
                     f.timing.control_period_s
                 ),
             ));
         }
-        let steps = f.duration_s / f.timing.physics_dt_s;
+        let steps = f.duration_s / dt;
         if ticks.round() > MAX_TICKS as f64 || steps > MAX_PHYSICS_STEPS {
             return Err(self.invalid(
                 "duration_s",
-                f.duration_s,
+                check::num(f.duration_s),
                 format!("at most {MAX_TICKS} control ticks and {MAX_PHYSICS_STEPS:e} physics steps ({ticks:.0} ticks, {steps:.0} steps asked)"),
             ));
         }
         if f.timing.control_period_s > f.duration_s {
             return Err(self.invalid(
                 "timing.control_period_s",
-                f.timing.control_period_s,
+                check::num(f.timing.control_period_s),
                 format!("no longer than duration_s = {}", f.duration_s),
             ));
         }
         let last_tick_s = f.duration_s - f.timing.control_period_s;
-        if f.metrics.peak_after_s < 0.0 || f.metrics.peak_after_s > last_tick_s + 1e-9 {
+        if !(f.metrics.peak_after_s >= 0.0 && f.metrics.peak_after_s <= last_tick_s + 1e-9) {
             return Err(self.invalid(
                 "metrics.peak_after_s",
-                f.metrics.peak_after_s,
+                check::num(f.metrics.peak_after_s),
                 format!("in [0, {last_tick_s}] (the start of the last control tick), so peaks cover at least one tick"),
             ));
         }
-        // Bounds, Eq. (6): 0 < rho_ss <= rho_0, alpha > 0.
-        let b = &f.bounds;
+        self.validate_bounds()?;
+        f.reference.validate().map_err(r)?;
+        self.validate_initial()?;
+        self.validate_payloads()?;
+        self.validate_schedules()?;
+        self.validate_initial_error()
+    }
+
+    /// Eq. (6): `0 < rho_ss <= rho_0` at most a table's size (m), a turn (rad), the speeds
+    /// of [`crate::limits`] for the rate bounds; `alpha` in (0, 100] 1/s.
+    fn validate_bounds(&self) -> Result<(), ScenarioError> {
+        let b = &self.file.bounds;
+        let r = |e: ConfigError| self.refuse(e);
         for i in 0..3 {
-            for (name, ss, r0) in [
-                ("rho_ss", b.rho_ss[i], b.rho0[i]),
-                ("rho_ss_d", b.rho_ss_d[i], b.rho0_d[i]),
+            let (max, unit, max_d, unit_d) = if i < 2 {
+                (MAX_POSITION_M, "m", MAX_SPEED_MPS, "m/s")
+            } else {
+                (MAX_HEADING_BOUND_RAD, "rad", MAX_RATE_RADPS, "rad/s")
+            };
+            for (name, r0name, ss, r0, max, unit) in [
+                ("rho_ss", "rho0", b.rho_ss[i], b.rho0[i], max, unit),
+                (
+                    "rho_ss_d",
+                    "rho0_d",
+                    b.rho_ss_d[i],
+                    b.rho0_d[i],
+                    max_d,
+                    unit_d,
+                ),
             ] {
-                positive(&format!("bounds.{name}[{i}]"), ss)?;
-                let r0name = if name == "rho_ss" { "rho0" } else { "rho0_d" };
+                check::positive_at_most(&format!("bounds.{name}[{i}]"), ss, max, unit)
+                    .map_err(r)?;
+                check::positive_at_most(&format!("bounds.{r0name}[{i}]"), r0, max, unit)
+                    .map_err(r)?;
                 if r0 < ss {
                     return Err(self.invalid(
                         format!("bounds.{r0name}[{i}]"),
-                        r0,
+                        check::num(r0),
                         format!("at least bounds.{name}[{i}] = {ss}"),
                     ));
                 }
             }
-            positive(&format!("bounds.alpha[{i}]"), b.alpha[i])?;
-            positive(&format!("bounds.alpha_d[{i}]"), b.alpha_d[i])?;
+            for name in ["alpha", "alpha_d"] {
+                let v = if name == "alpha" {
+                    b.alpha[i]
+                } else {
+                    b.alpha_d[i]
+                };
+                check::positive_at_most(&format!("bounds.{name}[{i}]"), v, MAX_RATE_PER_S, "1/s")
+                    .map_err(r)?;
+            }
         }
-        self.file
-            .reference
-            .validate()
-            .map_err(|(k, v, w)| self.invalid(k, v, w))?;
-        f.blf
-            .validate()
-            .map_err(|e| self.invalid_from(e.to_string()))?;
-        f.asmc
-            .validate()
-            .map_err(|e| self.invalid_from(e.to_string()))?;
-        f.pd.validate()
-            .map_err(|e| self.invalid_from(e.to_string()))?;
-        // Stages validate their own configs; build them once here so a bad one is refused
-        // before anything runs.
-        crate::actuation::allocation::Allocator::new(&self.platform, &f.allocation)
-            .map_err(|e| self.invalid_from(e.to_string()))?;
-        crate::actuation::pwm::Pwm::new(&f.pwm, f.timing.physics_dt_s, self.platform.thrust_max_n)
-            .map_err(|e| self.invalid_from(e.to_string()))?;
-        self.validate_payloads()?;
-        self.validate_realism()?;
-        self.validate_initial_error()
+        Ok(())
     }
 
-    /// `[measurement]`, `[actuators]`, `[disturbances]`: each stage checks its own keys
-    /// (built once here), and the scheduled faults and pushes must lie inside the run.
-    fn validate_realism(&self) -> Result<(), ScenarioError> {
-        let f = &self.file;
-        let dt = f.timing.physics_dt_s;
-        if let Some(m) = &f.measurement {
-            crate::mocap::MotionCapture::new(m, dt, f.seed).map_err(
-                |MeasurementError::Invalid { key, value, what }| self.invalid(key, value, what),
-            )?;
+    /// The initial state on the table: positions at most 100 m, the heading at most
+    /// 1000 rad, speeds at most 10 m/s and 10 rad/s in magnitude.
+    fn validate_initial(&self) -> Result<(), ScenarioError> {
+        let init = &self.file.initial;
+        let r = |e: ConfigError| self.refuse(e);
+        for (i, (max, unit)) in [
+            (MAX_POSITION_M, "m"),
+            (MAX_POSITION_M, "m"),
+            (MAX_HEADING_RAD, "rad"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            check::magnitude_at_most(&format!("initial.pose[{i}]"), init.pose[i], max, unit)
+                .map_err(r)?;
         }
+        for (i, (max, unit)) in [
+            (MAX_SPEED_MPS, "m/s"),
+            (MAX_SPEED_MPS, "m/s"),
+            (MAX_RATE_RADPS, "rad/s"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let key = format!("initial.velocity[{i}]");
+            check::magnitude_at_most(&key, init.velocity[i], max, unit).map_err(r)?;
+        }
+        Ok(())
+    }
+
+    /// Scheduled faults (`[actuators]`) and pushes (`[disturbances]`) lie inside the run;
+    /// their other keys are the stages' own.
+    fn validate_schedules(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
         if let Some(a) = &f.actuators {
-            crate::actuation::thrusters::Actuators::new(a, self.platform.thrust_max_n, dt, f.seed)
-                .map_err(|ActuatorError::Invalid { key, value, what }| {
-                    self.invalid(key, value, what)
-                })?;
             for (k, fault) in a.faults.iter().enumerate() {
                 if fault.at_s >= f.duration_s {
                     return Err(self.invalid(
                         format!("actuators.faults[{k}].at_s"),
-                        fault.at_s,
+                        check::num(fault.at_s),
                         format!("inside the run [0, duration_s = {})", f.duration_s),
                     ));
                 }
                 if let Some(u) = fault.until_s.filter(|u| *u > f.duration_s) {
                     return Err(self.invalid(
                         format!("actuators.faults[{k}].until_s"),
-                        u,
+                        check::num(u),
                         format!("inside the run (at most duration_s = {})", f.duration_s),
                     ));
                 }
             }
         }
         if let Some(d) = &f.disturbances {
-            crate::disturbance::Disturbances::new(d, dt, f.seed).map_err(
-                |DisturbanceError::Invalid { key, value, what }| self.invalid(key, value, what),
-            )?;
             for (k, p) in d.pushes.iter().enumerate() {
                 if p.at_s >= f.duration_s {
                     return Err(self.invalid(
                         format!("disturbances.pushes[{k}].at_s"),
-                        p.at_s,
+                        check::num(p.at_s),
                         format!("inside the run [0, duration_s = {})", f.duration_s),
                     ));
                 }
                 if p.at_s + p.duration_s > f.duration_s {
                     return Err(self.invalid(
                         format!("disturbances.pushes[{k}].duration_s"),
-                        p.duration_s,
+                        check::num(p.duration_s),
                         format!(
                             "such that the push ends inside the run (at_s + duration_s <= duration_s = {})",
                             f.duration_s
@@ -467,25 +524,10 @@ impl Scenario {
         Ok(())
     }
 
-    fn invalid_from(&self, message: String) -> ScenarioError {
-        ScenarioError::Parse {
-            path: self.shown(),
-            reason: message,
-        }
-    }
-
     fn validate_payloads(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
-        for (i, v) in f.initial.pose.iter().enumerate() {
-            crate::config::check::finite(&format!("initial.pose[{i}]"), *v)
-                .map_err(|e| self.invalid_from(e.to_string()))?;
-        }
-        for (i, v) in f.initial.velocity.iter().enumerate() {
-            crate::config::check::finite(&format!("initial.velocity[{i}]"), *v)
-                .map_err(|e| self.invalid_from(e.to_string()))?;
-        }
         for (k, p) in f.payloads.iter().enumerate() {
-            validate_payload(k, p).map_err(|e| self.invalid_from(e.to_string()))?;
+            validate_payload(k, p).map_err(|e| self.refuse(e))?;
             if !is_plain_name(&p.name) {
                 return Err(self.invalid(
                     format!("payloads[{k}].name"),
@@ -511,18 +553,18 @@ impl Scenario {
                 ));
             }
             for (i, &v) in ev.arrival_velocity_in_body_mps.iter().flatten().enumerate() {
-                if !(v.is_finite() && v.abs() <= MAX_ARRIVAL_SPEED_MPS) {
-                    return Err(self.invalid(
-                        format!("events[{k}].arrival_velocity_in_body_mps[{i}]"),
-                        v,
-                        format!("at most {MAX_ARRIVAL_SPEED_MPS} m/s in magnitude"),
-                    ));
-                }
+                check::magnitude_at_most(
+                    &format!("events[{k}].arrival_velocity_in_body_mps[{i}]"),
+                    v,
+                    MAX_ARRIVAL_SPEED_MPS,
+                    "m/s",
+                )
+                .map_err(|e| self.refuse(e))?;
             }
-            if ev.attach_s < 0.0 || ev.attach_s >= f.duration_s {
+            if !(ev.attach_s >= 0.0 && ev.attach_s < f.duration_s) {
                 return Err(self.invalid(
                     format!("events[{k}].attach_s"),
-                    ev.attach_s,
+                    check::num(ev.attach_s),
                     format!("inside the run [0, duration_s = {})", f.duration_s),
                 ));
             }
@@ -530,7 +572,7 @@ impl Scenario {
                 if d <= ev.attach_s {
                     return Err(self.invalid(
                         format!("events[{k}].detach_s"),
-                        d,
+                        check::num(d),
                         format!("later than events[{k}].attach_s = {}", ev.attach_s),
                     ));
                 }
@@ -540,7 +582,7 @@ impl Scenario {
                 if step(d) <= step(ev.attach_s) {
                     return Err(self.invalid(
                         format!("events[{k}].detach_s"),
-                        d,
+                        check::num(d),
                         format!(
                             "at least one physics step (timing.physics_dt_s = {}) after events[{k}].attach_s = {}",
                             f.timing.physics_dt_s, ev.attach_s
@@ -550,7 +592,7 @@ impl Scenario {
                 if d > f.duration_s {
                     return Err(self.invalid(
                         format!("events[{k}].detach_s"),
-                        d,
+                        check::num(d),
                         format!("inside the run (at most duration_s = {})", f.duration_s),
                     ));
                 }
@@ -563,7 +605,7 @@ impl Scenario {
                 {
                     return Err(self.invalid(
                         format!("events[{k}].attach_s"),
-                        ev.attach_s,
+                        check::num(ev.attach_s),
                         format!(
                             "outside events[{j}] of the same payload {:?} ({} s to {})",
                             ev.payload,
@@ -595,7 +637,7 @@ impl Scenario {
             if e.e[i].abs() >= f.bounds.rho0[i] {
                 return Err(self.invalid(
                     format!("initial.pose[{i}]"),
-                    f.initial.pose[i],
+                    check::num(f.initial.pose[i]),
                     format!(
                         "such that the initial error |e_{}(0)| = {:.6} is inside its initial bound bounds.rho0[{i}] = {} (Eq. 6a; otherwise the BLF is infeasible)",
                         names[i], e.e[i].abs(), f.bounds.rho0[i]
@@ -605,7 +647,7 @@ impl Scenario {
             if e.ed[i].abs() >= f.bounds.rho0_d[i] {
                 return Err(self.invalid(
                     format!("initial.velocity[{i}]"),
-                    f.initial.velocity[i],
+                    check::num(f.initial.velocity[i]),
                     format!(
                         "such that the initial rate error |de_{}(0)| = {:.6} is inside its initial bound bounds.rho0_d[{i}] = {} (Eq. 6b; otherwise the BLF is infeasible)",
                         names[i], e.ed[i].abs(), f.bounds.rho0_d[i]
@@ -672,9 +714,7 @@ fn check_finite(v: &toml::Value, key: &str, shown: &str) -> Result<(), ScenarioE
     match v {
         toml::Value::Float(x) if !x.is_finite() => Err(ScenarioError::Invalid {
             path: shown.into(),
-            key: key.into(),
-            value: x.to_string(),
-            what: "a finite number".into(),
+            error: ConfigError::number(key, *x, "a finite number"),
         }),
         toml::Value::Table(t) => {
             for (k, child) in t {

@@ -5,6 +5,8 @@
 use serde::Deserialize;
 use std::f64::consts::TAU;
 
+use crate::config::{ConfigError, check};
+use crate::limits::{MAX_DURATION_S, MAX_HEADING_RAD, MAX_POSITION_M, REFERENCE_PERIOD_RANGE_S};
 use crate::msg::{Reference, Vec3};
 
 /// How the desired heading moves along a circle.
@@ -47,49 +49,68 @@ pub enum ReferenceSpec {
 }
 
 impl ReferenceSpec {
-    /// Checks the numbers a trajectory needs; the error names the key and the value.
-    pub fn validate(&self) -> Result<(), (String, String, &'static str)> {
+    /// Checks the numbers a trajectory needs against their physical ranges
+    /// ([`crate::limits`]): positions at most 100 m and headings at most 1000 rad in
+    /// magnitude, a circle's radius in (0, 100] m and its period in [1, 360000] s,
+    /// waypoint times from 0, increasing, at most one hour. The error names the key
+    /// (`reference.radius_m`) and the value.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |key: &str, v: f64| check::magnitude_at_most(key, v, MAX_POSITION_M, "m");
+        let ang = |key: &str, v: f64| check::magnitude_at_most(key, v, MAX_HEADING_RAD, "rad");
         match self {
-            ReferenceSpec::Hold { .. } => Ok(()),
+            ReferenceSpec::Hold { pose } => {
+                pos("reference.pose[0]", pose[0])?;
+                pos("reference.pose[1]", pose[1])?;
+                ang("reference.pose[2]", pose[2])
+            }
             ReferenceSpec::Circle {
-                radius_m, period_s, ..
+                center_m,
+                radius_m,
+                period_s,
+                phase_rad,
+                heading,
+                ..
             } => {
-                if *radius_m <= 0.0 {
-                    return Err((
-                        "reference.radius_m".into(),
-                        radius_m.to_string(),
-                        "greater than zero",
-                    ));
+                pos("reference.center_m[0]", center_m[0])?;
+                pos("reference.center_m[1]", center_m[1])?;
+                check::positive_at_most("reference.radius_m", *radius_m, MAX_POSITION_M, "m")?;
+                let (lo, hi) = REFERENCE_PERIOD_RANGE_S;
+                check::within("reference.period_s", *period_s, lo, hi, "s")?;
+                ang("reference.phase_rad", *phase_rad)?;
+                match heading {
+                    HeadingSpec::Constant { theta_rad } => {
+                        ang("reference.heading.theta_rad", *theta_rad)
+                    }
+                    HeadingSpec::Tangent { offset_rad } => {
+                        ang("reference.heading.offset_rad", *offset_rad)
+                    }
                 }
-                if *period_s <= 0.0 {
-                    return Err((
-                        "reference.period_s".into(),
-                        period_s.to_string(),
-                        "greater than zero",
-                    ));
-                }
-                Ok(())
             }
             ReferenceSpec::Waypoints { points } => {
                 if points.is_empty() {
-                    return Err((
-                        "reference.points".into(),
-                        "[]".into(),
+                    return Err(ConfigError::new(
+                        "reference.points",
+                        "[]",
                         "at least one waypoint",
                     ));
                 }
                 if points[0][0] != 0.0 {
-                    return Err((
-                        "reference.points[0][0]".into(),
-                        points[0][0].to_string(),
+                    return Err(ConfigError::number(
+                        "reference.points[0][0]",
+                        points[0][0],
                         "0 (the first waypoint is at t = 0)",
                     ));
                 }
-                for k in 1..points.len() {
-                    if points[k][0] <= points[k - 1][0] {
-                        return Err((
-                            format!("reference.points[{k}][0]"),
-                            points[k][0].to_string(),
+                for (k, p) in points.iter().enumerate() {
+                    let key = |i: usize| format!("reference.points[{k}][{i}]");
+                    check::within(&key(0), p[0], 0.0, MAX_DURATION_S, "s")?;
+                    pos(&key(1), p[1])?;
+                    pos(&key(2), p[2])?;
+                    ang(&key(3), p[3])?;
+                    if k > 0 && p[0] <= points[k - 1][0] {
+                        return Err(ConfigError::number(
+                            key(0),
+                            p[0],
                             "later than the waypoint before it",
                         ));
                     }

@@ -207,6 +207,7 @@ impl Calibration {
         let scenario_path = tidy(&base.join(&f.scenario));
         let scenario =
             Scenario::load(&scenario_path).map_err(|e| fail(format!("`scenario`: {e}")))?;
+        slider_sim::sim::check(&scenario).map_err(|e| fail(format!("`scenario`: {e}")))?;
         let scenario_table = read_table(&scenario_path).map_err(fail)?;
         let mut parameters = Vec::new();
         for (i, p) in f.parameters.into_iter().enumerate() {
@@ -269,8 +270,8 @@ impl Calibration {
     }
 }
 
-/// A scenario table with overrides applied, parsed and validated at `path` (so relative
-/// paths in it resolve as in the original).
+/// A scenario table with overrides applied, parsed at `path` (so relative paths in it
+/// resolve as in the original) and checked by building its stages.
 pub fn scenario_with(
     table: &toml::Table,
     path: &Path,
@@ -281,7 +282,9 @@ pub fn scenario_with(
         k.set(&mut t, v.clone())?;
     }
     let text = toml::to_string(&t).map_err(|e| format!("cannot write the scenario: {e}"))?;
-    Scenario::from_str_at(&text, Some(path)).map_err(|e| e.to_string())
+    let s = Scenario::from_str_at(&text, Some(path)).map_err(|e| e.to_string())?;
+    slider_sim::sim::check(&s).map_err(|e| e.to_string())?;
+    Ok(s)
 }
 
 #[cfg(test)]

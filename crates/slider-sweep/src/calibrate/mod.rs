@@ -143,7 +143,8 @@ impl Base {
             .map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
         let table =
             toml::from_str(&text).map_err(|e| format!("scenario {}: {e}", path.display()))?;
-        Scenario::load(path).map_err(|e| e.to_string())?;
+        let s = Scenario::load(path).map_err(|e| e.to_string())?;
+        slider_sim::sim::check(&s).map_err(|e| e.to_string())?;
         Ok(Base {
             path: path.to_path_buf(),
             table,
