@@ -713,7 +713,7 @@ fn blf_config_validation_names_key_and_value() {
                 ..base()
             },
             "blf.k0[0]",
-            "1e13",
+            "10000000000000.0",
         ),
         (
             BlfConfig {

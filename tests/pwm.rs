@@ -307,7 +307,7 @@ fn bad_configuration_is_refused_naming_key_and_value() {
     check(
         Pwm::new(&cfg(0.1, 0.0, d), DT, -1.0),
         "platform.thrust_max_n",
-        "-1",
+        "-1.0",
     );
     // Within 1e-9 relative of a multiple is accepted; the step count is exact.
     assert_eq!(

@@ -301,13 +301,15 @@ fn durations_must_be_whole_ticks_and_bounded() {
         &["duration_s", "180.06", "whole number of control periods"],
     );
     let msg = refused(&replace_once(&t, "duration_s = 180.0", "duration_s = 1e17"));
+    assert_names(&msg, &["duration_s", "1e17", "at most 3600 s"]);
+    // an hour at 1 kHz control is 3.6e6 ticks, beyond the tick limit
+    let fast = replace_once(&t, "duration_s = 180.0", "duration_s = 3600.0");
+    let fast = replace_once(&fast, "physics_dt_s = 0.005", "physics_dt_s = 0.001");
+    let fast = replace_once(&fast, "control_period_s = 0.1", "control_period_s = 0.001");
+    let msg = refused(&fast);
     assert_names(
         &msg,
-        &[
-            "duration_s",
-            "100000000000000000",
-            "at most 1000000 control ticks",
-        ],
+        &["duration_s", "3600.0", "at most 1000000 control ticks"],
     );
     // peaks after the start of the last tick would cover nothing
     let msg = refused(&replace_once(
