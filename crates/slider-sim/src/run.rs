@@ -24,7 +24,7 @@ pub enum RunError {
     /// The run stopped early after `rows` rows (kept in the run directory, if any).
     #[error("{stop} (after {rows} of {total} ticks)")]
     Stopped {
-        stop: Stop,
+        stop: Box<Stop>,
         rows: usize,
         total: usize,
     },
@@ -66,7 +66,7 @@ fn finish(session: RunSession) -> Result<RunResult, RunError> {
             metrics: out.metrics,
         }),
         Some(stop) => Err(RunError::Stopped {
-            stop,
+            stop: Box::new(stop),
             rows: out.rows.len(),
             total,
         }),
