@@ -756,13 +756,11 @@ pub const MAX_LOG_ANGLE_RAD: f64 = 1e9;
 /// Largest thrust of one thruster (N): the Slider's valves give 0.7 N; this allows for
 /// any other platform a scenario may describe with a thousand times more.
 pub const MAX_LOG_THRUST_N: f64 = 1000.0;
-/// Largest `|force|` of a command or delivered wrench (N). Commands are the controller's
-/// raw output (the allocator scales anything over 100 times its capacity down), so this
-/// is wide: 1000 thrusters' worth at [`MAX_LOG_THRUST_N`].
-pub const MAX_LOG_FORCE_N: f64 = 1e6;
-/// Largest `|torque|` of a command or delivered wrench (N m), as [`MAX_LOG_FORCE_N`] at
-/// 1 m.
-pub const MAX_LOG_TORQUE_NM: f64 = 1e6;
+/// The wrench columns (`tau_*`, `*_body_*`) are the controller's raw command and have no
+/// physical range: a BLF near its barrier asks for 1e8 N and more (the allocator scales
+/// it to what the thrusters can do, and the delivered thrusts are bounded by
+/// [`MAX_LOG_THRUST_N`]), so they are only required to be finite.
+const ANY_FINITE: f64 = f64::MAX;
 
 /// A log read back.
 #[derive(Debug, Clone, PartialEq)]
@@ -894,9 +892,9 @@ const VEL: [Range; 3] = [
     (-MAX_LOG_RATE_RADPS, MAX_LOG_RATE_RADPS, "rad/s"),
 ];
 const WRENCH: [Range; 3] = [
-    (-MAX_LOG_FORCE_N, MAX_LOG_FORCE_N, "N"),
-    (-MAX_LOG_FORCE_N, MAX_LOG_FORCE_N, "N"),
-    (-MAX_LOG_TORQUE_NM, MAX_LOG_TORQUE_NM, "N m"),
+    (-ANY_FINITE, ANY_FINITE, "N"),
+    (-ANY_FINITE, ANY_FINITE, "N"),
+    (-ANY_FINITE, ANY_FINITE, "N m"),
 ];
 
 fn read_rows(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> {
@@ -1273,12 +1271,12 @@ mod reader_tests {
             ("bd_x_mps", "-1", "within [0, 100] m/s"),
             ("bd_y_mps", "1e3", "m/s"),
             ("bd_theta_radps", "1e4", "rad/s"),
-            ("tau_x_n", "2e6", "within [-1000000, 1000000] N"),
-            ("tau_y_n", "-2e6", "N"),
-            ("tau_theta_nm", "2e6", "N m"),
-            ("fx_body_n", "2e6", "N"),
-            ("fy_body_n", "2e6", "N"),
-            ("tz_body_nm", "-2e6", "N m"),
+            ("tau_x_n", "1e309", "a finite number"),
+            ("tau_y_n", "NaN", "a finite number"),
+            ("tau_theta_nm", "inf", "a finite number"),
+            ("fx_body_n", "-inf", "a finite number"),
+            ("fy_body_n", "nan", "a finite number"),
+            ("tz_body_nm", "1e400", "a finite number"),
             ("thr1", "-0.1", "within [0, 1000] N"),
             ("thr8", "1000.5", "within [0, 1000] N"),
             ("mass_kg", "1000.5", "within [0.000001, 1000] kg"),
