@@ -84,7 +84,7 @@ fn degenerate_mass_in_log_is_refused_by_the_reader() {
 /// Cause: `Replay::frame_times` collects `floor((t1 - t0) fps) + 1` times into a Vec;
 /// a log whose `t_s` jumps to 1e300 makes that `usize::MAX` (a "capacity overflow"
 /// panic in `render`), and one spanning 1e10 s asks for 3e11 frames (an allocation
-/// abort). Fix in `src/render/replay.rs`: refuse (or cap) frame counts above a limit
+/// abort). Fix in `crates/slider-render/src/replay.rs`: refuse (or cap) frame counts above a limit
 /// with a message naming the time range and fps, before allocating.
 #[test]
 fn huge_time_range_in_log_does_not_panic_the_renderer() {
@@ -106,7 +106,7 @@ fn huge_time_range_in_log_does_not_panic_the_renderer() {
 
 /// Cause: `Replay::frame_at` interpolates poses as `a + (b - a) u`; two finite rows at
 /// -1e308 and 1e308 overflow `b - a` to infinity, so the frame between them is not
-/// finite and `FrameDesc::validate` refuses it. Fix in `src/render/replay.rs`
+/// finite and `FrameDesc::validate` refuses it. Fix in `crates/slider-render/src/replay.rs`
 /// `lerp_pose`: `a * (1 - u) + b * u` (finite for finite ends and u in [0, 1]), or refuse
 /// such magnitudes in the reader. The reader now refuses them (`|x| <= 1000 m`); the
 /// replay is still checked with the records pushed directly.

@@ -1,4 +1,4 @@
-//! The static cache of the off-screen target (`src/render/layered.rs`): frames drawn over
+//! The static cache of the off-screen target (`crates/slider-render/src/layered.rs`): frames drawn over
 //! the cached picture of their static parts match frames drawn whole (within a small
 //! tolerance with 4x MSAA, exactly without), the static picture is drawn once per view,
 //! only the changing part of the frame is multisampled, and the legend stays on top when
