@@ -586,8 +586,7 @@ pub const LOG_FLUSH_INTERVAL: std::time::Duration = std::time::Duration::from_se
 ///
 /// Each row is formatted into one reused buffer and written through a `BufWriter`; the
 /// writer flushes when [`LOG_FLUSH_INTERVAL`] has passed since the last flush, on
-/// [`LogWriter::flush`], and flushes
-/// and syncs the file on [`LogWriter::finish`].
+/// [`LogWriter::flush`], and on [`LogWriter::finish`].
 pub struct LogWriter {
     path: String,
     out: std::io::BufWriter<std::fs::File>,
@@ -654,10 +653,11 @@ impl LogWriter {
         Ok(())
     }
 
-    /// Flushes and syncs the file to disk.
+    /// Flushes the last rows to the file. No `fsync`: flushed rows survive the process
+    /// (a signal, a panic, an abort) in the operating system's cache; only a machine crash
+    /// could lose them, and a sync costs a run about as much as writing its whole log.
     pub fn finish(mut self) -> Result<(), LogError> {
-        self.flush()?;
-        self.out.get_ref().sync_all().map_err(|e| self.err(e))
+        self.flush()
     }
 
     fn write_bytes(&mut self, b: &[u8]) -> Result<(), LogError> {
