@@ -58,16 +58,30 @@ pub enum PlotError {
         what: String,
         value: f64,
     },
-    /// plotters refused to draw (the backend's message).
-    #[error("figure {stem} ({format}): {reason}")]
+    /// plotters refused to draw (the backend's error).
+    #[error("figure {stem} ({format}): {source}")]
     Draw {
         stem: String,
         format: &'static str,
-        reason: String,
+        #[source]
+        source: DrawFailure,
     },
-    #[error("cannot write {}: {reason}", path.display())]
-    Write { path: PathBuf, reason: String },
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot write {}: {source}", path.display())]
+    Png {
+        path: PathBuf,
+        #[source]
+        source: png::EncodingError,
+    },
 }
+
+/// What a plotters backend reported (its error type depends on the backend).
+pub type DrawFailure = Box<dyn std::error::Error + Send + Sync>;
 
 /// One thing drawn in a panel. Coordinates are data units (already log10 on a log axis).
 #[derive(Debug, Clone)]
@@ -286,8 +300,8 @@ fn colour(c: Rgb) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("{e:?}")
+fn err<E: std::error::Error + Send + Sync + 'static>(e: E) -> DrawFailure {
+    Box::new(e)
 }
 
 /// Range with a margin on both sides; a degenerate range gets a width.
@@ -313,7 +327,10 @@ fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     fig: &Figure,
     joined: bool,
-) -> Result<Vec<PanelAxes>, String> {
+) -> Result<Vec<PanelAxes>, DrawFailure>
+where
+    DB::ErrorType: 'static,
+{
     register_font();
     root.fill(&WHITE).map_err(err)?;
     let body = root
@@ -406,7 +423,10 @@ fn legend_entries(items: &[Item]) -> Vec<(Glyph, String)> {
 fn draw_legend<DB: DrawingBackend>(
     area: DrawingArea<DB, Shift>,
     entries: &[(Glyph, String)],
-) -> Result<DrawingArea<DB, Shift>, String> {
+) -> Result<DrawingArea<DB, Shift>, DrawFailure>
+where
+    DB::ErrorType: 'static,
+{
     if entries.is_empty() {
         return Ok(area);
     }
@@ -491,7 +511,10 @@ fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     p: &Panel,
     joined: bool,
-) -> Result<PanelAxes, String> {
+) -> Result<PanelAxes, DrawFailure>
+where
+    DB::ErrorType: 'static,
+{
     let area = area
         .titled(&p.title, (FAMILY, PANEL_TITLE_PX).into_font().color(&BLACK))
         .map_err(err)?;
@@ -596,9 +619,10 @@ fn draw_in_axes<DB, X, Y>(
     joined: bool,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
-) -> Result<PanelAxes, String>
+) -> Result<PanelAxes, DrawFailure>
 where
     DB: DrawingBackend,
+    DB::ErrorType: 'static,
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
@@ -774,10 +798,10 @@ pub fn render_svg(fig: &Figure, stem: &str) -> Result<(String, Vec<PanelAxes>), 
         fig,
         true,
     )
-    .map_err(|reason| PlotError::Draw {
+    .map_err(|source| PlotError::Draw {
         stem: stem.to_string(),
         format: "SVG",
-        reason,
+        source,
     })?;
     Ok((svg, axes))
 }
@@ -792,19 +816,19 @@ pub fn render_rgb(fig: &Figure, stem: &str) -> Result<Vec<u8>, PlotError> {
         fig,
         false,
     )
-    .map_err(|reason| PlotError::Draw {
+    .map_err(|source| PlotError::Draw {
         stem: stem.to_string(),
         format: "PNG",
-        reason,
+        source,
     })?;
     Ok(rgb)
 }
 
 /// Writes `<stem>.png`, `<stem>.svg` and `<stem>.axes.json` in `dir`.
 pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), PlotError> {
-    let io = |p: &Path, e: std::io::Error| PlotError::Write {
+    let io = |p: &Path, source: std::io::Error| PlotError::Write {
         path: p.to_path_buf(),
-        reason: e.to_string(),
+        source,
     };
     let (svg, axes) = render_svg(fig, stem)?;
     let svg_path = dir.join(format!("{stem}.svg"));
@@ -821,16 +845,19 @@ pub fn write_figure(fig: &Figure, dir: &Path, stem: &str) -> Result<(), PlotErro
 }
 
 fn write_png_rgb(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
-    let msg = |e: &dyn std::fmt::Display| PlotError::Write {
+    let png = |source: png::EncodingError| PlotError::Png {
         path: path.to_path_buf(),
-        reason: e.to_string(),
+        source,
     };
-    let file = std::fs::File::create(path).map_err(|e| msg(&e))?;
+    let file = std::fs::File::create(path).map_err(|source| PlotError::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_compression(png::Compression::Balanced);
-    let mut wr = enc.write_header().map_err(|e| msg(&e))?;
-    wr.write_image_data(rgb).map_err(|e| msg(&e))?;
-    wr.finish().map_err(|e| msg(&e))
+    let mut wr = enc.write_header().map_err(png)?;
+    wr.write_image_data(rgb).map_err(png)?;
+    wr.finish().map_err(png)
 }

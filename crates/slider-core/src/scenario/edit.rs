@@ -4,13 +4,37 @@
 /// A key path that does not parse, or a value it cannot be set at (the message names the
 /// path).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct KeyPathError(pub String);
+pub enum KeyPathError {
+    /// The path is not `key(.key | [index])*`.
+    #[error("key path `{path}`: {problem}")]
+    Syntax { path: String, problem: &'static str },
+    /// The path cannot be set in this table.
+    #[error("cannot set `{path}`: {problem}")]
+    Set { path: String, problem: SetProblem },
+}
 
 impl From<KeyPathError> for String {
     fn from(e: KeyPathError) -> String {
-        e.0
+        e.to_string()
     }
+}
+
+/// Why a key path cannot be set: `at` is the part of the path already walked, shown as
+/// `` `payloads[1]` `` or "the scenario".
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SetProblem {
+    #[error("{at} is not a table")]
+    NotATable { at: String },
+    #[error("{at} is not an array")]
+    NotAnArray { at: String },
+    #[error(
+        "index [{index}] is beyond the {len} element(s) of {at} (an index may append one element, not leave a gap)"
+    )]
+    IndexGap {
+        at: String,
+        index: usize,
+        len: usize,
+    },
 }
 
 /// One step of a key path: a table key or an array index.
@@ -31,7 +55,12 @@ pub struct KeyPath {
 impl KeyPath {
     /// Parses `key(.key | [index])*`; keys are bare TOML keys (letters, digits, `_`, `-`).
     pub fn parse(s: &str) -> Result<Self, KeyPathError> {
-        let bad = |why: &str| Err(KeyPathError(format!("key path `{s}`: {why}")));
+        let bad = |problem: &'static str| {
+            Err(KeyPathError::Syntax {
+                path: s.to_string(),
+                problem,
+            })
+        };
         let b = s.as_bytes();
         let mut segs = Vec::new();
         let mut i = 0;
@@ -63,9 +92,9 @@ impl KeyPath {
                 if i == start || i >= b.len() || b[i] != b']' {
                     return bad("expected `[index]` with a whole number");
                 }
-                let n: usize = s[start..i]
-                    .parse()
-                    .map_err(|_| KeyPathError(format!("key path `{s}`: index too large")))?;
+                let Ok(n) = s[start..i].parse::<usize>() else {
+                    return bad("index too large");
+                };
                 segs.push(Seg::Index(n));
                 i += 1;
             } else {
@@ -90,7 +119,10 @@ impl KeyPath {
         if let toml::Value::Table(t) = v {
             *root = t;
         }
-        r.map_err(|e| KeyPathError(format!("cannot set `{}`: {e}", self.text)))
+        r.map_err(|problem| KeyPathError::Set {
+            path: self.text.clone(),
+            problem,
+        })
     }
 }
 
@@ -106,7 +138,7 @@ fn set_in(
     segs: &[Seg],
     value: toml::Value,
     done: &str,
-) -> Result<(), String> {
+) -> Result<(), SetProblem> {
     let (first, rest) = segs.split_first().expect("a path has a segment");
     let shown = |d: &str| {
         if d.is_empty() {
@@ -118,7 +150,7 @@ fn set_in(
     match first {
         Seg::Key(k) => {
             let toml::Value::Table(t) = cur else {
-                return Err(format!("{} is not a table", shown(done)));
+                return Err(SetProblem::NotATable { at: shown(done) });
             };
             let here = if done.is_empty() {
                 k.clone()
@@ -138,14 +170,15 @@ fn set_in(
         }
         Seg::Index(i) => {
             let toml::Value::Array(a) = cur else {
-                return Err(format!("{} is not an array", shown(done)));
+                return Err(SetProblem::NotAnArray { at: shown(done) });
             };
             let n = a.len();
             if *i > n {
-                return Err(format!(
-                    "index [{i}] is beyond the {n} element(s) of {} (an index may append one element, not leave a gap)",
-                    shown(done)
-                ));
+                return Err(SetProblem::IndexGap {
+                    at: shown(done),
+                    index: *i,
+                    len: n,
+                });
             }
             let here = format!("{done}[{i}]");
             match rest.first() {
