@@ -183,10 +183,15 @@ pub struct Shard {
     pub count: usize,
 }
 
+/// A `--shard` that is not `I/N` with `0 <= I < N` (the text given).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("shard `{0}` must be I/N with 0 <= I < N, e.g. 0/4")]
+pub struct ShardError(pub String);
+
 impl std::str::FromStr for Shard {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("shard `{s}` must be I/N with 0 <= I < N, e.g. 0/4");
+    type Err = ShardError;
+    fn from_str(s: &str) -> Result<Self, ShardError> {
+        let bad = || ShardError(s.to_string());
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let (index, count): (usize, usize) = (
             i.trim().parse().map_err(|_| bad())?,

@@ -740,12 +740,13 @@ mod tests {
             .unwrap()
             .set(&mut t, 3.into())
             .unwrap_err();
-        assert!(e.0.contains("a[5]") && e.0.contains("beyond"), "{e}");
+        let m = e.to_string();
+        assert!(m.contains("a[5]") && m.contains("beyond"), "{e}");
         let e = KeyPath::parse("b.c.x")
             .unwrap()
             .set(&mut t, 3.into())
             .unwrap_err();
-        assert!(e.0.contains("`b.c` is not a table"), "{e}");
+        assert!(e.to_string().contains("`b.c` is not a table"), "{e}");
     }
 
     #[test]

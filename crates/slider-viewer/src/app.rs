@@ -160,14 +160,14 @@ pub(super) fn run(
         Ok(None) => {}
         Err(e) => {
             if app.fatal.is_none() {
-                app.fatal = Some(ViewerError::Io(e.to_string()));
+                app.fatal = Some(ViewerError::Session(e));
             }
         }
     }
     if let Some(e) = app.fatal.take() {
         return Err(e);
     }
-    run.map_err(|e| ViewerError::EventLoop(e.to_string()))?;
+    run.map_err(ViewerError::EventLoop)?;
     let gfx = app.gfx.as_ref();
     Ok(ViewReport {
         fps: FpsReport::from_intervals(&app.intervals_s, app.frames),
@@ -190,14 +190,13 @@ impl Gfx {
         window: Arc<Window>,
         cfg: &ViewConfig,
     ) -> Result<Self, ViewerError> {
-        let gpu = |e: &dyn std::fmt::Display| ViewerError::Gpu(e.to_string());
-        let req = GpuRequest::from_env().map_err(|e| gpu(&e))?;
-        let backends = req.resolved_backends().map_err(|e| gpu(&e))?;
+        let req = GpuRequest::from_env()?;
+        let backends = req.resolved_backends()?;
         let instance = create_instance(backends, Some(Box::new(event_loop.owned_display_handle())));
         let surface = instance
             .create_surface(window.clone())
-            .map_err(|e| gpu(&format!("cannot make a surface for the window: {e}")))?;
-        let chosen = request_gpu(&instance, &req, Some(&surface)).map_err(|e| gpu(&e))?;
+            .map_err(ViewerError::Surface)?;
+        let chosen = request_gpu(&instance, &req, Some(&surface))?;
         let caps = surface.get_capabilities(&chosen.wgpu_adapter);
         // A non-sRGB 8-bit format first: blending then happens on sRGB values exactly as
         // in the off-screen Rgba8Unorm target, so the window shows the same pixels.
@@ -208,12 +207,7 @@ impl Gfx {
         .into_iter()
         .find(|f| caps.formats.contains(f))
         .or_else(|| caps.formats.first().copied())
-        .ok_or_else(|| {
-            gpu(&format!(
-                "adapter {} offers no surface format",
-                chosen.adapter
-            ))
-        })?;
+        .ok_or_else(|| ViewerError::NoSurfaceFormat(chosen.adapter.to_string()))?;
         let msaa4 = chosen.supports_msaa4(format);
         let Gpu {
             device,
@@ -250,7 +244,7 @@ impl Gfx {
             Msaa::Samples(4) if msaa4 => 4,
             _ => 1,
         };
-        let renderer = Renderer::new(&device, &queue, format, samples).map_err(|e| gpu(&e))?;
+        let renderer = Renderer::new(&device, &queue, format, samples)?;
         let mut g = Self {
             surface,
             window,
@@ -319,9 +313,7 @@ impl Gfx {
                 return Ok(false);
             }
             C::Validation => {
-                return Err(ViewerError::Gpu(
-                    "the surface refused a frame (validation error)".into(),
-                ));
+                return Err(ViewerError::SurfaceValidation);
             }
         };
         let view = texture.texture.create_view(&Default::default());
@@ -345,7 +337,7 @@ impl Gfx {
                     .draw_overlaid(&mut encoder, &view, None, scene, frame, opts, overlay)
             }
         };
-        res.map_err(|e| ViewerError::Gpu(e.to_string()))?;
+        res?;
         self.queue.submit([encoder.finish()]);
         self.window.pre_present_notify();
         self.queue.present(texture);
@@ -605,7 +597,7 @@ impl App<'_> {
             Command::Screenshot { clean } => self.pending_shots.push(clean),
             Command::TogglePayload(i) => match self.playback.toggle_payload(i) {
                 Ok(m) => self.say(m, false),
-                Err(m) => self.say(m, true),
+                Err(e) => self.say(e.to_string(), true),
             },
             Command::Quit => {
                 self.quit = true;
@@ -704,7 +696,7 @@ impl App<'_> {
                     let impulse = push_impulse(self.drag_in_world(from_px));
                     match self.playback.push(impulse, point_in_body_m) {
                         Ok(m) => self.say(m, false),
-                        Err(m) => self.say(m, true),
+                        Err(e) => self.say(e.to_string(), true),
                     }
                 }
             }

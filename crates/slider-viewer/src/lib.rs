@@ -66,14 +66,44 @@ pub enum ViewerError {
         "no display: {0}; `slider-twin view` needs a window, `slider-twin render` makes pictures and videos without one"
     )]
     NoDisplay(String),
-    #[error("{0}")]
-    Input(String),
+    #[error("--controller applies to live runs (a scenario file), not to a replay")]
+    ControllerOnReplay,
+    #[error("--msaa {0} must be 1, 4 or auto")]
+    Msaa(u32),
+    #[error("--speed {speed} must be {lo} to {hi}")]
+    Speed { speed: f64, lo: f64, hi: f64 },
+    #[error(transparent)]
+    Script(#[from] script::ScriptArgError),
+    #[error(transparent)]
+    Replay(#[from] slider_render::replay::ReplayError),
+    #[error(transparent)]
+    Scenario(#[from] slider_core::scenario::ScenarioError),
+    /// Starting or saving the live run.
+    #[error(transparent)]
+    Session(#[from] slider_sim::session::SessionError),
     #[error("graphics: {0}")]
-    Gpu(String),
+    Gpu(#[from] slider_render::device::GpuError),
+    #[error("graphics: {0}")]
+    Render(#[from] slider_render::gpu::RenderError),
+    #[error("graphics: cannot make a surface for the window: {0}")]
+    Surface(#[source] wgpu::CreateSurfaceError),
+    #[error("graphics: adapter {0} offers no surface format")]
+    NoSurfaceFormat(String),
+    #[error("graphics: the surface refused a frame (validation error)")]
+    SurfaceValidation,
     #[error("event loop: {0}")]
-    EventLoop(String),
-    #[error("{0}")]
-    Io(String),
+    EventLoop(#[source] winit::error::EventLoopError),
+}
+
+/// A command-line value that is not one of the accepted ones.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ArgError {
+    #[error("size `{0}` must be WIDTHxHEIGHT in logical pixels, e.g. 1280x720")]
+    SizeSyntax(String),
+    #[error("size `{0}`: 160x120 to 8192x8192")]
+    SizeRange(String),
+    #[error("--msaa `{0}` must be 1, 4 or auto")]
+    Msaa(String),
 }
 
 /// Multisampling of the window.
@@ -200,13 +230,15 @@ impl ViewReport {
     }
 }
 
-/// Whether a display is named in the environment: `Err` says why not.
-pub fn display_available() -> Result<(), String> {
+/// Whether a display is named in the environment: `Err` is [`ViewerError::NoDisplay`].
+pub fn display_available() -> Result<(), ViewerError> {
     let set = |k: &str| std::env::var_os(k).is_some_and(|v| !v.is_empty());
     if set("DISPLAY") || set("WAYLAND_DISPLAY") || set("WAYLAND_SOCKET") {
         Ok(())
     } else {
-        Err("neither DISPLAY nor WAYLAND_DISPLAY is set".into())
+        Err(ViewerError::NoDisplay(
+            "neither DISPLAY nor WAYLAND_DISPLAY is set".into(),
+        ))
     }
 }
 
@@ -221,18 +253,15 @@ pub fn load(cfg: &ViewConfig) -> Result<Playback, ViewerError> {
     } else {
         None
     };
-    let input = |e: &dyn std::fmt::Display| ViewerError::Input(e.to_string());
     match dir {
         Some(d) => {
             if cfg.controller.is_some() {
-                return Err(ViewerError::Input(
-                    "--controller applies to live runs (a scenario file), not to a replay".into(),
-                ));
+                return Err(ViewerError::ControllerOnReplay);
             }
-            Ok(Playback::replay(Replay::load(d).map_err(|e| input(&e))?))
+            Ok(Playback::replay(Replay::load(d)?))
         }
         None => {
-            let mut s = Scenario::load(p).map_err(|e| input(&e))?;
+            let mut s = Scenario::load(p)?;
             if let Some(c) = cfg.controller {
                 s = with_controller(&s, c);
             }
@@ -241,7 +270,7 @@ pub fn load(cfg: &ViewConfig) -> Result<Playback, ViewerError> {
                     .join(&s.file.name)
                     .join(format!("{}-live", s.file.controller.as_str()))
             });
-            Playback::live(s, out).map_err(|e| input(&e))
+            Ok(Playback::live(s, out)?)
         }
     }
 }
@@ -252,47 +281,45 @@ pub fn run(cfg: &ViewConfig) -> Result<ViewReport, ViewerError> {
         && n != 1
         && n != 4
     {
-        return Err(ViewerError::Input(format!(
-            "--msaa {n} must be 1, 4 or auto"
-        )));
+        return Err(ViewerError::Msaa(n));
     }
     let (lo, hi) = playback::SPEED_RANGE;
     if !(cfg.speed.is_finite() && (lo..=hi).contains(&cfg.speed)) {
-        return Err(ViewerError::Input(format!(
-            "--speed {} must be {lo} to {hi}",
-            cfg.speed
-        )));
+        return Err(ViewerError::Speed {
+            speed: cfg.speed,
+            lo,
+            hi,
+        });
     }
     let playback = load(cfg)?;
-    display_available().map_err(ViewerError::NoDisplay)?;
+    display_available()?;
     app::run(cfg, playback, cfg.script.clone())
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("size `{s}` must be WIDTHxHEIGHT in logical pixels, e.g. 1280x720");
+fn parse_size(s: &str) -> Result<(u32, u32), ArgError> {
+    let bad = || ArgError::SizeSyntax(s.to_string());
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
     let (w, h): (u32, u32) = (
         w.trim().parse().map_err(|_| bad())?,
         h.trim().parse().map_err(|_| bad())?,
     );
     if !(160..=8192).contains(&w) || !(120..=8192).contains(&h) {
-        return Err(format!("size `{s}`: 160x120 to 8192x8192"));
+        return Err(ArgError::SizeRange(s.to_string()));
     }
     Ok((w, h))
 }
 
-fn parse_msaa(s: &str) -> Result<Msaa, String> {
+fn parse_msaa(s: &str) -> Result<Msaa, ArgError> {
     match s {
         "auto" => Ok(Msaa::Auto),
         "1" => Ok(Msaa::Samples(1)),
         "4" => Ok(Msaa::Samples(4)),
-        other => Err(format!("--msaa `{other}` must be 1, 4 or auto")),
+        other => Err(ArgError::Msaa(other.to_string())),
     }
 }
 
-fn parse_controller(s: &str) -> Result<ControllerKind, String> {
+fn parse_controller(s: &str) -> Result<ControllerKind, slider_core::control::UnknownController> {
     s.parse()
-        .map_err(|e: slider_core::control::UnknownController| e.to_string())
 }
 
 /// What `slider-twin view --help` prints after the options.
@@ -360,7 +387,7 @@ pub struct ViewArgs {
 impl ViewArgs {
     pub fn config(&self) -> Result<ViewConfig, ViewerError> {
         let script = match &self.script {
-            Some(s) => Script::from_arg(s).map_err(ViewerError::Input)?,
+            Some(s) => Script::from_arg(s)?,
             None => Script::default(),
         };
         Ok(ViewConfig {
@@ -405,10 +432,10 @@ mod tests {
     fn bad_options_are_refused_before_any_window() {
         let mut cfg = ViewConfig::new("assets/scenarios/hold_noload.toml");
         cfg.msaa = Msaa::Samples(2);
-        assert!(matches!(run(&cfg), Err(ViewerError::Input(_))));
+        assert!(matches!(run(&cfg), Err(ViewerError::Msaa(2))));
         cfg.msaa = Msaa::Samples(4);
         cfg.speed = 100.0;
-        assert!(matches!(run(&cfg), Err(ViewerError::Input(_))));
+        assert!(matches!(run(&cfg), Err(ViewerError::Speed { .. })));
         let cfg = ViewConfig::new("no/such/scenario.toml");
         let e = load(&cfg).err().unwrap().to_string();
         assert!(e.contains("no/such/scenario.toml"), "{e}");

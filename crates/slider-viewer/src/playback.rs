@@ -408,19 +408,40 @@ impl Playback {
     pub fn payload_count(&self) -> usize {
         self.replay.scene.payloads.len()
     }
+}
 
+/// A payload key or a push that was not done (the viewer shows it as a notice).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Refused {
+    #[error("payload keys act on live runs only (this is a replay)")]
+    PayloadInReplay,
+    #[error("pushes act on live runs only (this is a replay)")]
+    PushInReplay,
+    /// `number` is 1-based, as the keys are.
+    #[error("no payload {number} (the scenario declares {declared})")]
+    NoPayload { number: usize, declared: usize },
+    #[error("the run has ended (r restarts it)")]
+    Ended,
+    #[error("push ignored: not a finite impulse")]
+    NotFinite,
+}
+
+impl Playback {
     /// Live runs: attaches payload `i` if it is off, detaches it if on; a message either
-    /// way (an error message for a replay or an unknown payload).
-    pub fn toggle_payload(&mut self, i: usize) -> Result<String, String> {
+    /// way (an error for a replay or an unknown payload).
+    pub fn toggle_payload(&mut self, i: usize) -> Result<String, Refused> {
         let n = self.payload_count();
         let Some(l) = self.live.as_mut() else {
-            return Err("payload keys act on live runs only (this is a replay)".into());
+            return Err(Refused::PayloadInReplay);
         };
         if i >= n {
-            return Err(format!("no payload {} (the scenario declares {n})", i + 1));
+            return Err(Refused::NoPayload {
+                number: i + 1,
+                declared: n,
+            });
         }
         if l.session.ended() {
-            return Err("the run has ended (r restarts it)".into());
+            return Err(Refused::Ended);
         }
         let on = !l.session.sim_mut().attached()[i];
         l.session.sim_mut().set_payload(i, on);
@@ -450,19 +471,19 @@ impl Playback {
         &mut self,
         impulse_n_s: [f64; 2],
         point_in_body_m: [f64; 2],
-    ) -> Result<String, String> {
+    ) -> Result<String, Refused> {
         let Some(l) = self.live.as_mut() else {
-            return Err("pushes act on live runs only (this is a replay)".into());
+            return Err(Refused::PushInReplay);
         };
         if l.session.ended() {
-            return Err("the run has ended (r restarts it)".into());
+            return Err(Refused::Ended);
         }
         if !impulse_n_s
             .iter()
             .chain(&point_in_body_m)
             .all(|v| v.is_finite())
         {
-            return Err("push ignored: not a finite impulse".into());
+            return Err(Refused::NotFinite);
         }
         let st = l.session.sim_mut().plant_state().pose_in_world;
         let point_in_world_m = body_to_world([st.x, st.y, st.z], point_in_body_m);

@@ -76,7 +76,55 @@ pub struct Script {
 pub struct ScriptError {
     pub line: usize,
     pub text: String,
-    pub why: String,
+    pub why: ScriptProblem,
+}
+
+/// What is wrong with a script line.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScriptProblem {
+    #[error(
+        "expected `at <seconds>|end <action>` (actions: key, click, drag, wheel, move, resize, quit)"
+    )]
+    Syntax,
+    #[error("`{0}` is not a time in seconds")]
+    NotATime(String),
+    #[error("time {0} must be finite and not negative")]
+    BadTime(f64),
+    #[error("missing {0}")]
+    Missing(String),
+    #[error("`{word}` is not a number ({what})")]
+    NotANumber { word: String, what: String },
+    #[error("{what} {value} is not finite")]
+    NotFinite { what: String, value: f64 },
+    #[error("unexpected `{0}`")]
+    Unexpected(String),
+    #[error("drag button `{0}` must be left or right")]
+    DragButton(String),
+    #[error("resize {w}x{h}: 16 to 8192 pixels each")]
+    ResizeRange { w: f64, h: f64 },
+    #[error("unknown action `{0}` (key, click, drag, wheel, move, resize, quit)")]
+    UnknownAction(String),
+    #[error("unknown key `{0}`")]
+    UnknownKey(String),
+}
+
+/// A `--script` argument that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptArgError {
+    #[error("cannot read script {}: {source}", path.display())]
+    Read {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    File {
+        path: std::path::PathBuf,
+        #[source]
+        source: ScriptError,
+    },
+    #[error("--script: {0}")]
+    Inline(#[source] ScriptError),
 }
 
 impl Script {
@@ -94,26 +142,23 @@ impl Script {
             if body.is_empty() {
                 continue;
             }
-            let err = |why: String| ScriptError {
+            let err = |why: ScriptProblem| ScriptError {
                 line,
                 text: body.to_string(),
                 why,
             };
             let words: Vec<&str> = body.split_whitespace().collect();
             if words[0] != "at" || words.len() < 3 {
-                return Err(err(
-                    "expected `at <seconds>|end <action>` (actions: key, click, drag, wheel, move, resize, quit)"
-                        .into(),
-                ));
+                return Err(err(ScriptProblem::Syntax));
             }
             let when = if words[1] == "end" {
                 When::End
             } else {
                 let t: f64 = words[1]
                     .parse()
-                    .map_err(|_| err(format!("`{}` is not a time in seconds", words[1])))?;
+                    .map_err(|_| err(ScriptProblem::NotATime(words[1].to_string())))?;
                 if !(t.is_finite() && t >= 0.0) {
-                    return Err(err(format!("time {t} must be finite and not negative")));
+                    return Err(err(ScriptProblem::BadTime(t)));
                 }
                 When::AtS(t)
             };
@@ -132,49 +177,60 @@ impl Script {
 
     /// A script from `--script`: the contents of the file if the argument names one,
     /// otherwise the argument itself as script text.
-    pub fn from_arg(arg: &str) -> Result<Self, String> {
+    pub fn from_arg(arg: &str) -> Result<Self, ScriptArgError> {
         let path = std::path::Path::new(arg);
         if path.is_file() {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| format!("cannot read script {}: {e}", path.display()))?;
-            Self::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+            let text = std::fs::read_to_string(path).map_err(|source| ScriptArgError::Read {
+                path: path.to_path_buf(),
+                source,
+            })?;
+            Self::parse(&text).map_err(|source| ScriptArgError::File {
+                path: path.to_path_buf(),
+                source,
+            })
         } else {
-            Self::parse(arg).map_err(|e| format!("--script: {e}"))
+            Self::parse(arg).map_err(ScriptArgError::Inline)
         }
     }
 }
 
-fn num(w: Option<&&str>, what: &str) -> Result<f64, String> {
-    let w = w.ok_or_else(|| format!("missing {what}"))?;
-    let v: f64 = w
-        .parse()
-        .map_err(|_| format!("`{w}` is not a number ({what})"))?;
+fn num(w: Option<&&str>, what: &str) -> Result<f64, ScriptProblem> {
+    let w = w.ok_or_else(|| ScriptProblem::Missing(what.to_string()))?;
+    let v: f64 = w.parse().map_err(|_| ScriptProblem::NotANumber {
+        word: w.to_string(),
+        what: what.to_string(),
+    })?;
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(format!("{what} {v} is not finite"))
+        Err(ScriptProblem::NotFinite {
+            what: what.to_string(),
+            value: v,
+        })
     }
 }
 
-fn point(words: &[&str], at: usize, what: &str) -> Result<[f64; 2], String> {
+fn point(words: &[&str], at: usize, what: &str) -> Result<[f64; 2], ScriptProblem> {
     Ok([
         num(words.get(at), &format!("{what} x"))?,
         num(words.get(at + 1), &format!("{what} y"))?,
     ])
 }
 
-fn no_more(words: &[&str], n: usize) -> Result<(), String> {
+fn no_more(words: &[&str], n: usize) -> Result<(), ScriptProblem> {
     if words.len() > n {
-        Err(format!("unexpected `{}`", words[n..].join(" ")))
+        Err(ScriptProblem::Unexpected(words[n..].join(" ")))
     } else {
         Ok(())
     }
 }
 
-fn parse_action(words: &[&str]) -> Result<Action, String> {
+fn parse_action(words: &[&str]) -> Result<Action, ScriptProblem> {
     match words[0] {
         "key" => {
-            let spec = words.get(1).ok_or("missing key name")?;
+            let spec = words
+                .get(1)
+                .ok_or_else(|| ScriptProblem::Missing("key name".into()))?;
             no_more(words, 2)?;
             parse_key(spec).map(Action::Key)
         }
@@ -187,10 +243,7 @@ fn parse_action(words: &[&str]) -> Result<Action, String> {
                 Some("left") => Button::Left,
                 Some("right") => Button::Right,
                 other => {
-                    return Err(format!(
-                        "drag button `{}` must be left or right",
-                        other.unwrap_or("")
-                    ));
+                    return Err(ScriptProblem::DragButton(other.unwrap_or("").to_string()));
                 }
             };
             no_more(words, 6)?;
@@ -219,7 +272,7 @@ fn parse_action(words: &[&str]) -> Result<Action, String> {
             let w = num(words.get(1), "width")?;
             let h = num(words.get(2), "height")?;
             if !(16.0..=8192.0).contains(&w) || !(16.0..=8192.0).contains(&h) {
-                return Err(format!("resize {w}x{h}: 16 to 8192 pixels each"));
+                return Err(ScriptProblem::ResizeRange { w, h });
             }
             Ok(Action::Resize(w as u32, h as u32))
         }
@@ -227,14 +280,12 @@ fn parse_action(words: &[&str]) -> Result<Action, String> {
             no_more(words, 1)?;
             Ok(Action::Quit)
         }
-        other => Err(format!(
-            "unknown action `{other}` (key, click, drag, wheel, move, resize, quit)"
-        )),
+        other => Err(ScriptProblem::UnknownAction(other.to_string())),
     }
 }
 
 /// `shift+left`, `space`, `s`, `S`, `ctrl+q`, ...
-pub fn parse_key(spec: &str) -> Result<KeyPress, String> {
+pub fn parse_key(spec: &str) -> Result<KeyPress, ScriptProblem> {
     let mut shift = false;
     let mut ctrl = false;
     let mut rest = spec;
@@ -267,7 +318,7 @@ pub fn parse_key(spec: &str) -> Result<KeyPress, String> {
             // A shifted letter is its capital, as a keyboard gives it.
             Key::Char(if shift { c.to_ascii_uppercase() } else { c })
         }
-        other => return Err(format!("unknown key `{other}`")),
+        other => return Err(ScriptProblem::UnknownKey(other.to_string())),
     };
     if matches!(key, Key::Char(c) if c.is_ascii_uppercase()) {
         shift = true;

@@ -11,13 +11,63 @@ use toml_edit::{DocumentMut, Item, Table, Value};
 
 use crate::spec::{KeyPath, Seg, inline_toml};
 
-fn edit_value(v: &toml::Value) -> Result<Value, String> {
-    inline_toml(v)
-        .parse::<Value>()
-        .map_err(|e| format!("cannot write {}: {e}", inline_toml(v)))
+/// Why an override cannot be written into a scenario's text.
+#[derive(Debug, thiserror::Error)]
+pub enum ApplyError {
+    /// The file's text is not TOML.
+    #[error("{0}")]
+    Parse(#[from] toml_edit::TomlError),
+    /// A value that does not print as a TOML value.
+    #[error("cannot write {text}: {source}")]
+    Value {
+        text: String,
+        #[source]
+        source: toml_edit::TomlError,
+    },
+    #[error("`{path}`: `{key}` is under something that is not a table")]
+    NotATable { path: String, key: String },
+    #[error("`{path}`: [{index}] of something that is not an array")]
+    NotAnArray { path: String, index: usize },
+    #[error("`{path}`: index {index} beyond the array's {len} elements")]
+    Index {
+        path: String,
+        index: usize,
+        len: usize,
+    },
+    #[error("`{path}`: cannot write a table into an array")]
+    TableInArray { path: String },
 }
 
-fn set_in(item: &mut Item, segs: &[Seg], value: &Value, path: &str) -> Result<(), String> {
+/// Why a scenario file was not updated.
+#[derive(Debug, thiserror::Error)]
+pub enum ApplyFileError {
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    Apply {
+        path: std::path::PathBuf,
+        #[source]
+        source: Box<ApplyError>,
+    },
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn edit_value(v: &toml::Value) -> Result<Value, ApplyError> {
+    let text = inline_toml(v);
+    text.parse::<Value>()
+        .map_err(|source| ApplyError::Value { text, source })
+}
+
+fn set_in(item: &mut Item, segs: &[Seg], value: &Value, path: &str) -> Result<(), ApplyError> {
     let (first, rest) = segs.split_first().expect("a key path has a segment");
     match first {
         Seg::Key(k) => {
@@ -27,7 +77,10 @@ fn set_in(item: &mut Item, segs: &[Seg], value: &Value, path: &str) -> Result<()
             let inline = matches!(item, Item::Value(Value::InlineTable(_)));
             let tl = item
                 .as_table_like_mut()
-                .ok_or_else(|| format!("`{path}`: `{k}` is under something that is not a table"))?;
+                .ok_or_else(|| ApplyError::NotATable {
+                    path: path.to_string(),
+                    key: k.clone(),
+                })?;
             if rest.is_empty() {
                 let mut v = value.clone();
                 if let Some(old) = tl.get(k).and_then(Item::as_value) {
@@ -47,14 +100,16 @@ fn set_in(item: &mut Item, segs: &[Seg], value: &Value, path: &str) -> Result<()
             set_in(tl.get_mut(k).expect("just inserted"), rest, value, path)
         }
         Seg::Index(i) => {
-            let arr = item
-                .as_array_mut()
-                .ok_or_else(|| format!("`{path}`: [{i}] of something that is not an array"))?;
+            let arr = item.as_array_mut().ok_or_else(|| ApplyError::NotAnArray {
+                path: path.to_string(),
+                index: *i,
+            })?;
             if *i >= arr.len() {
-                return Err(format!(
-                    "`{path}`: index {i} beyond the array's {} elements",
-                    arr.len()
-                ));
+                return Err(ApplyError::Index {
+                    path: path.to_string(),
+                    index: *i,
+                    len: arr.len(),
+                });
             }
             if rest.is_empty() {
                 let mut v = value.clone();
@@ -64,9 +119,9 @@ fn set_in(item: &mut Item, segs: &[Seg], value: &Value, path: &str) -> Result<()
             }
             let mut inner = Item::Value(arr.get(*i).expect("checked").clone());
             set_in(&mut inner, rest, value, path)?;
-            let v = inner
-                .into_value()
-                .map_err(|_| format!("`{path}`: cannot write a table into an array"))?;
+            let v = inner.into_value().map_err(|_| ApplyError::TableInArray {
+                path: path.to_string(),
+            })?;
             arr.replace(*i, v);
             Ok(())
         }
@@ -74,8 +129,8 @@ fn set_in(item: &mut Item, segs: &[Seg], value: &Value, path: &str) -> Result<()
 }
 
 /// `text` with every override applied (module doc).
-pub fn apply_to_text(text: &str, sets: &[(KeyPath, toml::Value)]) -> Result<String, String> {
-    let mut doc: DocumentMut = text.parse().map_err(|e| format!("{e}"))?;
+pub fn apply_to_text(text: &str, sets: &[(KeyPath, toml::Value)]) -> Result<String, ApplyError> {
+    let mut doc: DocumentMut = text.parse()?;
     for (k, v) in sets {
         let value = edit_value(v)?;
         set_in(doc.as_item_mut(), &k.segs, &value, &k.text)?;
@@ -84,14 +139,18 @@ pub fn apply_to_text(text: &str, sets: &[(KeyPath, toml::Value)]) -> Result<Stri
 }
 
 /// Applies the overrides to a file; returns whether its text changed.
-pub fn apply_to_file(path: &Path, sets: &[(KeyPath, toml::Value)]) -> Result<bool, String> {
+pub fn apply_to_file(path: &Path, sets: &[(KeyPath, toml::Value)]) -> Result<bool, ApplyFileError> {
+    let p = || path.to_path_buf();
     let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let new = apply_to_text(&text, sets).map_err(|e| format!("{}: {e}", path.display()))?;
+        .map_err(|source| ApplyFileError::Read { path: p(), source })?;
+    let new = apply_to_text(&text, sets).map_err(|e| ApplyFileError::Apply {
+        path: p(),
+        source: Box::new(e),
+    })?;
     if new == text {
         return Ok(false);
     }
-    std::fs::write(path, &new).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    std::fs::write(path, &new).map_err(|source| ApplyFileError::Write { path: p(), source })?;
     Ok(true)
 }
 
@@ -147,7 +206,8 @@ mod tests {
             text,
             &sets(&[("pd.natural_frequency_radps[5]", toml::Value::Float(1.0))]),
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("index 5"), "{e}");
     }
 }

@@ -203,7 +203,10 @@ impl Protocol {
                 .try_into()
                 .map_err(|e: toml::de::Error| fail(format!("[platform_fit]: {}", e.message())))?,
         };
-        text.tuning.objective.validate().map_err(&fail)?;
+        text.tuning
+            .objective
+            .validate()
+            .map_err(|e| fail(e.to_string()))?;
         text.tuning
             .search
             .validate()

@@ -29,22 +29,29 @@ pub struct ObjectiveWeights {
     pub delta_v_weight_per_mps: f64,
 }
 
+/// Objective weights that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WeightsError {
+    #[error("`tuning.objective.{key}` = {value} must be a finite number >= 0")]
+    Weight { key: &'static str, value: f64 },
+    #[error("`tuning.objective`: the weights are all zero")]
+    AllZero,
+}
+
 impl ObjectiveWeights {
     /// Every weight finite and at least zero, not all zero.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), WeightsError> {
         for (k, v) in [
             ("error_weight", self.error_weight),
             ("violation_weight", self.violation_weight),
             ("delta_v_weight_per_mps", self.delta_v_weight_per_mps),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!(
-                    "`tuning.objective.{k}` = {v} must be a finite number >= 0"
-                ));
+                return Err(WeightsError::Weight { key: k, value: v });
             }
         }
         if self.error_weight + self.violation_weight + self.delta_v_weight_per_mps == 0.0 {
-            return Err("`tuning.objective`: the weights are all zero".into());
+            return Err(WeightsError::AllZero);
         }
         Ok(())
     }
