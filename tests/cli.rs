@@ -1,6 +1,7 @@
 //! The command line: bad input gives a clear message and a non-zero exit code with no
 //! panic and nothing written; a good run writes its directory.
 
+use std::path::Path;
 use std::process::Command;
 
 fn bin() -> Command {
@@ -287,4 +288,45 @@ fn a_terminated_run_exits_143_and_keeps_its_rows() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["complete"], false);
     assert_eq!(m["ticks"], n);
+}
+
+#[test]
+fn a_log_cut_mid_line_renders_with_a_warning_naming_the_line() {
+    // A run killed mid-write (SIGKILL, power) leaves a last line without its end: `render`
+    // drops that line, says which, and draws the rows before it.
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    for f in ["scenario.toml", "log.csv"] {
+        std::fs::copy(Path::new("tests/fixtures/short_run").join(f), run.join(f)).unwrap();
+    }
+    let text = std::fs::read_to_string(run.join("log.csv")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    // Keep the header and 10 rows, then half of row 11 with no newline.
+    let cut = &lines[11][..lines[11].len() / 2];
+    let cut_text = format!("{}\n{cut}", lines[..11].join("\n"));
+    std::fs::write(run.join("log.csv"), cut_text).unwrap();
+    let out = bin()
+        .args([
+            "render",
+            run.to_str().unwrap(),
+            "--still",
+            "0.5",
+            "--size",
+            "320x180",
+            "--out",
+            dir.path().join("frames").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    // The header is line 1, so the cut row is line 12.
+    assert!(
+        stderr.contains("warning: log ") && stderr.contains("line 12: the last line is truncated"),
+        "{stderr}"
+    );
+    let rows = slider_twin::log::read_log(&run.join("log.csv")).unwrap();
+    assert_eq!(rows.records.len(), 10);
+    assert_eq!(rows.dropped_last_line(), Some(12));
 }

@@ -258,7 +258,13 @@ pub fn load(cfg: &ViewConfig) -> Result<Playback, ViewerError> {
             if cfg.controller.is_some() {
                 return Err(ViewerError::ControllerOnReplay);
             }
-            Ok(Playback::replay(Replay::load(d)?))
+            let run = slider_core::rundir::read_run_dir(d)
+                .map_err(slider_render::replay::ReplayError::from)?;
+            // A truncated last line (a run killed mid-write) was dropped: say which.
+            for w in &run.warnings {
+                eprintln!("warning: {w}");
+            }
+            Ok(Playback::replay(Replay::of_run(run)?))
         }
         None => {
             let mut s = Scenario::load(p)?;
