@@ -4,9 +4,9 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slider_twin::actuation::pwm::{MinOnPolicy, Pwm, PwmConfig};
-use slider_twin::config::ConfigError;
-use slider_twin::msg::{AllocPath, N_THRUSTERS, ThrustCmd, ValveState, Vec3};
+use slider_core::actuation::pwm::{MinOnPolicy, Pwm, PwmConfig};
+use slider_core::config::ConfigError;
+use slider_core::msg::{AllocPath, N_THRUSTERS, ThrustCmd, ValveState, Vec3};
 
 const TMAX: f64 = 0.7;
 const DT: f64 = 0.002;

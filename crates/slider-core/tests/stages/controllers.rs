@@ -5,11 +5,11 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slider_twin::config::ConfigError;
-use slider_twin::control::asmc::{Asmc, AsmcConfig};
-use slider_twin::control::blf::{Blf, BlfConfig, GAIN_CAP, Remedy};
-use slider_twin::control::{Controller, tracking_error};
-use slider_twin::msg::{
+use slider_core::config::ConfigError;
+use slider_core::control::asmc::{Asmc, AsmcConfig};
+use slider_core::control::blf::{Blf, BlfConfig, GAIN_CAP, Remedy};
+use slider_core::control::{Controller, tracking_error};
+use slider_core::msg::{
     BoundsNow, ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3,
 };
 

@@ -8,12 +8,12 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slider_twin::actuation::allocation::{
+use slider_core::actuation::allocation::{
     AllocError, AllocationConfig, Allocator, ClarabelAllocator, SolverChoice,
 };
-use slider_twin::config::ConfigError;
-use slider_twin::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
-use slider_twin::platform::Platform;
+use slider_core::config::ConfigError;
+use slider_core::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
+use slider_core::platform::Platform;
 
 const TMAX: f64 = 0.7;
 const N: usize = N_THRUSTERS;

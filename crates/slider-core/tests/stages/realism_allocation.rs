@@ -9,15 +9,14 @@
 
 // Parallel fixed-size arrays (x, y, theta; eight thrusters) read more plainly with index
 // loops, as in the library.
-#![allow(clippy::needless_range_loop)]
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use slider_twin::actuation::allocation::{
+use slider_core::actuation::allocation::{
     AllocError, AllocationConfig, Allocator, ClarabelAllocator, SolverChoice,
 };
-use slider_twin::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
-use slider_twin::platform::Platform;
+use slider_core::msg::{AllocPath, N_THRUSTERS, ThrustCmd, Vec3};
+use slider_core::platform::Platform;
 
 const TMAX: f64 = 0.7;
 const N: usize = N_THRUSTERS;
