@@ -230,7 +230,7 @@ fn failing_cases_are_reported_and_the_rest_complete() {
     let sweep = Sweep::load(&path).unwrap();
     assert_eq!(sweep.n_cases(), 12);
     // a runner that panics for 3 kg with asmc, and gives a NaN metric for 3 kg with blf
-    let runner = |s: &Scenario| -> Result<Metrics, String> {
+    let runner = |s: &Scenario| -> Result<Metrics, sweep::CaseError> {
         let heavy = s.file.payloads[0].mass_kg == 3.0;
         match (heavy, s.file.controller.as_str()) {
             (true, "asmc") => panic!("deliberate test panic"),

@@ -18,7 +18,7 @@ use super::calibration::scenario_with;
 use super::doc::Doc;
 use super::figures::{WIDTH_PX, controller_colour, controller_label};
 use super::plot::{self, Figure, Item, Panel, padded};
-use super::{FigureEntry, ScenarioRuns, f3, named_table, run_metrics};
+use super::{FigureEntry, Missing, ScenarioRuns, f3, named_table, run_metrics};
 use slider_core::control::ControllerKind;
 use slider_core::metrics::Metrics;
 use slider_core::paper;
@@ -159,9 +159,9 @@ enum JobKind {
 
 /// The runs of these sections.
 pub(super) struct Fidelity {
-    jobs: Vec<(Job, Result<Metrics, String>)>,
+    jobs: Vec<(Job, Result<Metrics, Missing>)>,
     variants: Vec<Variant>,
-    result: Result<serde_json::Value, String>,
+    result: Result<serde_json::Value, Missing>,
     result_path: PathBuf,
 }
 
@@ -242,18 +242,20 @@ pub(super) fn run(
     calibration_file: Option<&Path>,
     tick: &(dyn Fn() + Sync),
 ) -> Fidelity {
-    let tables: Vec<Result<toml::Table, String>> = all
+    let tables: Vec<Result<toml::Table, toml::de::Error>> = all
         .iter()
-        .map(|sr| toml::from_str(&sr.scenario.text).map_err(|e| e.to_string()))
+        .map(|sr| toml::from_str(&sr.scenario.text))
         .collect();
-    let jobs: Vec<(Job, Result<Metrics, String>)> = jobs_for(all)
+    let jobs: Vec<(Job, Result<Metrics, Missing>)> = jobs_for(all)
         .into_par_iter()
         .map(|j| {
             let sr = &all[j.scenario];
-            let m = tables[j.scenario]
-                .clone()
-                .and_then(|t| scenario_with(&t, &sr.path, &j.sets))
-                .and_then(|s| run_metrics(&slider_sim::run::with_controller(&s, j.kind)));
+            let m = match &tables[j.scenario] {
+                Ok(t) => scenario_with(t, &sr.path, &j.sets)
+                    .map_err(Missing::from)
+                    .and_then(|s| run_metrics(&slider_sim::run::with_controller(&s, j.kind))),
+                Err(e) => Err(Missing::Toml(e.clone())),
+            };
             tick();
             (j, m)
         })
@@ -262,10 +264,17 @@ pub(super) fn run(
         .and_then(|p| p.parent())
         .unwrap_or(Path::new("."))
         .join(RESULT_FILE);
+    let shown = || result_path.display().to_string();
     let result = std::fs::read_to_string(&result_path)
-        .map_err(|e| format!("cannot read {}: {e}", result_path.display()))
+        .map_err(|source| Missing::Read {
+            path: shown(),
+            source,
+        })
         .and_then(|t| {
-            serde_json::from_str(&t).map_err(|e| format!("{}: {e}", result_path.display()))
+            serde_json::from_str(&t).map_err(|source| Missing::Json {
+                path: shown(),
+                source,
+            })
         });
     Fidelity {
         jobs,
@@ -521,7 +530,7 @@ pub(super) fn prediction_section(doc: &mut Doc, all: &[ScenarioRuns]) {
 
 // ---- ablations and sweeps -------------------------------------------------------------
 
-fn metric_cells(m: &Result<Metrics, String>) -> Vec<String> {
+fn metric_cells(m: Result<&Metrics, &dyn std::fmt::Display>) -> Vec<String> {
     match m {
         Ok(m) => vec![
             format!("{:.4}", rms_pos(m)),
@@ -563,18 +572,18 @@ pub(super) fn ablation_section(
         doc.h(2, format!("`{}`", sr.name()));
         let mut rows = Vec::new();
         for r in &sr.runs {
-            let m = r
-                .metrics
-                .clone()
-                .ok_or_else(|| r.error.clone().unwrap_or_default());
+            let why = r.error.as_deref().unwrap_or("");
+            let m = r.metrics.as_ref().ok_or(&why as &dyn std::fmt::Display);
             let mut row = vec!["as shipped".to_string(), controller_label(r.kind)];
-            row.extend(metric_cells(&m));
+            row.extend(metric_cells(m));
             rows.push(row);
         }
         for (j, m) in f.jobs.iter().filter(|(j, _)| j.scenario == i) {
             if let JobKind::Ablation(v) = j.what {
                 let mut row = vec![f.variants[v].label.to_string(), controller_label(j.kind)];
-                row.extend(metric_cells(m));
+                row.extend(metric_cells(
+                    m.as_ref().map_err(|e| e as &dyn std::fmt::Display),
+                ));
                 rows.push(row);
             }
         }

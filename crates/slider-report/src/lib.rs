@@ -43,7 +43,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use calibration::{Calibration, scaled, scenario_with};
+use calibration::{Calibration, DeriveError, ScaleError, scaled, scenario_with};
 use doc::{Block, Doc};
 use figures::{RunView, controller_label};
 use slider_core::control::ControllerKind;
@@ -92,6 +92,71 @@ pub enum ReportError {
     Io(String),
     #[error("{0}")]
     Input(String),
+}
+
+/// Why a run, a table cell or a figure of the report is missing; the report shows the
+/// message in its place and goes on.
+#[derive(Debug, thiserror::Error)]
+pub enum Missing {
+    /// A derived scenario that is refused (a key path, TOML or a stage that does not build).
+    #[error(transparent)]
+    Derive(Box<DeriveError>),
+    #[error(transparent)]
+    Scale(#[from] ScaleError),
+    #[error(transparent)]
+    Run(Box<slider_sim::run::RunError>),
+    #[error("the run panicked: {0}")]
+    Panic(String),
+    /// The scenario's own text (already loaded once) does not parse as TOML.
+    #[error("{0}")]
+    Toml(#[from] toml::de::Error),
+    /// Not run, because the scenario it would run is refused (the row says why).
+    #[error("not run: the scenario is refused")]
+    NotRun,
+    #[error(
+        "`{key}` is not written in {path}, so it has its default there; write it in the scenario to perturb it"
+    )]
+    NotWritten { key: String, path: String },
+    #[error("cannot create {path}: {source}")]
+    CreateDir {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Json {
+        path: String,
+        source: serde_json::Error,
+    },
+    #[error("{scenario}: no run has log rows to plot")]
+    NoRows { scenario: String },
+    #[error("{scenario}: no completed BLF run for the overview")]
+    NoBlfRun { scenario: String },
+    /// No GPU adapter or device (the reason, shared by every overview of the report).
+    #[error("the renderer's overview is not available: {0}")]
+    NoRenderer(String),
+    #[error("overview: {0}")]
+    Replay(#[from] slider_render::replay::ReplayError),
+    #[error("overview of {scenario}: {reason}")]
+    Overview { scenario: String, reason: String },
+    #[error("{0}")]
+    Figure(#[from] plot::PlotError),
+}
+
+impl From<DeriveError> for Missing {
+    fn from(e: DeriveError) -> Self {
+        Missing::Derive(Box::new(e))
+    }
+}
+
+impl From<slider_sim::run::RunError> for Missing {
+    fn from(e: slider_sim::run::RunError) -> Self {
+        Missing::Run(Box::new(e))
+    }
 }
 
 /// What was written.
@@ -188,11 +253,11 @@ fn run_into(s: &Scenario, dir: &Path) -> RunData {
 }
 
 /// Runs one scenario in memory.
-fn run_metrics(s: &Scenario) -> Result<Metrics, String> {
+fn run_metrics(s: &Scenario) -> Result<Metrics, Missing> {
     match catch_unwind(AssertUnwindSafe(|| slider_sim::run::run(s, |_, _| {}))) {
         Ok(Ok(r)) => Ok(r.metrics),
-        Ok(Err(e)) => Err(e.to_string()),
-        Err(p) => Err(format!("the run panicked: {}", panic_text(p))),
+        Ok(Err(e)) => Err(e.into()),
+        Err(p) => Err(Missing::Panic(panic_text(p))),
     }
 }
 
@@ -206,15 +271,15 @@ struct SensitivityRow {
     factor: f64,
     value: String,
     /// Per controller, in [`ControllerKind::ALL`] order.
-    results: Vec<Result<Metrics, String>>,
+    results: Vec<Result<Metrics, Missing>>,
     /// The perturbed scenario's own error, if it was refused.
-    error: Option<String>,
+    error: Option<Missing>,
 }
 
 /// One demonstration: remedy off and on.
 struct DemoResult {
-    off: Result<(Scenario, RunData), String>,
-    on: Result<(Scenario, RunData), String>,
+    off: Result<(Scenario, RunData), Missing>,
+    on: Result<(Scenario, RunData), Missing>,
 }
 
 /// Writes the report; `progress(done, total)` after each simulation run.
@@ -324,13 +389,13 @@ pub fn generate(
         c.demos
             .par_iter()
             .map(|d| {
-                let one = |on: bool| -> Result<(Scenario, RunData), String> {
+                let one = |on: bool| -> Result<(Scenario, RunData), Missing> {
                     let mut sets = d.set.clone();
                     if on {
                         sets.extend(d.remedy.iter().cloned());
                     }
                     let r = scenario_with(&d.scenario_table, &d.scenario_path, &sets);
-                    let r = r.map(|s| {
+                    let r = r.map_err(Missing::from).map(|s| {
                         let dir =
                             cfg.out
                                 .join("demos")
@@ -351,7 +416,7 @@ pub fn generate(
     });
 
     // figures, one scenario per task
-    let fig_results: Vec<Result<Vec<FigureEntry>, String>> = all
+    let fig_results: Vec<Result<Vec<FigureEntry>, Missing>> = all
         .par_iter()
         .map(|sr| scenario_figures(sr, &cfg.out))
         .collect();
@@ -390,10 +455,10 @@ pub fn generate(
     let html = cfg.out.join("report.html");
     std::fs::write(&html, html_text).map_err(|e| io_err("write", &html, e))?;
     for f in fig_results.iter().filter_map(|r| r.as_ref().err()) {
-        notes.push(f.clone());
+        notes.push(f.to_string());
     }
     for o in overviews.iter().filter_map(|r| r.as_ref().err()) {
-        notes.push(o.clone());
+        notes.push(o.to_string());
     }
     notes.extend(fid_notes);
     Ok(ReportSummary {
@@ -411,7 +476,7 @@ fn run_sensitivity(
     out: &Path,
     tick: &(dyn Fn() + Sync),
 ) -> Result<Vec<SensitivityRow>, ReportError> {
-    let mut cases: Vec<(String, f64, String, Result<Scenario, String>)> = vec![(
+    let mut cases: Vec<(String, f64, String, Result<Scenario, Missing>)> = vec![(
         "(as calibrated)".into(),
         1.0,
         String::new(),
@@ -420,17 +485,17 @@ fn run_sensitivity(
     for p in &c.parameters {
         for f in [0.5, 2.0] {
             let scaled = match &p.value {
-                Some(v) => scaled(v, f),
-                None => Err(format!(
-                    "`{}` is not written in {}, so it has its default there; write it in the scenario to perturb it",
-                    p.key.text,
-                    c.scenario_path.display()
-                )),
+                Some(v) => scaled(v, f).map_err(Missing::from),
+                None => Err(Missing::NotWritten {
+                    key: p.key.text.clone(),
+                    path: c.scenario_path.display().to_string(),
+                }),
             };
             let (value, s) = match scaled {
                 Ok(v) => (
                     inline_toml(&v),
-                    scenario_with(&c.scenario_table, &c.scenario_path, &[(p.key.clone(), v)]),
+                    scenario_with(&c.scenario_table, &c.scenario_path, &[(p.key.clone(), v)])
+                        .map_err(Missing::from),
                 ),
                 Err(e) => (String::new(), Err(e)),
             };
@@ -438,25 +503,25 @@ fn run_sensitivity(
         }
     }
     let rows: Vec<SensitivityRow> = cases
-        .par_iter()
-        .map(|(key, f, value, s)| {
+        .into_par_iter()
+        .map(|(key, factor, value, s)| {
             let results = ControllerKind::ALL
                 .iter()
                 .map(|k| {
-                    let r = match s {
+                    let r = match &s {
                         Ok(s) => run_metrics(&slider_sim::run::with_controller(s, *k)),
-                        Err(e) => Err(e.clone()),
+                        Err(_) => Err(Missing::NotRun),
                     };
                     tick();
                     r
                 })
                 .collect();
             SensitivityRow {
-                key: key.clone(),
-                factor: *f,
-                value: value.clone(),
+                key,
+                factor,
+                value,
                 results,
-                error: s.as_ref().err().cloned(),
+                error: s.err(),
             }
         })
         .collect();
@@ -473,7 +538,9 @@ fn run_sensitivity(
             let text = match m {
                 Ok(m) => m.to_json(),
                 Err(e) => {
-                    serde_json::to_string_pretty(&serde_json::json!({ "error": e }))
+                    // a refused scenario's runs carry the scenario's own reason
+                    let why = r.error.as_ref().unwrap_or(e).to_string();
+                    serde_json::to_string_pretty(&serde_json::json!({ "error": why }))
                         .expect("a string serialises")
                         + "\n"
                 }
@@ -517,14 +584,19 @@ fn views(sr: &ScenarioRuns) -> Vec<RunView<'_>> {
         .collect()
 }
 
-fn scenario_figures(sr: &ScenarioRuns, out: &Path) -> Result<Vec<FigureEntry>, String> {
+fn scenario_figures(sr: &ScenarioRuns, out: &Path) -> Result<Vec<FigureEntry>, Missing> {
     let name = sr.name();
     let rel = PathBuf::from("figures").join(name);
     let dir = out.join(&rel);
-    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|source| Missing::CreateDir {
+        path: dir.display().to_string(),
+        source,
+    })?;
     let v = views(sr);
     if v.is_empty() {
-        return Err(format!("{name}: no run has log rows to plot"));
+        return Err(Missing::NoRows {
+            scenario: name.to_string(),
+        });
     }
     let ev = figures::payload_events(&sr.scenario);
     let mut figs: Vec<(String, plot::Figure, String)> = vec![
@@ -569,7 +641,7 @@ fn scenario_figures(sr: &ScenarioRuns, out: &Path) -> Result<Vec<FigureEntry>, S
     }
     let mut out_figs = Vec::new();
     for (stem, fig, caption) in figs {
-        plot::write_figure(&fig, &dir, &stem).map_err(|e| e.to_string())?;
+        plot::write_figure(&fig, &dir, &stem)?;
         out_figs.push(FigureEntry {
             png: rel.join(format!("{stem}.png")),
             svg: rel.join(format!("{stem}.svg")),
@@ -581,33 +653,37 @@ fn scenario_figures(sr: &ScenarioRuns, out: &Path) -> Result<Vec<FigureEntry>, S
 
 /// The renderer's overview of each scenario's BLF run (`figures/<scenario>/overview.png`),
 /// or why there is none.
-fn render_overviews(all: &[ScenarioRuns], out: &Path) -> Vec<Result<PathBuf, String>> {
+fn render_overviews(all: &[ScenarioRuns], out: &Path) -> Vec<Result<PathBuf, Missing>> {
     use slider_render::frame::RenderOptions;
     use slider_render::offscreen::{GpuRequest, Offscreen};
     use slider_render::replay::{Replay, render_overview};
-    let mut off: Option<Result<Offscreen, String>> = None;
+    // one renderer for all overviews, made at the first one; `Err` holds why there is none
+    let mut renderer: Option<Result<Offscreen, String>> = None;
     all.iter()
         .map(|sr| {
             let run = sr
                 .runs
                 .iter()
                 .find(|r| r.kind == ControllerKind::Blf && r.error.is_none())
-                .ok_or_else(|| format!("{}: no completed BLF run for the overview", sr.name()))?;
-            let o = off.get_or_insert_with(|| {
+                .ok_or_else(|| Missing::NoBlfRun {
+                    scenario: sr.name().to_string(),
+                })?;
+            let o = renderer.get_or_insert_with(|| {
                 GpuRequest::from_env()
                     .map_err(|e| e.to_string())
                     .and_then(|req| {
                         Offscreen::new(&req, RenderOptions::default()).map_err(|e| e.to_string())
                     })
-                    .map_err(|e| format!("the renderer's overview is not available: {e}"))
             });
-            let o = o.as_mut().map_err(|e| e.clone())?;
-            let replay = Replay::load(&run.dir).map_err(|e| format!("overview: {e}"))?;
+            let o = o.as_mut().map_err(|why| Missing::NoRenderer(why.clone()))?;
+            let replay = Replay::load(&run.dir)?;
             let rel = PathBuf::from("figures")
                 .join(sr.name())
                 .join("overview.png");
-            render_overview(&replay, o, &out.join(&rel))
-                .map_err(|e| format!("overview of {}: {e}", sr.name()))?;
+            render_overview(&replay, o, &out.join(&rel)).map_err(|e| Missing::Overview {
+                scenario: sr.name().to_string(),
+                reason: e.to_string(),
+            })?;
             Ok(rel)
         })
         .collect()
@@ -928,8 +1004,8 @@ fn table3(doc: &mut Doc, all: &[ScenarioRuns]) {
 fn scenario_section(
     doc: &mut Doc,
     sr: &ScenarioRuns,
-    figs: &Result<Vec<FigureEntry>, String>,
-    overview: &Result<PathBuf, String>,
+    figs: &Result<Vec<FigureEntry>, Missing>,
+    overview: &Result<PathBuf, Missing>,
 ) {
     let s = &sr.scenario;
     let f = &s.file;
@@ -1175,7 +1251,7 @@ fn calibration_section(
             let pos = |k| m(k).map_or("-".into(), |m| f4(paper::rms_position_m(m)));
             let (b, a) = (m(ControllerKind::Blf), m(ControllerKind::Asmc));
             let note = match &r.error {
-                Some(e) => e.clone(),
+                Some(e) => e.to_string(),
                 None => r
                     .results
                     .iter()
@@ -1303,7 +1379,7 @@ fn remedy_section(doc: &mut Doc, c: &Calibration, demos: &[DemoResult], out: &Pa
                     }
                     None => rows.push(demo_error_row(what, run.error.as_deref().unwrap_or(""))),
                 },
-                Err(e) => rows.push(demo_error_row(what, e)),
+                Err(e) => rows.push(demo_error_row(what, &e.to_string())),
             }
         }
         named_table(

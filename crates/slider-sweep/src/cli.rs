@@ -64,11 +64,11 @@ pub fn sweep_command(c: &SweepCommand) -> Result<(), SweepError> {
         }
         eprintln!("wrote {}", out.display());
         if row.status != Status::Ok {
-            return Err(SweepError::Other(format!(
-                "case {k} is {}: {}",
-                row.status.as_str(),
-                row.reason
-            )));
+            return Err(SweepError::CaseNotOk {
+                case: k,
+                status: row.status.as_str(),
+                reason: row.reason,
+            });
         }
         return Ok(());
     }

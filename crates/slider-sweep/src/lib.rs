@@ -147,7 +147,9 @@ use serde::{Deserialize, Serialize};
 
 pub use report::{CaseRow, RowMetrics, Status};
 use slider_core::metrics::Metrics;
-use slider_core::scenario::{Scenario, ScenarioFile};
+use slider_core::scenario::edit::KeyPathError;
+use slider_core::scenario::{Scenario, ScenarioError, ScenarioFile};
+use slider_sim::run::RunError;
 pub use spec::SweepSpec;
 
 /// Why a sweep cannot be read, run or written.
@@ -167,13 +169,86 @@ pub enum SweepError {
     #[error("cannot write {path}: {reason}")]
     Write { path: String, reason: String },
     #[error("sweep-merge: {0}")]
-    Merge(String),
+    Merge(#[from] MergeError),
     #[error("sweep-merge: {0}")]
     ReadCsv(#[from] report::CsvError),
     #[error("plot: {0}")]
     Plot(#[from] slider_doc::plot::PlotError),
+    #[error("cannot start a pool of {threads} threads: {source}")]
+    Threads {
+        threads: String,
+        source: rayon::ThreadPoolBuildError,
+    },
+    #[error("--case {case}: the sweep has {cases} cases (0 to {last})", last = cases.saturating_sub(1))]
+    NoSuchCase { case: usize, cases: usize },
+    #[error("case {case} is {status}: {reason}")]
+    CaseNotOk {
+        case: usize,
+        status: &'static str,
+        reason: String,
+    },
+}
+
+/// Why shard directories do not join into one sweep.
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    #[error("no directories given")]
+    NoDirectories,
+    #[error(
+        "{dir} is from another sweep or version (hash {hash}, {cases} cases) than {first_dir} (hash {first_hash}, {first_cases} cases)"
+    )]
+    OtherSweep {
+        dir: String,
+        hash: String,
+        cases: usize,
+        first_dir: String,
+        first_hash: String,
+        first_cases: usize,
+    },
+    #[error("{dir}: case {case} is beyond the sweep's {cases} cases")]
+    CaseBeyond {
+        dir: String,
+        case: usize,
+        cases: usize,
+    },
+    #[error("case {case} is in both {first_dir} and {second_dir}")]
+    CaseTwice {
+        case: usize,
+        first_dir: String,
+        second_dir: String,
+    },
+    #[error(
+        "{} of {cases} cases are in none of the directories (cases {}{}): a shard is missing",
+        missing.len(),
+        missing.iter().take(10).map(|k| k.to_string()).collect::<Vec<_>>().join(", "),
+        if missing.len() > 10 { ", ..." } else { "" }
+    )]
+    Missing { missing: Vec<usize>, cases: usize },
+}
+
+/// Why a case has no metrics: its scenario is not valid, or its run did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// A value of the sweep could not be set in the base table.
+    #[error(transparent)]
+    Set(#[from] KeyPathError),
+    #[error("cannot write the case's TOML: {0}")]
+    Toml(#[from] toml::ser::Error),
+    /// The case's table is not a valid scenario (it parses, and every stage builds).
+    #[error(transparent)]
+    Scenario(Box<ScenarioError>),
+    /// The run stopped with an error.
+    #[error(transparent)]
+    Run(Box<RunError>),
+    /// The twin panicked (a bug of the twin, caught so the other cases go on).
+    #[error("panic{}: {message}", if *building { " while building the case" } else { "" })]
+    Panic { building: bool, message: String },
+    /// A runner's own reason (for runners other than [`default_runner`]).
     #[error("{0}")]
-    Other(String),
+    Runner(String),
+    /// The case was not run because its scenario is invalid.
+    #[error("not run: the case's scenario is invalid")]
+    NotRun,
 }
 
 /// `--shard I/N`: the cases with `k % N == I`.
@@ -239,6 +314,18 @@ pub struct Sweep {
     pub hash: u64,
 }
 
+impl From<ScenarioError> for CaseError {
+    fn from(e: ScenarioError) -> Self {
+        CaseError::Scenario(Box::new(e))
+    }
+}
+
+impl From<RunError> for CaseError {
+    fn from(e: RunError) -> Self {
+        CaseError::Run(Box::new(e))
+    }
+}
+
 /// A case ready to run: its scenario, or why there is none.
 pub struct CaseInput {
     pub index: usize,
@@ -246,7 +333,7 @@ pub struct CaseInput {
     /// One label per parameter (all of them, in order).
     pub labels: Vec<String>,
     pub controller: String,
-    pub scenario: Result<Scenario, String>,
+    pub scenario: Result<Scenario, CaseError>,
 }
 
 fn read(path: &Path) -> Result<String, SweepError> {
@@ -311,7 +398,7 @@ impl Sweep {
         };
         // case 0 must at least parse as a scenario: catches mistyped keys before anything runs
         let (_, table, _) = sweep.spec.apply(&sweep.base, 0);
-        let check = table.and_then(|t| {
+        let check = table.map_err(|e| e.to_string()).and_then(|t| {
             let text = toml::to_string(&t).map_err(|e| e.to_string())?;
             toml::from_str::<ScenarioFile>(&text)
                 .map(|_| ())
@@ -360,13 +447,11 @@ impl Sweep {
             Ok(t) => (shown(t, "seed"), shown(t, "controller")),
             Err(_) => (seed.to_string(), shown(&self.base, "controller")),
         };
-        let scenario = table.and_then(|t| {
-            let text =
-                toml::to_string(&t).map_err(|e| format!("cannot write the case's TOML: {e}"))?;
-            let s =
-                Scenario::from_str_at(&text, Some(&self.base_path)).map_err(|e| e.to_string())?;
+        let scenario = table.map_err(CaseError::from).and_then(|t| {
+            let text = toml::to_string(&t)?;
+            let s = Scenario::from_str_at(&text, Some(&self.base_path))?;
             // A case is valid when every stage builds, not only when it parses.
-            slider_sim::sim::check(&s).map_err(|e| e.to_string())?;
+            slider_sim::sim::check(&s)?;
             Ok(s)
         });
         CaseInput {
@@ -396,13 +481,11 @@ impl Sweep {
 }
 
 /// How a case is run: the scenario to its metrics, or why it did not finish.
-pub type Runner<'a> = dyn Fn(&Scenario) -> Result<Metrics, String> + Sync + 'a;
+pub type Runner<'a> = dyn Fn(&Scenario) -> Result<Metrics, CaseError> + Sync + 'a;
 
 /// The sweep's runner: [`slider_sim::run::run`] in memory, keeping only the metrics.
-pub fn default_runner(s: &Scenario) -> Result<Metrics, String> {
-    slider_sim::run::run(s, |_, _| {})
-        .map(|r| r.metrics)
-        .map_err(|e| e.to_string())
+pub fn default_runner(s: &Scenario) -> Result<Metrics, CaseError> {
+    Ok(slider_sim::run::run(s, |_, _| {})?.metrics)
 }
 
 fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
@@ -416,7 +499,7 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// The row of a case from its input and how its run ended.
-fn row_of(spec: &SweepSpec, input: &CaseInput, outcome: Result<Metrics, String>) -> CaseRow {
+fn row_of(spec: &SweepSpec, input: &CaseInput, outcome: Result<Metrics, CaseError>) -> CaseRow {
     let params = spec
         .params
         .iter()
@@ -436,11 +519,11 @@ fn row_of(spec: &SweepSpec, input: &CaseInput, outcome: Result<Metrics, String>)
     match (&input.scenario, outcome) {
         (Err(e), _) => {
             row.status = Status::Invalid;
-            row.reason = report::one_line(e);
+            row.reason = report::one_line(&e.to_string());
         }
         (Ok(_), Err(e)) => {
             row.status = Status::Failed;
-            row.reason = report::one_line(&e);
+            row.reason = report::one_line(&e.to_string());
         }
         (Ok(_), Ok(m)) => {
             let rm = RowMetrics::of(&m);
@@ -466,24 +549,27 @@ pub fn run_case(sweep: &Sweep, k: usize, runner: &Runner) -> CaseRow {
                 seed: seed.to_string(),
                 labels,
                 controller: String::new(),
-                scenario: Err(String::new()),
+                scenario: Err(CaseError::NotRun),
             };
-            let msg = format!(
-                "panic while building the case: {}",
-                panic_message(p.as_ref())
-            );
-            let mut row = row_of(&sweep.spec, &input, Err(msg.clone()));
+            let e = CaseError::Panic {
+                building: true,
+                message: panic_message(p.as_ref()),
+            };
+            let mut row = row_of(&sweep.spec, &input, Err(CaseError::NotRun));
             row.status = Status::Failed;
-            row.reason = report::one_line(&msg);
+            row.reason = report::one_line(&e.to_string());
             return row;
         }
     };
     let outcome = match &input.scenario {
         Ok(s) => match catch_unwind(AssertUnwindSafe(|| runner(s))) {
             Ok(r) => r,
-            Err(p) => Err(format!("panic: {}", panic_message(p.as_ref()))),
+            Err(p) => Err(CaseError::Panic {
+                building: false,
+                message: panic_message(p.as_ref()),
+            }),
         },
-        Err(_) => Err(String::new()),
+        Err(_) => Err(CaseError::NotRun),
     };
     row_of(&sweep.spec, &input, outcome)
 }
@@ -501,9 +587,10 @@ pub fn run_cases(
     if let Some(n) = threads {
         b = b.num_threads(n.max(1));
     }
-    let pool = b
-        .build()
-        .map_err(|e| SweepError::Other(format!("cannot start {threads:?} threads: {e}")))?;
+    let pool = b.build().map_err(|source| SweepError::Threads {
+        threads: threads.map_or("all-core".into(), |n| n.to_string()),
+        source,
+    })?;
     let rows: Vec<CaseRow> = pool.install(|| {
         cases
             .par_iter()
@@ -599,19 +686,19 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), S
         parts.push(read_dir(d)?);
     }
     let Some((first, spec, _)) = parts.first().cloned() else {
-        return Err(SweepError::Merge("no directories given".into()));
+        return Err(MergeError::NoDirectories.into());
     };
     for (d, (m, _, _)) in dirs.iter().zip(&parts) {
         if m.sweep_hash != first.sweep_hash || m.cases != first.cases {
-            return Err(SweepError::Merge(format!(
-                "{} is from another sweep or version (hash {}, {} cases) than {} (hash {}, {} cases)",
-                d.display(),
-                m.sweep_hash,
-                m.cases,
-                dirs[0].display(),
-                first.sweep_hash,
-                first.cases
-            )));
+            return Err(MergeError::OtherSweep {
+                dir: d.display().to_string(),
+                hash: m.sweep_hash.clone(),
+                cases: m.cases,
+                first_dir: dirs[0].display().to_string(),
+                first_hash: first.sweep_hash.clone(),
+                first_cases: first.cases,
+            }
+            .into());
         }
     }
     let mut owner: Vec<Option<usize>> = vec![None; first.cases];
@@ -619,20 +706,20 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), S
     for (di, (_, _, rs)) in parts.into_iter().enumerate() {
         for r in rs {
             let Some(slot) = owner.get_mut(r.case) else {
-                return Err(SweepError::Merge(format!(
-                    "{}: case {} is beyond the sweep's {} cases",
-                    dirs[di].display(),
-                    r.case,
-                    first.cases
-                )));
+                return Err(MergeError::CaseBeyond {
+                    dir: dirs[di].display().to_string(),
+                    case: r.case,
+                    cases: first.cases,
+                }
+                .into());
             };
             if let Some(prev) = slot {
-                return Err(SweepError::Merge(format!(
-                    "case {} is in both {} and {}",
-                    r.case,
-                    dirs[*prev].display(),
-                    dirs[di].display()
-                )));
+                return Err(MergeError::CaseTwice {
+                    case: r.case,
+                    first_dir: dirs[*prev].display().to_string(),
+                    second_dir: dirs[di].display().to_string(),
+                }
+                .into());
             }
             *slot = Some(di);
             rows.push(r);
@@ -645,14 +732,11 @@ pub fn merge(dirs: &[PathBuf]) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), S
         .map(|(k, _)| k)
         .collect();
     if !missing.is_empty() {
-        let shown: Vec<String> = missing.iter().take(10).map(|k| k.to_string()).collect();
-        return Err(SweepError::Merge(format!(
-            "{} of {} cases are in none of the directories (cases {}{}): a shard is missing",
-            missing.len(),
-            first.cases,
-            shown.join(", "),
-            if missing.len() > 10 { ", ..." } else { "" }
-        )));
+        return Err(MergeError::Missing {
+            missing,
+            cases: first.cases,
+        }
+        .into());
     }
     rows.sort_by_key(|r| r.case);
     let meta = SweepMeta {
@@ -673,20 +757,20 @@ pub fn run_case_to_dir(
 ) -> Result<(CaseRow, Option<Metrics>), SweepError> {
     let n = sweep.n_cases();
     if k >= n {
-        return Err(SweepError::Other(format!(
-            "--case {k}: the sweep has {n} cases (0 to {})",
-            n.saturating_sub(1)
-        )));
+        return Err(SweepError::NoSuchCase { case: k, cases: n });
     }
     let input = sweep.case(k);
     let outcome = match &input.scenario {
         Ok(s) => match catch_unwind(AssertUnwindSafe(|| {
             slider_sim::run::run_to_dir(s, out, |_, _| {})
         })) {
-            Ok(r) => r.map(|r| r.metrics).map_err(|e| e.to_string()),
-            Err(p) => Err(format!("panic: {}", panic_message(p.as_ref()))),
+            Ok(r) => r.map(|r| r.metrics).map_err(CaseError::from),
+            Err(p) => Err(CaseError::Panic {
+                building: false,
+                message: panic_message(p.as_ref()),
+            }),
         },
-        Err(_) => Err(String::new()),
+        Err(_) => Err(CaseError::NotRun),
     };
     let metrics = outcome.as_ref().ok().cloned();
     let row = row_of(&sweep.spec, &input, outcome);

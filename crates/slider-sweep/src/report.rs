@@ -127,15 +127,14 @@ impl RowMetrics {
         c
     }
 
-    fn from_cells(c: &[&str]) -> Result<Self, String> {
-        let f = |i: usize| {
-            c[i].parse::<f64>()
-                .map_err(|_| format!("`{}` = {:?} is not a number", TAIL_COLUMNS[i + 3], c[i]))
+    fn from_cells(c: &[&str]) -> Result<Self, CellError> {
+        let bad = |i: usize, want| CellError {
+            column: TAIL_COLUMNS[i + 3],
+            value: c[i].to_string(),
+            want,
         };
-        let u = |i: usize| {
-            c[i].parse::<usize>()
-                .map_err(|_| format!("`{}` = {:?} is not a count", TAIL_COLUMNS[i + 3], c[i]))
-        };
+        let f = |i: usize| c[i].parse::<f64>().map_err(|_| bad(i, "a number"));
+        let u = |i: usize| c[i].parse::<usize>().map_err(|_| bad(i, "a count"));
         Ok(RowMetrics {
             ticks: u(0)?,
             rms: [f(1)?, f(2)?, f(4)?, f(5)?, f(6)?, f(7)?],
@@ -148,6 +147,15 @@ impl RowMetrics {
             solver_failures: u(24)? as u64,
         })
     }
+}
+
+/// A metric cell of `sweep.csv` that is not what its column holds.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("`{column}` = {value:?} is not {want}")]
+pub struct CellError {
+    pub column: &'static str,
+    pub value: String,
+    pub want: &'static str,
 }
 
 /// One row of `sweep.csv`.
@@ -285,7 +293,7 @@ pub fn read_csv_text(spec: &SweepSpec, text: &str, shown: &str) -> Result<Vec<Ca
         let metrics = if tail[3].is_empty() {
             None
         } else {
-            Some(RowMetrics::from_cells(&tail[3..]).map_err(bad)?)
+            Some(RowMetrics::from_cells(&tail[3..]).map_err(|e| bad(e.to_string()))?)
         };
         if status == Status::Ok
             && let Some((name, v)) = metrics.as_ref().and_then(|m| m.first_non_finite())

@@ -45,7 +45,7 @@ pub const TAIL_COLUMNS: [&str; 28] = [
     "solver_failures",
 ];
 
-pub use slider_core::scenario::edit::{KeyPath, Seg, inline_toml, label_of};
+pub use slider_core::scenario::edit::{KeyPath, KeyPathError, Seg, inline_toml, label_of};
 
 /// splitmix64's output function applied to `x` (Steele, Lea and Flood 2014).
 pub fn splitmix64_mix(x: u64) -> u64 {
@@ -624,16 +624,16 @@ impl SweepSpec {
         &self,
         base: &toml::Table,
         k: usize,
-    ) -> (u64, Result<toml::Table, String>, Vec<String>) {
+    ) -> (u64, Result<toml::Table, KeyPathError>, Vec<String>) {
         let seed = case_seed(self.seed, k);
         let mut t = base.clone();
         let mut labels = Vec::with_capacity(self.params.len());
-        let mut err: Option<String> = None;
+        let mut err: Option<KeyPathError> = None;
         let mut set = |t: &mut toml::Table, p: &KeyPath, v: toml::Value| {
             if err.is_none()
                 && let Err(e) = p.set(t, v)
             {
-                err = Some(e.into());
+                err = Some(e);
             }
         };
         set(

@@ -27,7 +27,57 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::spec::{KeyPath, Seg};
+use crate::spec::{KeyPath, KeyPathError, Seg};
+use slider_core::scenario::ScenarioError;
+use slider_sim::run::RunError;
+
+/// Why a scenario derived from a base table and overrides could not be made or run, or
+/// why the protocol around such runs stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum DeriveError {
+    #[error("cannot read scenario {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("scenario {path}: {source}")]
+    Parse {
+        path: String,
+        source: toml::de::Error,
+    },
+    #[error("cannot write the scenario: {0}")]
+    Write(#[from] toml::ser::Error),
+    #[error(transparent)]
+    KeyPath(#[from] KeyPathError),
+    /// The derived table is not a valid scenario (it parses, and every stage builds).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error("the run panicked")]
+    Panic,
+    #[error(transparent)]
+    Scale(#[from] ScaleError),
+    #[error(transparent)]
+    Search(#[from] super::search::SearchError),
+    #[error("platform_fit: no grid combination")]
+    NoGridCombination,
+    #[error("cannot write the result as JSON: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// A value that [`scaled`] cannot scale.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScaleError {
+    #[error("the integer {value} times {factor} is {product}, not a whole number")]
+    NotWhole {
+        value: i64,
+        factor: f64,
+        product: f64,
+    },
+    #[error("{value} is a {kind}, not a number or an array of numbers")]
+    NotANumber { value: String, kind: &'static str },
+}
 use slider_core::scenario::Scenario;
 
 #[derive(Debug, Deserialize)]
@@ -132,7 +182,7 @@ pub fn get<'a>(root: &'a toml::Table, key: &KeyPath) -> Option<&'a toml::Value> 
 /// `v` times `factor`: a float, an integer whose product is whole, or an array of those
 /// (every element). Anything else, or an integer that would stop being whole, is an
 /// error (reported, not rounded).
-pub fn scaled(v: &toml::Value, factor: f64) -> Result<toml::Value, String> {
+pub fn scaled(v: &toml::Value, factor: f64) -> Result<toml::Value, ScaleError> {
     match v {
         toml::Value::Float(x) => Ok(toml::Value::Float(x * factor)),
         toml::Value::Integer(i) => {
@@ -140,9 +190,11 @@ pub fn scaled(v: &toml::Value, factor: f64) -> Result<toml::Value, String> {
             if r.fract() == 0.0 && r.abs() < 9.0e15 {
                 Ok(toml::Value::Integer(r as i64))
             } else {
-                Err(format!(
-                    "the integer {i} times {factor} is {r}, not a whole number"
-                ))
+                Err(ScaleError::NotWhole {
+                    value: *i,
+                    factor,
+                    product: r,
+                })
             }
         }
         toml::Value::Array(a) => a
@@ -150,11 +202,10 @@ pub fn scaled(v: &toml::Value, factor: f64) -> Result<toml::Value, String> {
             .map(|x| scaled(x, factor))
             .collect::<Result<Vec<_>, _>>()
             .map(toml::Value::Array),
-        other => Err(format!(
-            "{} is a {}, not a number or an array of numbers",
-            slider_core::scenario::edit::inline_toml(other),
-            other.type_str()
-        )),
+        other => Err(ScaleError::NotANumber {
+            value: slider_core::scenario::edit::inline_toml(other),
+            kind: other.type_str(),
+        }),
     }
 }
 
@@ -178,19 +229,22 @@ pub fn tidy(p: &Path) -> PathBuf {
     }
 }
 
-fn read_table(path: &Path) -> Result<toml::Table, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
-    toml::from_str(&text).map_err(|e| format!("scenario {}: {e}", path.display()))
+/// A scenario file as a TOML table.
+pub fn read_table(path: &Path) -> Result<toml::Table, DeriveError> {
+    let shown = || path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| DeriveError::Read {
+        path: shown(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|source| DeriveError::Parse {
+        path: shown(),
+        source,
+    })
 }
 
-fn overrides(t: &toml::Table, what: &str) -> Result<Vec<(KeyPath, toml::Value)>, String> {
+fn overrides(t: &toml::Table) -> Result<Vec<(KeyPath, toml::Value)>, KeyPathError> {
     t.iter()
-        .map(|(k, v)| {
-            KeyPath::parse(k)
-                .map(|kp| (kp, v.clone()))
-                .map_err(|e| format!("{what}: {e}"))
-        })
+        .map(|(k, v)| KeyPath::parse(k).map(|kp| (kp, v.clone())))
         .collect()
 }
 
@@ -208,7 +262,7 @@ impl Calibration {
         let scenario =
             Scenario::load(&scenario_path).map_err(|e| fail(format!("`scenario`: {e}")))?;
         slider_sim::sim::check(&scenario).map_err(|e| fail(format!("`scenario`: {e}")))?;
-        let scenario_table = read_table(&scenario_path).map_err(fail)?;
+        let scenario_table = read_table(&scenario_path).map_err(|e| fail(e.to_string()))?;
         let mut parameters = Vec::new();
         for (i, p) in f.parameters.into_iter().enumerate() {
             let key =
@@ -250,8 +304,8 @@ impl Calibration {
             let sp = tidy(&base.join(&d.scenario));
             let table = read_table(&sp).map_err(|e| fail(format!("demo[{i}].scenario: {e}")))?;
             demos.push(Demo {
-                set: overrides(&d.set, &format!("demo[{i}].set")).map_err(fail)?,
-                remedy: overrides(&d.remedy, &format!("demo[{i}].remedy")).map_err(fail)?,
+                set: overrides(&d.set).map_err(|e| fail(format!("demo[{i}].set: {e}")))?,
+                remedy: overrides(&d.remedy).map_err(|e| fail(format!("demo[{i}].remedy: {e}")))?,
                 name: d.name,
                 title: d.title,
                 scenario_path: sp,
@@ -276,14 +330,14 @@ pub fn scenario_with(
     table: &toml::Table,
     path: &Path,
     sets: &[(KeyPath, toml::Value)],
-) -> Result<Scenario, String> {
+) -> Result<Scenario, DeriveError> {
     let mut t = table.clone();
     for (k, v) in sets {
         k.set(&mut t, v.clone())?;
     }
-    let text = toml::to_string(&t).map_err(|e| format!("cannot write the scenario: {e}"))?;
-    let s = Scenario::from_str_at(&text, Some(path)).map_err(|e| e.to_string())?;
-    slider_sim::sim::check(&s).map_err(|e| e.to_string())?;
+    let text = toml::to_string(&t)?;
+    let s = Scenario::from_str_at(&text, Some(path))?;
+    slider_sim::sim::check(&s)?;
     Ok(s)
 }
 

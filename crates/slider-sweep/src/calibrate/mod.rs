@@ -31,7 +31,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::calibrate::config::{scenario_with, tidy};
+pub use crate::calibrate::config::DeriveError;
+use crate::calibrate::config::{read_table, scenario_with, tidy};
 use crate::spec::{KeyPath, inline_toml};
 use objective::{ObjectiveWeights, ResidualEntry, table2_residual, tuning_cost};
 use search::{LogRange, SearchOptions, SearchResult, search};
@@ -138,19 +139,16 @@ struct Base {
 }
 
 impl Base {
-    fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read scenario {}: {e}", path.display()))?;
-        let table =
-            toml::from_str(&text).map_err(|e| format!("scenario {}: {e}", path.display()))?;
-        let s = Scenario::load(path).map_err(|e| e.to_string())?;
-        slider_sim::sim::check(&s).map_err(|e| e.to_string())?;
+    fn load(path: &Path) -> Result<Self, DeriveError> {
+        let table = read_table(path)?;
+        let s = Scenario::load(path)?;
+        slider_sim::sim::check(&s)?;
         Ok(Base {
             path: path.to_path_buf(),
             table,
         })
     }
-    fn with(&self, sets: &[(KeyPath, toml::Value)]) -> Result<Scenario, String> {
+    fn with(&self, sets: &[(KeyPath, toml::Value)]) -> Result<Scenario, DeriveError> {
         scenario_with(&self.table, &self.path, sets)
     }
 }
@@ -158,7 +156,7 @@ impl Base {
 /// Overrides: dotted key and value, applied in order.
 pub type Sets = Vec<(KeyPath, toml::Value)>;
 
-fn param_sets(params: &[ParamSpec], x: &[f64]) -> Result<Sets, String> {
+fn param_sets(params: &[ParamSpec], x: &[f64]) -> Result<Sets, DeriveError> {
     let mut out = Vec::new();
     for (p, &v) in params.iter().zip(x) {
         for k in &p.keys {
@@ -318,7 +316,7 @@ impl Protocol {
     }
 
     /// The platform overrides for a fit point: fixed sets, grid values, parameters.
-    fn platform_sets(&self, grid: &[toml::Value], x: &[f64]) -> Result<Sets, String> {
+    fn platform_sets(&self, grid: &[toml::Value], x: &[f64]) -> Result<Sets, DeriveError> {
         let mut s = self.fixed.clone();
         for (g, v) in self.text.platform_fit.grid.iter().zip(grid) {
             s.push((KeyPath::parse(&g.key)?, v.clone()));
@@ -373,7 +371,7 @@ fn run_one(
     sets: &[(KeyPath, toml::Value)],
     kind: ControllerKind,
     p: &Progress,
-) -> Result<Metrics, String> {
+) -> Result<Metrics, DeriveError> {
     run_scenario(base, sets, kind, p).map(|(m, _)| m)
 }
 
@@ -383,7 +381,7 @@ fn run_scenario(
     sets: &[(KeyPath, toml::Value)],
     kind: ControllerKind,
     p: &Progress,
-) -> Result<(Metrics, [f64; 6]), String> {
+) -> Result<(Metrics, [f64; 6]), DeriveError> {
     let s = base.with(sets)?;
     let s = slider_sim::run::with_controller(&s, kind);
     let b = &s.file.bounds;
@@ -401,8 +399,8 @@ fn run_scenario(
     p.tick();
     match r {
         Ok(Ok(r)) => Ok((r.metrics, rho)),
-        Ok(Err(e)) => Err(e.to_string()),
-        Err(_) => Err("the run panicked".into()),
+        Ok(Err(e)) => Err(e.into()),
+        Err(_) => Err(DeriveError::Panic),
     }
 }
 
@@ -466,13 +464,17 @@ impl CalibrationResult {
 
     /// The overrides the shipped scenarios must carry: the fitted platform, then every
     /// controller's round-2 values.
-    pub fn final_sets(&self, p: &Protocol) -> Result<Sets, String> {
+    pub fn final_sets(&self, p: &Protocol) -> Result<Sets, DeriveError> {
         final_sets_of(p, &self.fit, &self.round2)
     }
 }
 
 /// The fitted platform's overrides, then every controller's values of `tuned`.
-fn final_sets_of(p: &Protocol, fit: &FitOutcome, tuned: &[TuningOutcome]) -> Result<Sets, String> {
+fn final_sets_of(
+    p: &Protocol,
+    fit: &FitOutcome,
+    tuned: &[TuningOutcome],
+) -> Result<Sets, DeriveError> {
     let mut s = p.platform_sets(&fit.grid_values, &fit.values)?;
     for (tc, t) in p.text.tuning.controllers.iter().zip(tuned) {
         s.extend(param_sets(&tc.parameters, &t.values)?);
@@ -480,7 +482,11 @@ fn final_sets_of(p: &Protocol, fit: &FitOutcome, tuned: &[TuningOutcome]) -> Res
     Ok(s)
 }
 
-fn tune(p: &Protocol, platform: &Sets, progress: &Progress) -> Result<Vec<TuningOutcome>, String> {
+fn tune(
+    p: &Protocol,
+    platform: &Sets,
+    progress: &Progress,
+) -> Result<Vec<TuningOutcome>, DeriveError> {
     let w = &p.text.tuning.objective;
     let mut out = Vec::new();
     for tc in &p.text.tuning.controllers {
@@ -511,8 +517,7 @@ fn tune(p: &Protocol, platform: &Sets, progress: &Progress) -> Result<Vec<Tuning
                 .collect();
             costs.iter().sum::<f64>() / costs.len() as f64
         };
-        let r: SearchResult =
-            search(&ranges, &p.text.tuning.search, &cost).map_err(|e| e.to_string())?;
+        let r: SearchResult = search(&ranges, &p.text.tuning.search, &cost)?;
         out.push(TuningOutcome {
             controller: tc.controller,
             values: r.best.x.clone(),
@@ -527,7 +532,7 @@ fn tune(p: &Protocol, platform: &Sets, progress: &Progress) -> Result<Vec<Tuning
     Ok(out)
 }
 
-fn blf_sets(p: &Protocol, tuned: &[TuningOutcome]) -> Result<Sets, String> {
+fn blf_sets(p: &Protocol, tuned: &[TuningOutcome]) -> Result<Sets, DeriveError> {
     let mut s = Vec::new();
     for (tc, t) in p.text.tuning.controllers.iter().zip(tuned) {
         if tc.controller == ControllerKind::Blf {
@@ -628,7 +633,7 @@ fn cartesian(values: &[Vec<toml::Value>]) -> Vec<Vec<toml::Value>> {
 }
 
 /// Runs the whole protocol (module doc).
-pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult, String> {
+pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult, DeriveError> {
     let (g0, x0) = p.start_platform();
     let start = p.platform_sets(&g0, &x0)?;
     let round1 = tune(p, &start, progress)?;
@@ -641,7 +646,7 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
         .map(|q| LogRange { lo: q.lo, hi: q.hi })
         .collect();
     let combos = cartesian(&fs.grid.iter().map(|g| g.values.clone()).collect::<Vec<_>>());
-    let results: Vec<Result<(Vec<toml::Value>, SearchResult), String>> = combos
+    let results: Vec<Result<(Vec<toml::Value>, SearchResult), DeriveError>> = combos
         .par_iter()
         .map(|combo| {
             let cost = |x: &[f64]| -> f64 {
@@ -652,7 +657,7 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
             };
             search(&ranges, &fs.search, &cost)
                 .map(|r| (combo.clone(), r))
-                .map_err(|e| e.to_string())
+                .map_err(DeriveError::from)
         })
         .collect();
     let mut combinations = Vec::new();
@@ -669,7 +674,7 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
             best = Some((combo, sr));
         }
     }
-    let (grid_values, sr) = best.ok_or("platform_fit: no grid combination")?;
+    let (grid_values, sr) = best.ok_or(DeriveError::NoGridCombination)?;
     let fitted = p.platform_sets(&grid_values, &sr.best.x)?;
     let (residual, entries) = fit_residual(p, &fitted, &blf, progress);
     let fit = FitOutcome {
@@ -697,7 +702,7 @@ pub fn calibrate(p: &Protocol, progress: &Progress) -> Result<CalibrationResult,
             Prediction {
                 scenario: b.path.display().to_string(),
                 controller: *kind,
-                error: r.as_ref().err().cloned(),
+                error: r.as_ref().err().map(|e| e.to_string()),
                 metrics: r.ok(),
             }
         })
@@ -763,7 +768,7 @@ fn sets_json(sets: &Sets) -> serde_json::Value {
 
 /// The result as JSON: the protocol's outcome, and `final_sets`, the overrides the
 /// shipped scenarios carry (checked by a test).
-pub fn result_json(p: &Protocol, r: &CalibrationResult) -> Result<String, String> {
+pub fn result_json(p: &Protocol, r: &CalibrationResult) -> Result<String, DeriveError> {
     let v = serde_json::json!({
         "protocol": p.text.tuning,
         "platform_fit": p.text.platform_fit,
@@ -775,7 +780,7 @@ pub fn result_json(p: &Protocol, r: &CalibrationResult) -> Result<String, String
         "predictions": r.predictions,
         "final_sets": sets_json(&r.final_sets(p)?),
     });
-    serde_json::to_string_pretty(&v).map_err(|e| e.to_string())
+    Ok(serde_json::to_string_pretty(&v)?)
 }
 
 fn fmt_values(keys: &[Vec<String>], values: &[f64]) -> String {
