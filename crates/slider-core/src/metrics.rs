@@ -450,4 +450,98 @@ mod tests {
         assert_eq!(json["violations"]["theta"]["ticks"], 1);
         assert_eq!(json["peak"]["x"], 0.04);
     }
+
+    /// The numbers of a line of a printed table, after its label (`skip` words).
+    fn numbers(line: &str, skip: usize) -> Vec<f64> {
+        line.split_whitespace()
+            .skip(skip)
+            .map(|w| w.parse().unwrap())
+            .collect()
+    }
+
+    /// The CLI's `run` table, every number checked against the hand-computed metrics of
+    /// `metrics_by_hand` (3 ticks of 1 s, RMS x sqrt(0.0925/3) = 0.1756, ...).
+    #[test]
+    fn the_run_table_prints_the_metrics_it_was_given() {
+        let b = [0.1, 0.1, 0.5, 0.2, 0.2, 0.3];
+        let t = [0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let rows = vec![
+            row(0.0, [0.3, 0.0, 0.0, 0.0, 0.0, 0.0], b, t, 5.0, 0.1),
+            row(1.0, [-0.04, 0.0, 0.6, 0.0, 0.0, 0.0], b, t, 5.0, 2.0),
+            row(2.0, [0.03, 0.0, 0.0, 0.0, 0.0, -0.1], b, t, 5.0, 0.5),
+        ];
+        let mut m = compute("t", "blf", &rows, 1.0, 1.0, [0.05, 0.05, 0.4]);
+        m.controller_invalid_inputs = Some(4);
+        let text = m.table();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "t / blf  (3.0 s, 3 ticks)", "{text}");
+        let rms = numbers(lines[2], 1);
+        // sqrt(0.0925 / 3) = 0.17559, sqrt(0.36 / 3) = 0.34641, sqrt(0.01 / 3) = 0.05774
+        assert_eq!(rms, vec![0.1756, 0.0, 0.3464, 0.0, 0.0, 0.0577], "{text}");
+        assert!(lines[3].starts_with("peak after 1 s"), "{text}");
+        assert_eq!(numbers(lines[3], 4), vec![0.04, 0.0, 0.6, 0.0, 0.0, 0.1]);
+        assert_eq!(numbers(lines[4], 2), vec![1.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        // delta-V 3 x 0.7 N x 1 s / 5 kg = 0.42 m/s; 2 of 3 ticks violate = 66.7 %;
+        // the tick with gain 2 > 1 is the saturated one (see `row`)
+        assert_eq!(
+            lines[5],
+            "delta-V 0.420 m/s | ticks with any violation 2 (66.7%) | allocation saturated 1 ticks, solver failures 0"
+        );
+        assert_eq!(
+            lines[6],
+            "inside steady-state bounds from: x 1.0 s, y 0.0 s, theta 2.0 s"
+        );
+        assert_eq!(
+            lines[7],
+            "largest adaptive gains: [2.000e0, 1.000e-1, 1.000e-1]"
+        );
+        assert_eq!(
+            lines[8],
+            "controller inputs not usable (zero wrench): 4 ticks"
+        );
+        assert_eq!(lines.len(), 9);
+        m.controller_invalid_inputs = Some(0);
+        assert_eq!(m.table().lines().count(), 8);
+        m.settle_time_s.y = None;
+        assert!(m.table().contains("y never,"));
+    }
+
+    /// Table 3's layout: the improvement of `a` over `b` is `100 (b - a) / b`, and 0
+    /// where `b` is 0 (no division by zero).
+    #[test]
+    fn the_compare_table_improvement_is_relative_to_the_second_run() {
+        let b = [0.1, 0.1, 0.5, 0.2, 0.2, 0.3];
+        let t = [0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let small = vec![
+            row(0.0, [0.01, 0.0, 0.2, 0.0, 0.0, 0.0], b, t, 5.0, 0.1),
+            row(1.0, [0.01, 0.0, 0.2, 0.0, 0.0, 0.0], b, t, 5.0, 0.1),
+        ];
+        let large = vec![
+            row(0.0, [0.04, 0.0, 0.1, 0.0, 0.0, 0.0], b, t, 5.0, 0.1),
+            row(1.0, [0.04, 0.0, 0.1, 0.0, 0.0, 0.0], b, t, 5.0, 2.0),
+        ];
+        let a = compute("s", "blf", &small, 1.0, 0.0, [0.05, 0.05, 0.4]);
+        let c = compute("s", "asmc", &large, 1.0, 0.0, [0.05, 0.05, 0.4]);
+        let text = compare_table(&a, &c);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "Root mean squared error (s over the whole run)");
+        assert_eq!(numbers(lines[2], 1), vec![0.01, 0.0, 0.2, 0.0, 0.0, 0.0]);
+        assert_eq!(numbers(lines[3], 1), vec![0.04, 0.0, 0.1, 0.0, 0.0, 0.0]);
+        // x: 100 (0.04 - 0.01) / 0.04 = 75 %; theta: 100 (0.1 - 0.2) / 0.1 = -100 %
+        assert_eq!(numbers(lines[4], 2), vec![75.0, 0.0, -100.0, 0.0, 0.0, 0.0]);
+        assert_eq!(lines[5], "Peak absolute error (after 0 s)");
+        assert_eq!(numbers(lines[7], 1), vec![0.01, 0.0, 0.2, 0.0, 0.0, 0.0]);
+        assert_eq!(numbers(lines[8], 1), vec![0.04, 0.0, 0.1, 0.0, 0.0, 0.0]);
+        assert_eq!(numbers(lines[9], 2), vec![75.0, 0.0, -100.0, 0.0, 0.0, 0.0]);
+        // 2 ticks x 0.7 N x 1 s / 5 kg = 0.28 m/s; asmc: theta inside 0.5, x inside 0.1
+        assert_eq!(
+            lines[10],
+            "blf    delta-V 0.280 m/s, ticks with a violation 0 (0.0% of the run), saturated ticks 0, solver failures 0"
+        );
+        assert_eq!(
+            lines[11],
+            "asmc   delta-V 0.280 m/s, ticks with a violation 0 (0.0% of the run), saturated ticks 1, solver failures 0"
+        );
+        assert_eq!(lines.len(), 12);
+    }
 }
