@@ -21,9 +21,9 @@ use super::text::{ATLAS_PX, GlyphAtlas};
 use bytemuck::{Pod, Zeroable};
 use thiserror::Error;
 
-/// Source of the shape shader (validated by `tests/render_shaders.rs`).
+/// Source of the shape shader (validated by `tests/render/render_shaders.rs`).
 pub const SCENE_WGSL: &str = include_str!("../../../shaders/scene.wgsl");
-/// Source of the text shader (validated by `tests/render_shaders.rs`).
+/// Source of the text shader (validated by `tests/render/render_shaders.rs`).
 pub const TEXT_WGSL: &str = include_str!("../../../shaders/text.wgsl");
 
 /// Why a frame could not be drawn.

@@ -27,7 +27,7 @@
 //! partly covered): there the static picture counts as uniform over the pixel. Such
 //! pixels (the trail over the desired path, say) differ by up to about 60 levels, a few
 //! hundred of them in a frame (mean difference 0.005-0.015 of 255 in
-//! `tests/render_cache.rs`). The legend and scale bar, which lie
+//! `tests/render/render_cache.rs`). The legend and scale bar, which lie
 //! over everything, are drawn again over the changing part on frames where it or the HUD
 //! reaches their tiles (the HUD is then multisampled with the rest, in the order of
 //! [`super::scene::build_frame`]). A camera that follows the Slider changes the view every
@@ -38,7 +38,7 @@ use super::gpu::{FramePart, RenderError, Renderer, to_wgpu_colour, upload};
 use super::mesh::Mesh;
 use super::scene::{build_hud, build_moving, build_over, build_under, clear_colour};
 
-/// Source of the composite shader (validated by `tests/render_shaders.rs`).
+/// Source of the composite shader (validated by `tests/render/render_shaders.rs`).
 pub const COMPOSITE_WGSL: &str = include_str!("../../../shaders/composite.wgsl");
 
 /// Side of a composited tile (px).

@@ -20,7 +20,7 @@
 //! shader (`shaders/scene.wgsl`); text is the 8x8 `font8x8` bitmap font, rasterised once
 //! into a glyph atlas and drawn as one textured quad per character (`shaders/text.wgsl`).
 //! Output is deterministic for a given adapter and driver; pictures are compared across
-//! machines with a tolerance (`tests/render_golden.rs`), with the backend pinned.
+//! machines with a tolerance (`tests/render/render_golden.rs`), with the backend pinned.
 
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]

@@ -8,7 +8,6 @@
 
 // Parallel fixed-size arrays (x, y; eight thrusters) read more plainly with index loops,
 // as in the library.
-#![allow(clippy::needless_range_loop)]
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::path::Path;

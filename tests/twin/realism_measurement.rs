@@ -5,9 +5,8 @@
 
 // Parallel fixed-size arrays (x, y, theta; eight thrusters) read more plainly with index
 // loops, as in the library.
-#![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 

@@ -3,10 +3,10 @@
 //! or ffprobe fails the test, see `system_tools`), and the error when ffmpeg is not on PATH.
 //!
 //! `measure_fps` (ignored) prints frames per second at 1280x720 with 4x MSAA:
-//! `cargo test --release --test render_video -- --ignored --nocapture measure_fps`.
+//! `cargo test --release --test render -- --ignored --nocapture measure_fps`.
 
-mod render_common;
-mod system_tools;
+use crate::render_common;
+use crate::system_tools;
 
 use render_common::{frame_at, offscreen, scene};
 use slider_twin::render::{

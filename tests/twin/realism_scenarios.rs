@@ -5,9 +5,8 @@
 
 // Parallel fixed-size arrays (x, y, theta; eight thrusters) read more plainly with index
 // loops, as in the library.
-#![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 use std::path::Path;
 
 use slider_twin::log::write_csv;

@@ -4,7 +4,7 @@
 //! shows when attached and not before; bad numbers are refused naming the field; the
 //! same input gives the same bytes.
 
-mod render_common;
+use crate::render_common;
 
 use std::f64::consts::{FRAC_PI_2, PI};
 

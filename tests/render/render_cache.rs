@@ -4,7 +4,7 @@
 //! only the changing part of the frame is multisampled, and the legend stays on top when
 //! the Slider passes under it. GL backend, software adapter (llvmpipe), as the goldens.
 
-mod render_common;
+use crate::render_common;
 
 use render_common::{difference, frame_at, offscreen, scene};
 use slider_twin::render::{Camera, Layers, RenderOptions};

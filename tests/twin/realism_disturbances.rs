@@ -6,7 +6,6 @@
 
 // Parallel fixed-size arrays (x, y, theta; eight thrusters) read more plainly with index
 // loops, as in the library.
-#![allow(clippy::needless_range_loop)]
 
 use std::path::Path;
 
