@@ -143,6 +143,20 @@ mod tests {
         assert!((back - w).norm() < 1e-15);
     }
 
+    /// The names scenarios, logs and reports use (the scenario format in the README).
+    #[test]
+    fn controller_names_are_the_scenario_format_s() {
+        let names: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.as_str()).collect();
+        assert_eq!(names, ["blf", "asmc", "pd"]);
+        for k in ControllerKind::ALL {
+            assert_eq!(k.as_str().parse::<ControllerKind>(), Ok(k));
+        }
+        assert_eq!(
+            "BLF".parse::<ControllerKind>(),
+            Err(UnknownController("BLF".into()))
+        );
+    }
+
     #[test]
     fn sat_inside_and_outside_eps() {
         let s = Vec3::new(0.03, 0.04, 0.0); // norm 0.05
