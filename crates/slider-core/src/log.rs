@@ -309,9 +309,11 @@ fn push_header(out: &mut Vec<u8>) {
 /// with an exponent: `1` for 1.0, `-0` for -0.0, `0.0000001` for 1e-7, `1` followed by
 /// 300 zeros for 1e300; `NaN`, `inf`, `-inf` for the non-finite values).
 ///
-/// The digits come from `ryu` (shortest, the closest to `x` among the shortest, exact
-/// ties to even, as core's Grisu/Dragon); only their layout is done here. (`zmij`, which
-/// is faster, rounds exact ties up: `2^-25` gives `...695313` where `{}` gives `...695312`.)
+/// The digits come from `ryu` (shortest, the closest to `x` among the shortest); only
+/// their layout is done here, and the one case where ryu and `{}` choose differently, an
+/// exact tie between two shortest candidates, which ryu breaks to even and `{}` upwards
+/// (`2^-25`: `{}` writes `...695313`, ryu `...695312`), is corrected
+/// ([`exact_tie_rounded_down`]).
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
         out.extend_from_slice(if x.is_nan() {
@@ -393,11 +395,14 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
 /// `...695313`, ryu `...695312`).
 ///
 /// With `x = m 2^e`, `m` odd, `x = (D + 1/2) 10^k` holds iff `k = e + 1` and
-/// `2D + 1 = m / 5^k` (k >= 0) or `m 5^-k` (k < 0): an exact test in integers, needed
-/// only when the last digit's unit is `10^k`.
+/// `2D + 1 = m 5^-k`: an exact test in integers, needed only when the last digit's unit
+/// is `10^k`. Only `k < 0` can tie: both candidates lie `10^k / 2 = 5^k 2^e` from `x`,
+/// and a shortest candidate must lie within half an ulp of `x`, at most `2^(e - 1)`; so
+/// `5^k <= 1/2`. (`exact_ties_round_up_like_display` also tries `k` from 0 to 22.)
 fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
     let n = digits.len();
-    if n == 0 || n > 19 {
+    // ryu's shortest digits of an f64 are 1 to 17
+    if n == 0 || n > 17 {
         return false;
     }
     let bits = x.to_bits();
@@ -415,23 +420,11 @@ fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
     if point - n as i32 != k {
         return false;
     }
-    let odd: u128 = if k >= 0 {
-        // m < 2^53 < 5^23
-        if k > 22 {
-            return false;
-        }
-        let p = 5u64.pow(k as u32);
-        if m % p != 0 {
-            return false;
-        }
-        u128::from(m / p)
-    } else {
-        // 2D + 1 < 2 10^19 for at most 19 digits; 2^53 5^27 is past that
-        if -k > 27 {
-            return false;
-        }
-        u128::from(m) * 5u128.pow((-k) as u32)
-    };
+    // 2D + 1 < 2 10^17 for at most 17 digits; 2^53 5^-k is past that for -k > 27
+    if k >= 0 || -k > 27 {
+        return false;
+    }
+    let odd = u128::from(m) * 5u128.pow((-k) as u32);
     let d = digits
         .iter()
         .fold(0u128, |a, c| a * 10 + u128::from(c - b'0'));
@@ -547,17 +540,16 @@ impl LogRow {
 }
 
 /// Writes rows as CSV with a header to any writer (the same bytes as a [`LogWriter`]).
-pub fn write_csv<W: Write>(mut out: W, rows: &[LogRow]) -> Result<(), csv::Error> {
-    let mut buf = Vec::with_capacity(64 * 1024);
-    push_header(&mut buf);
+pub fn write_csv<W: Write>(out: W, rows: &[LogRow]) -> Result<(), csv::Error> {
+    let mut out = std::io::BufWriter::with_capacity(64 * 1024, out);
+    let mut line = Vec::with_capacity(1024);
+    push_header(&mut line);
+    out.write_all(&line)?;
     for row in rows {
-        row.push_csv_line(&mut buf);
-        if buf.len() >= 60 * 1024 {
-            out.write_all(&buf)?;
-            buf.clear();
-        }
+        line.clear();
+        row.push_csv_line(&mut line);
+        out.write_all(&line)?;
     }
-    out.write_all(&buf)?;
     out.flush()?;
     Ok(())
 }
