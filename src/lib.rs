@@ -8,13 +8,15 @@
 //! - [`slider_plant`]: the Slider as a rapier rigid body, the only crate with rapier;
 //! - [`slider_sim`]: the loop and the run session;
 //! - [`slider_render`]: wgpu off-screen rendering; [`slider_viewer`]: the winit window;
-//! - [`slider_sweep`]: sweeps and the calibration; [`slider_report`]: the report.
+//! - [`slider_sweep`]: sweeps and the calibration; [`slider_report`]: the report;
+//! - [`slider_record`]: the ROS 2 interface, recordings imported, runs exported as MCAP.
 
 pub use slider_core::{
     actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
     platform, random, scenario,
 };
 pub use slider_plant as plant;
+pub use slider_record as record;
 pub use slider_render as render;
 pub use slider_report as report;
 pub use slider_sim::{run, session, sim};

@@ -98,6 +98,65 @@ enum Command {
     Report(ReportArgs),
     /// Tune every controller by the written protocol and fit the platform to the paper's Table 2.
     Calibrate(CalibrateArgs),
+    /// Import a recording (rosbag2 .mcap/.db3/bag directory, or CSV/TSV) into a run directory.
+    Import(ImportArgs),
+    /// Write a run directory (twin or imported) as a file of another format (MCAP).
+    Export(ExportArgs),
+}
+
+/// `import`: see the README's "ROS 2 interface" for the rules and the map file.
+#[derive(clap::Args)]
+struct ImportArgs {
+    /// A rosbag2 recording (.mcap, .db3 or its directory) or a CSV/TSV file
+    recording: PathBuf,
+    /// Map file (TOML): topic and column names, TF frame, units, time offset, payload events
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// Scenario that describes the platform, payloads and bounds of the recording
+    #[arg(long, default_value = "assets/scenarios/tracking.toml")]
+    scenario: PathBuf,
+    /// Output run directory (log.csv, metrics.json, scenario.toml, import.json)
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// `export`.
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// A run directory (log.csv)
+    run_dir: PathBuf,
+    /// Output format: mcap
+    #[arg(long, default_value = "mcap", value_parser = ["mcap"])]
+    format: String,
+    /// Output file
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn import_command(a: ImportArgs) -> Result<()> {
+    let map = match &a.map {
+        Some(p) => slider_twin::record::ImportMap::load(p)?,
+        None => slider_twin::record::ImportMap::default(),
+    };
+    let base = Scenario::load(&a.scenario)?;
+    let imported = slider_twin::record::import(&a.recording, &map, &base)?;
+    for w in &imported.report.warnings {
+        eprintln!("warning: {w}");
+    }
+    slider_twin::record::write_run_dir(&a.out, &imported)?;
+    eprintln!(
+        "imported {} rows ({} warning(s)) into {}",
+        imported.rows.len(),
+        imported.report.warnings.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn export_command(a: ExportArgs) -> Result<()> {
+    slider_twin::record::export_mcap(&a.run_dir, &a.out)?;
+    eprintln!("wrote {}", a.out.display());
+    Ok(())
 }
 
 /// `calibrate`: see `src/calibrate/mod.rs` for the protocol.
@@ -718,6 +777,8 @@ fn real_main(cli: Cli) -> Result<()> {
         Command::SweepMerge(a) => slider_twin::sweep::cli::merge_command(&a.dirs, a.out)?,
         Command::Report(a) => report_command(a)?,
         Command::Calibrate(a) => calibrate_command(a)?,
+        Command::Import(a) => import_command(a)?,
+        Command::Export(a) => export_command(a)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
             check(&s)?;

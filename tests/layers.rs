@@ -25,7 +25,7 @@ fn manifests() -> BTreeMap<String, Vec<String>> {
 #[test]
 fn heavy_dependencies_stay_in_their_layer() {
     let m = manifests();
-    assert_eq!(m.len(), 8, "{:?}", m.keys());
+    assert_eq!(m.len(), 9, "{:?}", m.keys());
     let users = |dep: &str| -> Vec<&str> {
         m.iter()
             .filter(|(_, d)| d.iter().any(|x| x == dep))
@@ -50,6 +50,7 @@ fn each_crate_uses_only_the_layers_below_it() {
         ("slider-viewer", 3),
         ("slider-sweep", 3),
         ("slider-report", 4),
+        ("slider-record", 1),
     ]
     .into();
     for (name, deps) in manifests() {
@@ -70,5 +71,7 @@ fn each_crate_uses_only_the_layers_below_it() {
     };
     assert_eq!(ours("slider-render"), ["slider-core"]);
     assert_eq!(ours("slider-plant"), ["slider-core"]);
+    // Recordings speak slider-core's log, scenario and metrics, nothing of the loop.
+    assert_eq!(ours("slider-record"), ["slider-core"]);
     assert!(m["slider-core"].iter().all(|d| !d.starts_with("slider-")));
 }
