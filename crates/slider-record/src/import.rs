@@ -1481,6 +1481,11 @@ fn scenario_for(
         });
     }
     table.insert("duration_s".into(), V::Float(duration));
+    // peaks are taken after `peak_after_s`, which must lie inside the run
+    let peak = base.file.metrics.peak_after_s.min((ticks - 1.0) * tick);
+    let mut metrics = toml::Table::new();
+    metrics.insert("peak_after_s".into(), V::Float(peak));
+    table.insert("metrics".into(), V::Table(metrics));
     if let Some(V::Table(timing)) = table.get_mut("timing") {
         timing.insert("control_period_s".into(), V::Float(tick));
     }
