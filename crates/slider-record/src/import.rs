@@ -1427,10 +1427,11 @@ fn clean_name(s: &str) -> String {
             }
         })
         .collect();
+    let n = n.trim_start_matches('.');
     if n.is_empty() || n == "none" {
         "imported".into()
     } else {
-        n
+        n.to_string()
     }
 }
 
