@@ -60,18 +60,25 @@ fn row(k: usize) -> LogRow {
         control: ControlOutput {
             tau_in_world: Vec3::new(1e-3 * kf, -0.25, 0.0125),
             gains: [Some(1.5 + kf), Some(2.0), Some(1e8), None, None, None],
-            barrier_clamped: [k % 3 == 0, false, true, false, k % 5 == 0, false],
+            barrier_clamped: [
+                k.is_multiple_of(3),
+                false,
+                true,
+                false,
+                k.is_multiple_of(5),
+                false,
+            ],
         },
         cmd: ThrustCmd {
             thrust_n: [0.0; N_THRUSTERS],
             wrench_achieved_in_body: Vec3::new(0.3, -0.1 * kf, 0.01),
-            saturated: k % 4 == 0,
+            saturated: k.is_multiple_of(4),
             path: AllocPath::ActiveSet,
             solver_failures: (k % 3) as u32,
         },
         delivered: Delivered {
             thrust_n: std::array::from_fn(|l| {
-                if (l + k) % 3 == 0 {
+                if (l + k).is_multiple_of(3) {
                     0.7
                 } else {
                     0.07 * l as f64

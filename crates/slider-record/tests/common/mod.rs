@@ -24,8 +24,7 @@ pub fn mcap_bytes(msgs: &[Msg], chunked: bool) -> Vec<u8> {
         .create(Cursor::new(Vec::new()))
         .unwrap();
     let mut ch: BTreeMap<String, u16> = BTreeMap::new();
-    let mut seq = 0u32;
-    for (topic, type_name, t, data) in msgs {
+    for (seq, (topic, type_name, t, data)) in msgs.iter().enumerate() {
         let id = match ch.get(topic) {
             Some(id) => *id,
             None => {
@@ -39,14 +38,13 @@ pub fn mcap_bytes(msgs: &[Msg], chunked: bool) -> Vec<u8> {
         w.write_to_known_channel(
             &mcap::records::MessageHeader {
                 channel_id: id,
-                sequence: seq,
+                sequence: seq as u32,
                 log_time: *t,
                 publish_time: *t,
             },
             data,
         )
         .unwrap();
-        seq += 1;
     }
     w.finish().unwrap();
     w.into_inner().into_inner()
