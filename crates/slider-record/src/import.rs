@@ -302,6 +302,10 @@ fn role<T>(
             first_index: bad.1,
         });
     }
+    // a topic none of whose messages is usable is treated as absent
+    if out.is_empty() {
+        return Ok(None);
+    }
     // hold by receive time
     out.sort_by_key(|s| s.key);
     Ok(Some(out))

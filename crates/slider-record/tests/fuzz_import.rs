@@ -122,3 +122,28 @@ fn fuzz_import_short() {
 fn fuzz_import_long() {
     run(env("FUZZ_CASES", 100_000) as usize, env("FUZZ_SEED", 13));
 }
+
+/// Found by `fuzz_import_long` (seed 13, case 2733): a reference topic whose only message
+/// was non-finite left an empty series, and a row before any reference indexed its first
+/// element. A topic with no usable message is now treated as absent.
+#[test]
+fn regression_reference_topic_with_only_a_nan_message() {
+    let mut msgs = simple(20);
+    msgs.push((
+        "/slider/reference".into(),
+        ty::POSE_STAMPED.into(),
+        1_000_000_000,
+        pose_msg(1_000_000_000, [f64::NAN, 0.0, 0.0]),
+    ));
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("r.mcap");
+    std::fs::write(&p, mcap_bytes(&msgs, true)).unwrap();
+    let imp = import(&p, &ImportMap::default(), &common::base()).unwrap();
+    assert_eq!(imp.rows.len(), 20);
+    assert!(
+        imp.report
+            .warning_text
+            .iter()
+            .any(|w| w.contains("/slider/reference") && w.contains("non-finite"))
+    );
+}

@@ -83,7 +83,11 @@ fn bags_written_by_rosbags_import() {
             // commands every tenth pose, received 3 ms after it, held by receive time:
             // row 0 (received before the first command) has none
             let expect = if k == 0 { [0.0, 0.0] } else { [0.7, 0.35] };
-            assert_eq!([r.delivered.thrust_n[0], r.delivered.thrust_n[7]], expect, "row {k}");
+            assert_eq!(
+                [r.delivered.thrust_n[0], r.delivered.thrust_n[7]],
+                expect,
+                "row {k}"
+            );
         }
     }
 }
