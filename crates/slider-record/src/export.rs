@@ -24,7 +24,7 @@ use crate::ros::{
 /// Why a run cannot be exported.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
-    #[error("{0}")]
+    #[error(transparent)]
     Log(#[from] LogReadError),
     #[error("log {path}: missing column `{column}` (export needs every documented column)")]
     MissingColumn { path: String, column: String },

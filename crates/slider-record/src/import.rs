@@ -37,11 +37,11 @@ use crate::ros::{
 /// Why a recording cannot be imported.
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
-    #[error("{0}")]
+    #[error(transparent)]
     Bag(#[from] BagError),
-    #[error("{0}")]
+    #[error(transparent)]
     Map(#[from] MapError),
-    #[error("{0}")]
+    #[error(transparent)]
     Scenario(#[from] ScenarioError),
     #[error(
         "no pose topic: none of {tried} is in the recording (its topics: {available}); name yours in the map file's [topics] or [tf]"
@@ -100,7 +100,7 @@ pub enum ImportError {
     #[error("cannot write {path}: {reason}")]
     Write { path: String, reason: String },
     #[error("the imported log does not read back (a bug or a value beyond the log's ranges): {0}")]
-    ReadBack(#[from] slider_core::log::LogReadError),
+    ReadBack(slider_core::log::LogReadError),
 }
 
 /// What an import tolerated; each names where (topic or file, message index or line).
@@ -1344,7 +1344,8 @@ pub fn assemble(
             reason: format!("non-finite `{c}` (a bug: every input is checked)"),
         });
     }
-    slider_core::log::read_csv(&String::from_utf8_lossy(&buf), "log.csv")?;
+    slider_core::log::read_csv(&String::from_utf8_lossy(&buf), "log.csv")
+        .map_err(ImportError::ReadBack)?;
 
     let controller = sf.controller.as_str().to_uppercase();
     let metrics = slider_core::metrics::compute(
