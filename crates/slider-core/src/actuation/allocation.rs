@@ -1701,6 +1701,58 @@ mod tests {
         assert!(core.infeasibility_margin(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]) < 0.0);
     }
 
+    /// Eq. (17)'s zonotope by hand: along `y`, the nominal box supports `T_max sum_l
+    /// max(0, w_l^T y)`; the margin is `(y^T w - support) / |y|`, independent of `|y|`.
+    #[test]
+    fn infeasibility_margin_by_hand() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        // along +x: T3 and T5 push +x, so the support is 0.7 (1 + 1) = 1.4 N
+        for scale in [1.0, 2.0, 0.25] {
+            let m = core.infeasibility_margin(&[scale, 0.0, 0.0], &[2.0, 0.0, 0.0]);
+            assert!((m - 0.6).abs() < 1e-12, "|y| = {scale}: margin {m}");
+        }
+        // along +z: four thrusters at +0.14 m: 0.7 x 4 x 0.14 = 0.392 N m
+        let m = core.infeasibility_margin(&[0.0, 0.0, 3.0], &[0.0, 0.0, 0.5]);
+        assert!((m - (0.5 - 0.392)).abs() < 1e-12, "margin {m}");
+        // along (1, 1, 0) / sqrt 2: T3, T5 (+x) and T2, T4 (+y) give 0.7 x 4 / sqrt 2
+        let m = core.infeasibility_margin(&[1.0, 1.0, 0.0], &[1.0, 1.0, 0.0]);
+        let want = (2.0 - 2.8) / 2f64.sqrt();
+        assert!((m - want).abs() < 1e-12, "margin {m} against {want}");
+    }
+
+    /// `y = Q (w - W T)`, with `W` of the LTU layout written out (docs/platform.md).
+    #[test]
+    fn residual_direction_by_hand() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let mut t = [0.0; N];
+        t[2] = 0.7; // T3: (+1, 0, +0.14)
+        t[1] = 0.3; // T2: (0, +1, +0.14)
+        let w = [1.0, -1.0, 0.2];
+        let achieved = [0.7, 0.3, 0.14 * 1.0];
+        let y = core.residual_direction(&t, &w);
+        for i in 0..M_EQ {
+            let want = core.q[i] * (w[i] - achieved[i]);
+            assert!((y[i] - want).abs() < 1e-12, "y[{i}] = {} against {want}", y[i]);
+            assert!(core.q[i] > 0.0);
+        }
+    }
+
+    /// The largest distance outside `[0, T_max]` of an iterate, by hand.
+    #[test]
+    fn box_violation_by_hand() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        let inside = Gi::new(&fast.hard, &[0.0, 0.7, 0.35, 0.1, 0.0, 0.0, 0.2, 0.7]);
+        assert_eq!(inside.box_violation(&fast.hard), 0.0);
+        let above = Gi::new(&fast.hard, &[0.0, 0.9, 0.35, 0.1, 0.0, 0.0, 0.2, 0.7]);
+        assert!((above.box_violation(&fast.hard) - 0.2).abs() < 1e-12);
+        let below = Gi::new(&fast.hard, &[0.0, 0.7, 0.35, -0.3, 0.0, 0.0, 0.2, 0.75]);
+        assert!((below.box_violation(&fast.hard) - 0.3).abs() < 1e-12);
+    }
+
     #[test]
     fn non_finite_is_all_off_and_counted() {
         let (p, cfg) = ltu();
