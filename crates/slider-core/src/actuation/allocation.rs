@@ -1734,7 +1734,11 @@ mod tests {
         let y = core.residual_direction(&t, &w);
         for i in 0..M_EQ {
             let want = core.q[i] * (w[i] - achieved[i]);
-            assert!((y[i] - want).abs() < 1e-12, "y[{i}] = {} against {want}", y[i]);
+            assert!(
+                (y[i] - want).abs() < 1e-12,
+                "y[{i}] = {} against {want}",
+                y[i]
+            );
             assert!(core.q[i] > 0.0);
         }
     }

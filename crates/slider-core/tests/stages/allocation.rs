@@ -359,6 +359,28 @@ fn soft_effort_weight_is_the_documented_formula() {
     assert!(rel_diff(UNIT.mu(), 1e-6 * (1.0 + 0.14 * 0.14)) < 1e-14);
 }
 
+/// The largest thrust difference between the active-set answer and clarabel's answers
+/// that were polished, on 200 fresh commands (feasible and saturated, alternating), and
+/// how many of them were polished.
+fn polished_gap(a: &mut Allocator, c: &mut ClarabelAllocator, rng: &mut ChaCha8Rng) -> (f64, u64) {
+    let mut gap = 0.0f64;
+    let mut n = 0;
+    for i in 0..200 {
+        let w = if i % 2 == 0 {
+            wrench_of(&random_box_thrusts(rng))
+        } else {
+            random_infeasible(rng)
+        };
+        let before = c.stats().polished;
+        let (x, y) = (a.allocate(&v(w)), c.allocate(&v(w)));
+        if c.stats().polished > before {
+            gap = gap.max(max_thrust_diff(&x, &y));
+            n += 1;
+        }
+    }
+    (gap, n)
+}
+
 #[test]
 fn random_feasible_wrenches_are_met_exactly_with_least_effort() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -403,6 +425,16 @@ fn random_feasible_wrenches_are_met_exactly_with_least_effort() {
             );
         }
         assert_eq!(a.stats().active_set_rejected, 0);
+        // Clarabel's answers are replaced by their exact form (the active set read off
+        // the interior point, then the closed-form solve) unless that guess fails the KKT
+        // check, which happens at near-degenerate active sets (8 of the 2000 feasible
+        // commands of seed 1): at least 99 %.
+        let st = c.stats();
+        assert!(100 * st.polished >= 99 * st.solves, "{st:?}");
+        // The strictly convex problem has one answer: both exact solvers agree far below
+        // the 1e-6 above.
+        let (gap, n) = polished_gap(&mut a, &mut c, &mut rng);
+        assert!(n >= 190 && gap <= 1e-10, "{n} polished, gap {gap:e}");
     }
 }
 
@@ -463,6 +495,16 @@ fn random_saturated_wrenches_give_the_best_achievable() {
             }
         }
         assert_eq!(a.stats().active_set_rejected, 0);
+        // Clarabel's answers are replaced by their exact form (the active set read off
+        // the interior point, then the closed-form solve) unless that guess fails the KKT
+        // check, which happens at near-degenerate active sets (8 of the 2000 feasible
+        // commands of seed 1): at least 99 %.
+        let st = c.stats();
+        assert!(100 * st.polished >= 99 * st.solves, "{st:?}");
+        // The strictly convex problem has one answer: both exact solvers agree far below
+        // the 1e-6 above.
+        let (gap, n) = polished_gap(&mut a, &mut c, &mut rng);
+        assert!(n >= 190 && gap <= 1e-10, "{n} polished, gap {gap:e}");
     }
 }
 
