@@ -67,6 +67,16 @@ mod tests {
         assert!((b.b.x - (0.63 * 0.367_879_441_171_442_3 + 0.07)).abs() < 1e-12);
         assert!((b.b_dot.x - (-0.1 * 0.63 * 0.367_879_441_171_442_3)).abs() < 1e-12);
         assert!((b.bd.z - (0.55 * 0.367_879_441_171_442_3 + 0.25)).abs() < 1e-12);
+        // d/dt of b_d: -alpha_d (rho0_d - rho_ss_d) exp(-alpha_d t) = -0.1 x 0.35 x e^-1
+        assert!((b.bd_dot.x - (-0.1 * 0.35 * 0.367_879_441_171_442_3)).abs() < 1e-12);
+        assert!((b.bd_dot.z - (-0.1 * 0.55 * 0.367_879_441_171_442_3)).abs() < 1e-12);
+        // and both derivatives are those of the bounds (central differences)
+        let h = 1e-5;
+        let (lo, hi) = (c.at(10.0 - h), c.at(10.0 + h));
+        for i in 0..3 {
+            assert!(((hi.b[i] - lo.b[i]) / (2.0 * h) - b.b_dot[i]).abs() < 1e-8);
+            assert!(((hi.bd[i] - lo.bd[i]) / (2.0 * h) - b.bd_dot[i]).abs() < 1e-8);
+        }
         // Far in the future the bounds are the steady-state ones.
         let inf = c.at(1e4);
         assert!((inf.b.y - 0.07).abs() < 1e-12 && inf.b_dot.y.abs() < 1e-12);

@@ -354,6 +354,8 @@ fn soft_effort_weight_is_the_documented_formula() {
     for wts in [UNIT, Weights::random(&mut rng), Weights::random(&mut rng)] {
         let a = Allocator::new(&ltu(), &wts.config(SolverChoice::ActiveSet)).unwrap();
         assert!(rel_diff(a.soft_effort_weight(), wts.mu()) < 1e-14);
+        let c = ClarabelAllocator::new(&ltu(), &wts.config(SolverChoice::Clarabel)).unwrap();
+        assert!(rel_diff(c.soft_effort_weight(), wts.mu()) < 1e-14);
     }
     // Unit weights: tr(W^T W) = 8 (1 + 0.14^2), tr(R) = 8.
     assert!(rel_diff(UNIT.mu(), 1e-6 * (1.0 + 0.14 * 0.14)) < 1e-14);

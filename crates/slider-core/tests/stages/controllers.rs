@@ -596,6 +596,26 @@ fn asmc_finite_for_huge_and_non_finite_inputs() {
     assert_eq!(out.tau_in_world, Vec3::zeros());
     assert_eq!(asmc.gains(), before);
     assert_eq!(asmc.invalid_input_count(), 1);
+    // A period that is negative or infinite is as unusable as a NaN one (a finite error
+    // does not make it usable).
+    for (n, dt) in [-0.1, f64::INFINITY, f64::NAN].into_iter().enumerate() {
+        let out = asmc.update(&input([0.3, 0.0, 0.0], [0.0; 3], b, dt));
+        assert_eq!(out.tau_in_world, Vec3::zeros(), "dt = {dt}");
+        assert_eq!(asmc.gains(), before, "dt = {dt}");
+        assert_eq!(asmc.invalid_input_count(), 2 + n as u64);
+    }
+}
+
+/// Each controller names itself as the scenario format does (`controller = "..."`).
+#[test]
+fn controllers_name_themselves_as_the_scenario_format() {
+    assert_eq!(Blf::new(blf_cfg(0.01, 0.01)).name(), "blf");
+    assert_eq!(Asmc::new(asmc_cfg(0.01)).name(), "asmc");
+    let pd = slider_core::control::pd::Pd::new(
+        &slider_core::control::pd::PdConfig::default(),
+        &slider_core::platform::Platform::ltu_slider(),
+    );
+    assert_eq!(pd.name(), "pd");
 }
 
 // ---------------------------------------------------------------------------------------

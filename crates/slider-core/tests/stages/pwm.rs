@@ -23,6 +23,14 @@ fn pwm(period_s: f64, min_on_time_s: f64, policy: MinOnPolicy) -> Pwm {
     Pwm::new(&cfg(period_s, min_on_time_s, policy), DT, TMAX).unwrap()
 }
 
+/// The modulator counts in the physics step it was given and keeps its configuration.
+#[test]
+fn the_modulator_keeps_its_step_and_configuration() {
+    let p = Pwm::new(&cfg(0.1, 0.01, MinOnPolicy::Drop), 0.0025, TMAX).unwrap();
+    assert_eq!(p.physics_dt_s(), 0.0025);
+    assert_eq!(p.config(), &cfg(0.1, 0.01, MinOnPolicy::Drop));
+}
+
 fn cmd(thrust_n: [f64; N_THRUSTERS]) -> ThrustCmd {
     ThrustCmd {
         thrust_n,
