@@ -25,7 +25,7 @@ fn manifests() -> BTreeMap<String, Vec<String>> {
 #[test]
 fn heavy_dependencies_stay_in_their_layer() {
     let m = manifests();
-    assert_eq!(m.len(), 9, "{:?}", m.keys());
+    assert_eq!(m.len(), 10, "{:?}", m.keys());
     let users = |dep: &str| -> Vec<&str> {
         m.iter()
             .filter(|(_, d)| d.iter().any(|x| x == dep))
@@ -51,6 +51,7 @@ fn each_crate_uses_only_the_layers_below_it() {
         ("slider-sweep", 3),
         ("slider-report", 4),
         ("slider-record", 1),
+        ("slider-ident", 3),
     ]
     .into();
     for (name, deps) in manifests() {
@@ -73,5 +74,10 @@ fn each_crate_uses_only_the_layers_below_it() {
     assert_eq!(ours("slider-plant"), ["slider-core"]);
     // Recordings speak slider-core's log, scenario and metrics, nothing of the loop.
     assert_eq!(ours("slider-record"), ["slider-core"]);
+    // Identification replays through the plant and the loop, never rapier itself.
+    assert_eq!(
+        ours("slider-ident"),
+        ["slider-core", "slider-doc", "slider-plant", "slider-sim"]
+    );
     assert!(m["slider-core"].iter().all(|d| !d.starts_with("slider-")));
 }
