@@ -9,12 +9,14 @@
 //! - [`slider_sim`]: the loop and the run session;
 //! - [`slider_render`]: wgpu off-screen rendering; [`slider_viewer`]: the winit window;
 //! - [`slider_sweep`]: sweeps and the calibration; [`slider_report`]: the report;
-//! - [`slider_record`]: the ROS 2 interface, recordings imported, runs exported as MCAP.
+//! - [`slider_record`]: the ROS 2 interface, recordings imported, runs exported as MCAP;
+//! - [`slider_ident`]: identification from a recording, real against twin.
 
 pub use slider_core::{
     actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
     platform, random, scenario,
 };
+pub use slider_ident as ident;
 pub use slider_plant as plant;
 pub use slider_record as record;
 pub use slider_render as render;

@@ -102,6 +102,113 @@ enum Command {
     Import(ImportArgs),
     /// Write a run directory (twin or imported) as a file of another format (MCAP).
     Export(ExportArgs),
+    /// Fit platform parameters to a recording (multiple shooting, Levenberg-Marquardt); writes identified.toml, residual figures and a fitted scenario.toml.
+    Identify(IdentifyArgs),
+    /// Compare a recording with the twin closed loop (its reference) and open loop (its commands); figures, residuals, metrics, both run directories.
+    CompareReal(CompareRealArgs),
+}
+
+/// `identify`: see the README's "Identification".
+#[derive(clap::Args)]
+struct IdentifyArgs {
+    /// A run directory (from `import`, or any twin run)
+    real_dir: PathBuf,
+    /// Parameters to fit, comma separated (mass_kg, izz_kgm2, com_x_m, com_y_m, thrust_factor_1..8 or thrust_factors, open_delay_s, close_delay_s, latency_s, force_bias_x_n, force_bias_y_n, torque_bias_nm, tilt_x_rad, tilt_y_rad; groups com, force_bias, tilt)
+    #[arg(long)]
+    params: String,
+    /// Window length of the multiple shooting (s)
+    #[arg(long, default_value_t = slider_twin::ident::fit::DEFAULT_WINDOW_S)]
+    window: f64,
+    /// Output directory (identified.toml, residuals.png/.svg, scenario.toml)
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// `compare-real`: see the README's "Real against twin".
+#[derive(clap::Args)]
+struct CompareRealArgs {
+    /// A run directory (from `import`, or any twin run)
+    real_dir: PathBuf,
+    /// Scenario for the twin [default: the recording's scenario.toml]
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Controller of the closed-loop twin [default: the scenario's]
+    #[arg(long, value_parser = parse_controller)]
+    controller: Option<ControllerKind>,
+    /// Output directory
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn identify_command(a: IdentifyArgs) -> Result<()> {
+    use slider_twin::ident;
+    let params = ident::parse_list(&a.params)?;
+    let rec = ident::Recording::load(&a.real_dir)?;
+    for w in &rec.warnings {
+        eprintln!("warning: {w}");
+    }
+    let bar = ProgressBar::new(1).with_message("identify");
+    bar.set_style(
+        ProgressStyle::with_template("{msg:>16} [{bar:40}] {pos}/{len} replays {elapsed_precise}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    if !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let opts = ident::Options {
+        params,
+        window_s: a.window,
+    };
+    let id = ident::identify(&rec, &opts, &mut |p: ident::fit::Progress| {
+        bar.set_length(p.total as u64);
+        bar.set_position(p.done as u64);
+        bar.set_message(p.stage);
+    })?;
+    bar.finish_and_clear();
+    if !id.unidentifiable.is_empty() {
+        let names: Vec<String> = id.unidentifiable.iter().map(|(p, _)| p.name()).collect();
+        eprintln!(
+            "warning: not identifiable from this recording, held at their nominal values and not fitted: {} \
+             (scaling them together gives the same motion; fix one of them, e.g. the mass, and fit the others)",
+            names.join(", ")
+        );
+    }
+    ident::output::write_outputs(&id, &rec, &a.out)?;
+    for e in &id.estimates {
+        eprintln!(
+            "{:>16} = {:.6} +- {:.2e} (nominal {})",
+            e.param.name(),
+            e.value,
+            e.std_error,
+            e.nominal
+        );
+    }
+    let pos = |r: [f64; 3]| (r[0] * r[0] + r[1] * r[1]).sqrt();
+    eprintln!(
+        "residual RMS: position {:.3e} m -> {:.3e} m, heading {:.3e} rad -> {:.3e} rad; wrote {}",
+        pos(id.rms_before),
+        pos(id.rms_after),
+        id.rms_before[2],
+        id.rms_after[2],
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn compare_real_command(a: CompareRealArgs) -> Result<()> {
+    use slider_twin::ident;
+    let rec = ident::Recording::load(&a.real_dir)?;
+    let scenario = a.scenario.as_deref().map(Scenario::load).transpose()?;
+    let c = ident::compare::compare_real(&rec, scenario.as_ref(), a.controller, &a.out, |_, _| {})?;
+    for (i, (n, u, _)) in ident::compare::STATES.iter().enumerate() {
+        eprintln!(
+            "{n:>6} ({u}): closed loop RMS {:.3e} max {:.3e}; open loop RMS {:.3e} max {:.3e}",
+            c.closed_stats.rms[i], c.closed_stats.max[i], c.open_stats.rms[i], c.open_stats.max[i]
+        );
+    }
+    eprintln!("wrote {}", a.out.join("comparison.md").display());
+    Ok(())
 }
 
 /// `import`: see the README's "ROS 2 interface" for the rules and the map file.
@@ -779,6 +886,8 @@ fn real_main(cli: Cli) -> Result<()> {
         Command::Calibrate(a) => calibrate_command(a)?,
         Command::Import(a) => import_command(a)?,
         Command::Export(a) => export_command(a)?,
+        Command::Identify(a) => identify_command(a)?,
+        Command::CompareReal(a) => compare_real_command(a)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
             check(&s)?;
