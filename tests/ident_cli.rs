@@ -1,0 +1,137 @@
+//! `slider-twin identify` and `compare-real` end to end on a recording made from a
+//! perturbed twin run (crates/slider-ident/tests/common): exit codes, the files written,
+//! a fitted value against the perturbation applied, the fitted scenario running as it is.
+
+#[path = "../crates/slider-ident/tests/common/mod.rs"]
+mod common;
+
+use std::process::Command;
+
+fn twin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+}
+
+#[test]
+fn identify_and_compare_real_from_the_command_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rec = tmp.path().join("rec");
+    let truth = common::Truth {
+        mass_scale: 1.08,
+        thrust_factors: [1.0; 8],
+        latency_s: 0.025,
+        torque_bias_nm: 0.012,
+        noise_std: [0.0005, 0.0005, 0.001],
+        seed: 3,
+    };
+    common::make_recording(&rec, 30.0, &truth);
+
+    let out = tmp.path().join("ident");
+    let o = twin()
+        .args([
+            "identify",
+            rec.to_str().unwrap(),
+            "--params",
+            "mass_kg,latency_s,torque_bias_nm",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t: toml::Table =
+        toml::from_str(&std::fs::read_to_string(out.join("identified.toml")).unwrap()).unwrap();
+    let m = t["parameters"]["mass_kg"]["value"].as_float().unwrap();
+    assert!((m / (4.528 * 1.08) - 1.0).abs() < 0.03, "mass {m}");
+    assert!(t["parameters"]["mass_kg"]["std_error"].as_float().unwrap() > 0.0);
+    for f in ["residuals.png", "residuals.svg", "scenario.toml"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    // The fitted scenario runs as it is.
+    let run_dir = tmp.path().join("fitted_run");
+    let o = twin()
+        .arg("run")
+        .arg(out.join("scenario.toml"))
+        .arg("--out")
+        .arg(&run_dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(run_dir.join("log.csv").is_file());
+
+    // Unidentifiable set: reported, exit 0, nothing fitted.
+    let out2 = tmp.path().join("ident2");
+    let o = twin()
+        .args([
+            "identify",
+            rec.to_str().unwrap(),
+            "--params",
+            "mass_kg,izz_kgm2,thrust_factors",
+            "--out",
+        ])
+        .arg(&out2)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("not identifiable") && err.contains("mass_kg"),
+        "{err}"
+    );
+
+    // Bad input: exit 2 with the name.
+    let o = twin()
+        .args([
+            "identify",
+            rec.to_str().unwrap(),
+            "--params",
+            "mass",
+            "--out",
+        ])
+        .arg(tmp.path().join("x"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown parameter `mass`"));
+    let o = twin()
+        .args([
+            "identify",
+            tmp.path().join("nothing").to_str().unwrap(),
+            "--params",
+            "mass_kg",
+            "--out",
+        ])
+        .arg(tmp.path().join("y"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+
+    // compare-real
+    let cmp = tmp.path().join("cmp");
+    let o = twin()
+        .args([
+            "compare-real",
+            rec.to_str().unwrap(),
+            "--controller",
+            "blf",
+            "--out",
+        ])
+        .arg(&cmp)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "comparison.md",
+        "state_x.png",
+        "state_omega.svg",
+        "twin_closed_loop/log.csv",
+        "twin_closed_loop/scenario.toml",
+        "twin_open_loop/log.csv",
+        "twin_open_loop/scenario.toml",
+    ] {
+        assert!(cmp.join(f).is_file(), "{f}");
+    }
+    let md = std::fs::read_to_string(cmp.join("comparison.md")).unwrap();
+    assert!(md.contains("| x (m) |") && md.contains("delta-V"), "{md}");
+    // The open-loop run directory reads back as a log.
+    slider_twin::log::read_log(&cmp.join("twin_open_loop/log.csv")).unwrap();
+}
