@@ -13,7 +13,14 @@ use slider_core::msg::N_THRUSTERS;
 use slider_core::scenario::Scenario;
 
 pub fn tracking_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenarios/tracking.toml")
+    // From the crate's own tests and from the root package's (tests/ident_cli.rs).
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = here.join("assets/scenarios/tracking.toml");
+    if root.is_file() {
+        root
+    } else {
+        here.join("../../assets/scenarios/tracking.toml")
+    }
 }
 
 /// The nominal scenario: tracking for `duration_s`, no payload events, no measurement,
