@@ -1743,6 +1743,47 @@ mod tests {
         }
     }
 
+    /// `polish` from a wrong guess of the active set reaches the exact answer within its
+    /// rounds: by hand, f_x = 0.7 N is T3 = T5 = 0.35 N (the least effort, unit weights)
+    /// and f_x = 2 N, beyond the 1.4 N the box allows, is T3 = T5 = 0.7 N (soft problem).
+    #[test]
+    fn polish_corrects_wrong_guesses() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let mut want = [0.0; N];
+        (want[2], want[4]) = (0.35, 0.35);
+        let w = [0.7, 0.0, 0.0];
+        // all free: the least-norm answer has T1 = T7 = -0.175 N, which must join their
+        // bound (from other wrong guesses polish may give up: then the caller keeps its
+        // own answer)
+        for (lo, hi) in [([false; N], [false; N])] {
+            let Some(t) = core.polish(lo, hi, false, &w) else {
+                panic!("hard: no answer from lo {lo:?} hi {hi:?}")
+            };
+            for l in 0..N {
+                assert!(
+                    (t[l] - want[l]).abs() < 1e-12,
+                    "hard, T{} = {}",
+                    l + 1,
+                    t[l]
+                );
+            }
+        }
+        (want[2], want[4]) = (0.7, 0.7);
+        let w = [2.0, 0.0, 0.0];
+        for (lo, hi) in [([true; N], [false; N]), ([false; N], [false; N])] {
+            let t = core.polish(lo, hi, true, &w).expect("an exact answer");
+            for l in 0..N {
+                assert!(
+                    (t[l] - want[l]).abs() < 1e-12,
+                    "soft, T{} = {}",
+                    l + 1,
+                    t[l]
+                );
+            }
+        }
+    }
+
     /// The largest distance outside `[0, T_max]` of an iterate, by hand.
     #[test]
     fn box_violation_by_hand() {

@@ -143,6 +143,35 @@ mod tests {
         assert!((back - w).norm() < 1e-15);
     }
 
+    /// `e = q - q_des` and `de = dq - dq_des` component by component (Eq. 5), the heading
+    /// error wrapped.
+    #[test]
+    fn tracking_error_by_hand() {
+        let m = Measurement {
+            t_s: 1.0,
+            pose_in_world: Vec3::new(1.0, 2.0, 3.0),
+            vel_in_world: Vec3::new(0.1, -0.2, 0.3),
+        };
+        let r = Reference {
+            t_s: 1.0,
+            pose_in_world: Vec3::new(0.5, 2.5, -3.0),
+            vel_in_world: Vec3::new(0.4, 0.1, -0.1),
+            acc_in_world: Vec3::new(9.0, 9.0, 9.0),
+        };
+        let e = tracking_error(&m, &r);
+        // heading: 3 - (-3) = 6 rad, wrapped: 6 - 2 pi = -0.2832
+        assert!(
+            (e.e - Vec3::new(0.5, -0.5, 6.0 - 2.0 * PI)).norm() < 1e-12,
+            "{:?}",
+            e.e
+        );
+        assert!(
+            (e.ed - Vec3::new(-0.3, -0.3, 0.4)).norm() < 1e-12,
+            "{:?}",
+            e.ed
+        );
+    }
+
     /// The names scenarios, logs and reports use (the scenario format in the README).
     #[test]
     fn controller_names_are_the_scenario_format_s() {
