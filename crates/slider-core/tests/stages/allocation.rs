@@ -383,6 +383,18 @@ fn polished_gap(a: &mut Allocator, c: &mut ClarabelAllocator, rng: &mut ChaCha8R
     (gap, n)
 }
 
+/// Clarabel's answers are replaced by their exact form (the active set read off the
+/// interior point, then the closed-form solve) unless that guess fails the KKT check,
+/// which happens at near-degenerate active sets (8 of the 2000 feasible commands of seed
+/// 1): at least 99 %. The strictly convex problem has one answer, so on fresh commands
+/// both exact solvers agree far below the 1e-6 of the comparisons above.
+fn assert_polished_agrees(a: &mut Allocator, c: &mut ClarabelAllocator, rng: &mut ChaCha8Rng) {
+    let st = c.stats();
+    assert!(100 * st.polished >= 99 * st.solves, "{st:?}");
+    let (gap, n) = polished_gap(a, c, rng);
+    assert!(n >= 190 && gap <= 1e-10, "{n} polished, gap {gap:e}");
+}
+
 #[test]
 fn random_feasible_wrenches_are_met_exactly_with_least_effort() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
@@ -427,16 +439,7 @@ fn random_feasible_wrenches_are_met_exactly_with_least_effort() {
             );
         }
         assert_eq!(a.stats().active_set_rejected, 0);
-        // Clarabel's answers are replaced by their exact form (the active set read off
-        // the interior point, then the closed-form solve) unless that guess fails the KKT
-        // check, which happens at near-degenerate active sets (8 of the 2000 feasible
-        // commands of seed 1): at least 99 %.
-        let st = c.stats();
-        assert!(100 * st.polished >= 99 * st.solves, "{st:?}");
-        // The strictly convex problem has one answer: both exact solvers agree far below
-        // the 1e-6 above.
-        let (gap, n) = polished_gap(&mut a, &mut c, &mut rng);
-        assert!(n >= 190 && gap <= 1e-10, "{n} polished, gap {gap:e}");
+        assert_polished_agrees(&mut a, &mut c, &mut rng);
     }
 }
 
@@ -497,16 +500,7 @@ fn random_saturated_wrenches_give_the_best_achievable() {
             }
         }
         assert_eq!(a.stats().active_set_rejected, 0);
-        // Clarabel's answers are replaced by their exact form (the active set read off
-        // the interior point, then the closed-form solve) unless that guess fails the KKT
-        // check, which happens at near-degenerate active sets (8 of the 2000 feasible
-        // commands of seed 1): at least 99 %.
-        let st = c.stats();
-        assert!(100 * st.polished >= 99 * st.solves, "{st:?}");
-        // The strictly convex problem has one answer: both exact solvers agree far below
-        // the 1e-6 above.
-        let (gap, n) = polished_gap(&mut a, &mut c, &mut rng);
-        assert!(n >= 190 && gap <= 1e-10, "{n} polished, gap {gap:e}");
+        assert_polished_agrees(&mut a, &mut c, &mut rng);
     }
 }
 
