@@ -400,11 +400,8 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
 /// and a shortest candidate must lie within half an ulp of `x`, at most `2^(e - 1)`; so
 /// `5^k <= 1/2`. (`exact_ties_round_up_like_display` also tries `k` from 0 to 22.)
 fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
+    // ryu's shortest digits of an f64 are 1 to 17, so D < 10^17
     let n = digits.len();
-    // ryu's shortest digits of an f64 are 1 to 17
-    if n == 0 || n > 17 {
-        return false;
-    }
     let bits = x.to_bits();
     let biased = ((bits >> 52) & 0x7ff) as i32;
     let frac = bits & ((1u64 << 52) - 1);
@@ -420,8 +417,9 @@ fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
     if point - n as i32 != k {
         return false;
     }
-    // 2D + 1 < 2 10^17 for at most 17 digits; 2^53 5^-k is past that for -k > 27
-    if k >= 0 || -k > 27 {
+    // 2D + 1 < 2 10^17, and 2D + 1 = m 5^-k >= 5^-k, so a tie needs 5^-k < 2 10^17, that
+    // is -k <= 24 (5^25 = 2.98e17); -k = 24 happens: 2^-25 is m = 1, k = -24
+    if k >= 0 || -k > 24 {
         return false;
     }
     let odd = u128::from(m) * 5u128.pow((-k) as u32);

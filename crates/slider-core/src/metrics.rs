@@ -470,6 +470,9 @@ mod tests {
             row(1.0, [-0.04, 0.0, 0.6, 0.0, 0.0, 0.0], b, t, 5.0, 2.0),
             row(2.0, [0.03, 0.0, 0.0, 0.0, 0.0, -0.1], b, t, 5.0, 0.5),
         ];
+        let mut rows = rows;
+        rows[1].cmd.solver_failures = 2;
+        rows[2].cmd.solver_failures = 1;
         let mut m = compute("t", "blf", &rows, 1.0, 1.0, [0.05, 0.05, 0.4]);
         m.controller_invalid_inputs = Some(4);
         let text = m.table();
@@ -485,7 +488,7 @@ mod tests {
         // the tick with gain 2 > 1 is the saturated one (see `row`)
         assert_eq!(
             lines[5],
-            "delta-V 0.420 m/s | ticks with any violation 2 (66.7%) | allocation saturated 1 ticks, solver failures 0"
+            "delta-V 0.420 m/s | ticks with any violation 2 (66.7%) | allocation saturated 1 ticks, solver failures 3"
         );
         assert_eq!(
             lines[6],
