@@ -26,13 +26,16 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod device;
+pub mod fonts;
 pub mod frame;
 pub mod gpu;
 pub mod layered;
 pub mod mesh;
 pub mod offscreen;
+pub mod panels;
 pub mod replay;
 pub mod scene;
+pub mod scopes;
 pub mod text;
 pub mod video;
 
@@ -48,10 +51,14 @@ pub use frame::{
 pub use gpu::{DrawStats, RenderError, Renderer, SCENE_WGSL, TEXT_WGSL};
 pub use layered::{COMPOSITE_WGSL, TileMask};
 pub use offscreen::{Offscreen, OffscreenError, OffscreenTarget, StaticCacheStats};
+pub use panels::{FrameLayout, Layout, PanelRenderer, PanelsError};
 pub use video::{
     ApngWriter, BackgroundSink, FrameSink, Mp4Writer, PngSequence, VideoError, VideoFormat,
     open_sink, write_png,
 };
 
+/// The egui the scope panels are drawn with, so a window viewer uses the same version.
+pub use egui;
+pub use egui_wgpu;
 /// The wgpu the renderer is built on, so callers use the same version.
 pub use wgpu;

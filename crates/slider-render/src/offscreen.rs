@@ -154,7 +154,8 @@ impl OffscreenTarget {
             1,
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::COPY_DST,
+                | wgpu::TextureUsages::COPY_DST
+                | wgpu::TextureUsages::TEXTURE_BINDING,
         );
         let resolved_view = resolved.create_view(&Default::default());
         let readback = Readback::new(device, width, height, "slider readback");
@@ -262,6 +263,36 @@ impl OffscreenTarget {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("slider offscreen frame"),
             });
+        let stats = self.encode_frame(gpu, renderer, &mut encoder, scene, frame, opts)?;
+        let readback = if second_buffer {
+            &self.readback_next
+        } else {
+            &self.readback
+        };
+        readback.encode_copy(&mut encoder, &self.resolved)?;
+        let pending = readback.start(gpu.queue.submit([encoder.finish()]));
+        Ok((
+            stats,
+            InFlight {
+                second_buffer,
+                pending,
+            },
+        ))
+    }
+
+    /// Records the drawing of `frame` into this target's resolved (single-sample)
+    /// texture, [`OffscreenTarget::resolved_view`], without reading it back: for a
+    /// caller that composes the picture into a larger one on the GPU (the scope panels
+    /// of `super::panels`). Same pixels as [`OffscreenTarget::render`] reads back.
+    pub fn encode_frame(
+        &mut self,
+        gpu: &Gpu,
+        renderer: &mut Renderer,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &SceneStatic,
+        frame: &FrameDesc,
+        opts: &RenderOptions,
+    ) -> Result<DrawStats, OffscreenError> {
         let follow = matches!(opts.camera, Camera::Follow { .. });
         let stats = match (&mut self.layered, &self.msaa_view) {
             (Some(layered), msaa) if !follow => {
@@ -269,7 +300,7 @@ impl OffscreenTarget {
                     &gpu.device,
                     &gpu.queue,
                     renderer,
-                    &mut encoder,
+                    encoder,
                     msaa.as_ref(),
                     &self.resolved,
                     &self.resolved_view,
@@ -285,38 +316,26 @@ impl OffscreenTarget {
                 }
                 match msaa {
                     Some(msaa) => renderer.draw(
-                        &mut encoder,
+                        encoder,
                         msaa,
                         Some(&self.resolved_view),
                         scene,
                         frame,
                         opts,
                     )?,
-                    None => renderer.draw(
-                        &mut encoder,
-                        &self.resolved_view,
-                        None,
-                        scene,
-                        frame,
-                        opts,
-                    )?,
+                    None => {
+                        renderer.draw(encoder, &self.resolved_view, None, scene, frame, opts)?
+                    }
                 }
             }
         };
-        let readback = if second_buffer {
-            &self.readback_next
-        } else {
-            &self.readback
-        };
-        readback.encode_copy(&mut encoder, &self.resolved)?;
-        let pending = readback.start(gpu.queue.submit([encoder.finish()]));
-        Ok((
-            stats,
-            InFlight {
-                second_buffer,
-                pending,
-            },
-        ))
+        Ok(stats)
+    }
+
+    /// The single-sample texture each frame ends in (`TEXTURE_BINDING`, so another pass
+    /// can sample it).
+    pub fn resolved_view(&self) -> &wgpu::TextureView {
+        &self.resolved_view
     }
 
     /// Pipelined rendering, for sequences: submits `frame` and reads back the frame

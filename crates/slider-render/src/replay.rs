@@ -206,6 +206,36 @@ impl Replay {
         self.delta_v_before[k] + r.thrust_n.iter().sum::<f64>() * (t - r.t_s).min(tick) / mass
     }
 
+    /// The scenario's payload names, in declaration order (payload k is load phase k + 1).
+    pub fn payload_names(&self) -> &[String] {
+        &self.payload_names
+    }
+
+    /// What the scope panels' header says at `t_s` (clamped to the log): load, mass and
+    /// delta-V so far, as the scene's HUD does.
+    pub fn hud_at(&self, t_s: f64) -> crate::scopes::HudText {
+        let (t0, t1) = self.time_range();
+        let t = t_s.clamp(t0, t1);
+        let (load, mass_kg) = match self.records.get(self.index_at(t)) {
+            Some(r) => (
+                if r.payloads.is_empty() {
+                    "none".to_string()
+                } else {
+                    r.payloads.join(" + ")
+                },
+                r.mass_kg.unwrap_or(self.platform_mass_kg),
+            ),
+            None => ("none".to_string(), self.platform_mass_kg),
+        };
+        crate::scopes::HudText {
+            scenario: self.scene.scenario_name.clone(),
+            t_s: t,
+            load,
+            mass_kg,
+            delta_v_mps: self.delta_v_at(t),
+        }
+    }
+
     /// First and last log times (s); `(0, 0)` before the first row.
     pub fn time_range(&self) -> (f64, f64) {
         match (self.records.first(), self.records.last()) {
