@@ -11,6 +11,10 @@
 //! - `frame_to_mp4`: the CLI's whole path per frame: pipelined readback into a
 //!   `BackgroundSink` feeding ffmpeg's H.264 encoder (needs ffmpeg on PATH).
 //!
+//! - `scopes_render_readback_pipelined`, `scopes_to_mp4`: the same two for the
+//!   `scene+scopes` layout (`PanelRenderer`: the scene panel at 720x720 with its cache,
+//!   egui's scopes over the whole 180 s run with the cursor, egui-wgpu, readback).
+//!
 //! `cargo bench --bench render`; per-frame times, so frames per second is 1 / time.
 
 use std::hint::black_box;
@@ -20,6 +24,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 
 use slider_twin::render::frame::{FrameDesc, RenderOptions};
 use slider_twin::render::offscreen::{GpuRequest, Offscreen};
+use slider_twin::render::panels::PanelRenderer;
 use slider_twin::render::replay::Replay;
 use slider_twin::render::video::{
     ApngWriter, BackgroundSink, FrameSink, Mp4Writer, ffmpeg_available, write_png,
@@ -108,6 +113,46 @@ fn bench_render(c: &mut Criterion) {
         let _ = sink.finish();
     } else {
         eprintln!("ffmpeg not on PATH: frame_to_mp4 not measured");
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("scopes_1280x720_msaa4");
+    g.sample_size(30);
+    let opts = RenderOptions::default();
+    let replays = [&replay];
+    let mut panels = PanelRenderer::new(&gpu, &opts, &replays).unwrap();
+    let times: Vec<f64> = (0..300).map(|i| 150.0 + i as f64 / 30.0).collect();
+    let mut i = 0;
+    let mut next_t = move || {
+        i = (i + 1) % times.len();
+        times[i]
+    };
+    g.bench_function("scopes_render_readback_pipelined", |b| {
+        b.iter(|| {
+            panels
+                .render_rgba_pipelined(&gpu, &replays, next_t(), &mut buf)
+                .unwrap();
+            black_box(buf.len())
+        })
+    });
+    panels.finish_pipeline(&gpu, &mut buf).unwrap();
+    if ffmpeg_available() {
+        let mp4 = Mp4Writer::create(&tmp.path().join("s.mp4"), 1280, 720, 30.0).unwrap();
+        let mut sink: Box<dyn FrameSink> = Box::new(BackgroundSink::new(Box::new(mp4), 3));
+        g.bench_function("scopes_to_mp4", |b| {
+            b.iter(|| {
+                if panels
+                    .render_rgba_pipelined(&gpu, &replays, next_t(), &mut buf)
+                    .unwrap()
+                {
+                    sink.write_frame(&buf).unwrap();
+                }
+            })
+        });
+        if panels.finish_pipeline(&gpu, &mut buf).unwrap() {
+            sink.write_frame(&buf).unwrap();
+        }
+        let _ = sink.finish();
     }
     g.finish();
 }

@@ -13,6 +13,7 @@ use slider_twin::control::ControllerKind;
 use slider_twin::metrics::compare_table;
 use slider_twin::render::frame::{Camera, RenderOptions};
 use slider_twin::render::offscreen::{GpuRequest, Offscreen};
+use slider_twin::render::panels::{Layout, render_panel_frames, render_panel_still};
 use slider_twin::render::replay::{
     DEFAULT_TABLE_SIZE_M, MAX_VIDEO_FRAMES, Output, Replay, output_path, record_of, render_frames,
     render_overview, render_still,
@@ -72,6 +73,15 @@ enum Command {
         /// One PNG of the whole run (path, trail by load phase, bounds), like the paper's Fig. 11
         #[arg(long)]
         overview: bool,
+        /// scene (the table alone), scene+scopes (the table beside time plots of the errors in
+        /// their bounds, wrench, valves and gains, with a cursor) or auto: scene+scopes for
+        /// videos of at least 960x540, the scene for stills, the overview and smaller frames
+        #[arg(long, default_value = "auto", value_parser = parse_layout)]
+        layout: LayoutArg,
+        /// Further run directories overlaid on LOG_DIR's (scene+scopes: each run in its
+        /// colour in the legend and the scopes, a ghost Slider in the scene), comma-separated
+        #[arg(long, value_delimiter = ',')]
+        runs: Vec<PathBuf>,
         #[command(flatten)]
         video: VideoArgs,
     },
@@ -257,6 +267,27 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// `--layout`: a layout, or auto (see `Render`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LayoutArg {
+    Auto,
+    Fixed(Layout),
+}
+
+fn parse_layout(s: &str) -> Result<LayoutArg, String> {
+    match s {
+        "auto" => Ok(LayoutArg::Auto),
+        other => other
+            .parse::<Layout>()
+            .map(LayoutArg::Fixed)
+            .map_err(|e| format!("{e}, or auto")),
+    }
+}
+
+/// Smallest frame `--layout auto` draws with the scopes: below it their text is too small
+/// to read.
+const AUTO_SCOPES_MIN_PX: (u32, u32) = (960, 540);
+
 fn parse_format(s: &str) -> Result<VideoFormat, String> {
     match s {
         "png" => Ok(VideoFormat::PngSequence),
@@ -323,6 +354,7 @@ fn frame_bar(total: usize) -> Option<ProgressBar> {
     Some(pb)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn render_dir(
     log_dir: &Path,
     out: Option<PathBuf>,
@@ -330,6 +362,8 @@ fn render_dir(
     to: Option<f64>,
     still: Option<f64>,
     overview: bool,
+    layout: LayoutArg,
+    runs: &[PathBuf],
     video: &VideoArgs,
 ) -> Result<()> {
     if still.is_none() && !overview {
@@ -347,6 +381,33 @@ fn render_dir(
         eprintln!("warning: {w}");
     }
     let replay = Replay::of_run(run)?;
+    let mut others = Vec::new();
+    for dir in runs {
+        let run = slider_core::rundir::read_run_dir(dir)?;
+        for w in &run.warnings {
+            eprintln!("warning: {}: {w}", dir.display());
+        }
+        others.push(Replay::of_run(run)?);
+    }
+    let layout = match layout {
+        LayoutArg::Fixed(l) => l,
+        LayoutArg::Auto
+            if still.is_none()
+                && !overview
+                && video.size.0 >= AUTO_SCOPES_MIN_PX.0
+                && video.size.1 >= AUTO_SCOPES_MIN_PX.1 =>
+        {
+            Layout::SceneScopes
+        }
+        LayoutArg::Auto => Layout::Scene,
+    };
+    if overview && layout == Layout::SceneScopes {
+        anyhow::bail!("--overview draws the scene only; drop --layout scene+scopes");
+    }
+    if !others.is_empty() && layout == Layout::Scene {
+        anyhow::bail!("--runs overlays runs in the scene+scopes layout; add --layout scene+scopes");
+    }
+    let replays: Vec<&Replay> = std::iter::once(&replay).chain(others.iter()).collect();
     let (t0, t1) = replay.time_range();
     for (name, v) in [("--still", still), ("--from", from), ("--to", to)] {
         if let Some(v) = v.filter(|v| *v < t0 - 1e-9 || *v > t1 + 1e-9) {
@@ -367,7 +428,36 @@ fn render_dir(
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut off = offscreen(video.options())?;
     let started = Instant::now();
-    let (what, path) = if let Some(t) = still {
+    let (what, path) = if layout == Layout::SceneScopes {
+        let opts = video.options();
+        if let Some(t) = still {
+            let path = output_path(&out, Output::Still(t));
+            render_panel_still(&replays, &off.gpu, &opts, t, &path)?;
+            ("1 still (scene+scopes)".to_string(), path)
+        } else {
+            let times = replay.frame_times(video.fps, from, to);
+            let path = output_path(&out, Output::Frames(video.format));
+            let pb = frame_bar(times.len());
+            let n = render_panel_frames(
+                &replays,
+                &off.gpu,
+                &opts,
+                video.format,
+                &path,
+                video.fps,
+                &times,
+                |k, _| {
+                    if let Some(pb) = &pb {
+                        pb.set_position(k as u64);
+                    }
+                },
+            )?;
+            if let Some(pb) = pb {
+                pb.finish_and_clear();
+            }
+            (format!("{n} frames (scene+scopes)"), path)
+        }
+    } else if let Some(t) = still {
         let path = output_path(&out, Output::Still(t));
         render_still(&replay, &mut off, t, &path)?;
         ("1 still".to_string(), path)
@@ -749,9 +839,13 @@ fn real_main(cli: Cli) -> Result<()> {
             to,
             still,
             overview,
+            layout,
+            runs,
             video,
         } => {
-            render_dir(&log_dir, out, from, to, still, overview, &video)?;
+            render_dir(
+                &log_dir, out, from, to, still, overview, layout, &runs, &video,
+            )?;
         }
         Command::Compare { scenario, out } => {
             let s = Scenario::load(&scenario)?;

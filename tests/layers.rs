@@ -36,6 +36,12 @@ fn heavy_dependencies_stay_in_their_layer() {
     assert_eq!(users("winit"), ["slider-viewer"]);
     assert_eq!(users("wgpu"), ["slider-render", "slider-viewer"]);
     assert_eq!(users("plotters"), ["slider-doc"]);
+    // The scope panels: egui lays them out and egui-wgpu draws them, in the renderer
+    // (off-screen, no window); the window glue of egui (egui-winit) may only be the
+    // viewer's.
+    assert_eq!(users("egui"), ["slider-render"]);
+    assert_eq!(users("egui-wgpu"), ["slider-render"]);
+    assert!(users("egui-winit").iter().all(|c| *c == "slider-viewer"));
 }
 
 #[test]

@@ -9,6 +9,7 @@ mod render {
     mod render_cache;
     mod render_golden;
     mod render_pixels;
+    mod render_scopes;
     mod render_shaders;
     mod render_video;
 }

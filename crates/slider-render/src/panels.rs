@@ -274,7 +274,9 @@ impl PanelRenderer {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: OffscreenTarget::FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::TEXTURE_BINDING,
             view_formats: &[],
         });
         let out_view = out.create_view(&Default::default());
@@ -314,6 +316,34 @@ impl PanelRenderer {
         &self.scene_opts
     }
 
+    /// The texture each frame ends in (`Rgba8Unorm`, `width x height`), for a window
+    /// that shows it (register it with its egui renderer).
+    pub fn output_view(&self) -> &wgpu::TextureView {
+        &self.out_view
+    }
+
+    /// Recomputes the scopes of `replays` (a live run's rows grow), over `span_s` when
+    /// given (a live run's whole duration, so the time axis stays put).
+    pub fn refresh_scopes(&mut self, replays: &[&Replay], span_s: Option<(f64, f64)>) {
+        self.scopes = Scopes::new(replays);
+        if let Some((a, b)) = span_s.filter(|(a, b)| a.is_finite() && b.is_finite() && b > a) {
+            self.scopes.t0_s = a;
+            self.scopes.t1_s = b;
+        }
+    }
+
+    /// Records the frame at `t_s` into [`PanelRenderer::output_view`]'s texture, for the
+    /// caller to submit (a window viewer); [`PanelRenderer::render_rgba`] reads it back.
+    pub fn encode_frame(
+        &mut self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        replays: &[&Replay],
+        t_s: f64,
+    ) -> Result<(), PanelsError> {
+        self.encode(gpu, encoder, replays, t_s)
+    }
+
     /// Records the frame at `t_s` into the output texture.
     fn encode(
         &mut self,
@@ -340,7 +370,7 @@ impl PanelRenderer {
             layout.height_px,
             gpu.device.limits().max_texture_dimension_2d as usize,
         );
-        let full = self.ctx.run_ui(input, |ui| {
+        let mut full = self.ctx.run_ui(input, |ui| {
             let painter = ui.painter().clone();
             painter.rect_filled(
                 Rect::from_min_size(
@@ -359,7 +389,8 @@ impl PanelRenderer {
             paint_ghosts(&painter, layout, scene_opts, replays, scopes, t_s);
             paint_scopes(&painter, &layout.scopes, scopes, &hud, t_s);
         });
-        for (id, deltas) in &full.textures_delta.set {
+        let mut textures_delta = std::mem::take(&mut full.textures_delta);
+        for (id, deltas) in &textures_delta.set {
             for delta in deltas.iter() {
                 self.egui
                     .update_texture(&gpu.device, &gpu.queue, *id, delta);
@@ -401,9 +432,11 @@ impl PanelRenderer {
                 .forget_lifetime();
             self.egui.render(&mut pass, &prims, &screen);
         }
-        for id in &full.textures_delta.free {
+        for id in &textures_delta.free {
             self.egui.free_texture(id);
         }
+        // Applied above; clearing says so (a dropped delta with entries panics).
+        textures_delta.clear();
         Ok(())
     }
 

@@ -323,6 +323,8 @@ pub struct Scopes {
     pub wrench_max: [f64; 3],
     /// Decades of the gain plot, `[log10 low, log10 high]`.
     pub gain_decades: [f64; 2],
+    /// Run 0's payload names (the legend's load phases).
+    pub payload_names: Vec<String>,
 }
 
 /// The largest finite `|v|`, or 0.
@@ -408,6 +410,10 @@ impl Scopes {
             [0.0, 1.0]
         };
         Self {
+            payload_names: replays
+                .first()
+                .map(|r| r.payload_names().to_vec())
+                .unwrap_or_default(),
             runs,
             t0_s,
             t1_s,
@@ -799,6 +805,11 @@ pub fn paint_scopes(
     let step = tick_step(t1 - t0);
     let first = (t0 / step).ceil() as i64;
     let last = (t1 / step).floor() as i64;
+    let decimals = if step >= 1.0 {
+        0
+    } else {
+        (-step.log10().floor()) as usize
+    };
     for n in first..=last.min(first + 50) {
         let t = n as f64 * step;
         let x = x_of_t(axis, t0, t1, t).round();
@@ -813,7 +824,7 @@ pub fn paint_scopes(
         painter.text(
             pos2(x, axis.min.y + 3.0),
             Align2::CENTER_TOP,
-            short(t),
+            format!("{t:.decimals$}"),
             font(10.0),
             TEXT,
         );
@@ -919,13 +930,10 @@ fn paint_header(painter: &Painter, header: Rect, scopes: &Scopes, hud: &HudText)
     swatch(&mut lx, BOUND_FILL, "±b(t)");
     swatch(&mut lx, VIOLATION, "|e| ≥ b");
     swatch(&mut lx, CURSOR, "now");
-    for p in 0..=2u8 {
-        let [r, g, b, _] = phase_colour(p);
-        let text = match p {
-            0 => "unloaded",
-            1 => "payload 1",
-            _ => "payload 2",
-        };
-        swatch(&mut lx, Color32::from_rgb(r, g, b), text);
+    let [r, g, b, _] = phase_colour(0);
+    swatch(&mut lx, Color32::from_rgb(r, g, b), "unloaded");
+    for (k, name) in scopes.payload_names.iter().enumerate().take(4) {
+        let [r, g, b, _] = phase_colour((k + 1).min(255) as u8);
+        swatch(&mut lx, Color32::from_rgb(r, g, b), name);
     }
 }
