@@ -102,8 +102,16 @@ impl Xvfb {
         })
     }
 
-    /// The viewer on this display, in `cwd`, with a scale factor.
+    /// The viewer on this display, in `cwd`, with a scale factor, in the scene layout
+    /// (what these tests measure: the scene filling the window with its overlay bar).
     fn viewer(&self, cwd: &Path, scale_factor: &str, args: &[&str]) -> Output {
+        let mut all = vec!["--layout", "scene"];
+        all.extend_from_slice(args);
+        self.viewer_raw(cwd, scale_factor, &all)
+    }
+
+    /// The viewer with exactly `args` (the default layout is scene+scopes).
+    fn viewer_raw(&self, cwd: &Path, scale_factor: &str, args: &[&str]) -> Output {
         let mut cmd = bin();
         cmd.current_dir(cwd)
             .arg("view")
@@ -631,6 +639,8 @@ fn frame_rate_at_1280x720_on_the_software_adapter() {
     for msaa in ["auto", "4"] {
         let args = [
             run.to_str().unwrap(),
+            "--layout",
+            "scene",
             "--speed",
             "0.5",
             "--msaa",
@@ -685,4 +695,137 @@ fn frame_rate_at_1280x720_on_the_software_adapter() {
     for l in lines {
         println!("{l}");
     }
+}
+
+/// The goldens' tolerance (`tests/render_common`, `tests/golden/README.md`): at most 64
+/// pixels more than 24/255 off, and a mean difference of at most 0.1.
+fn within_golden_tolerance(a: &image::RgbaImage, b: &image::RgbaImage) -> Result<(), String> {
+    assert_eq!(a.dimensions(), b.dimensions());
+    let (mut sum, mut over) = (0u64, 0usize);
+    for (p, q) in a.pixels().zip(b.pixels()) {
+        let d = (0..3).map(|c| p.0[c].abs_diff(q.0[c])).max().unwrap();
+        sum += u64::from(d);
+        over += usize::from(d > 24);
+    }
+    let mean = sum as f64 / a.pixels().len() as f64;
+    if over <= 64 && mean <= 0.1 {
+        Ok(())
+    } else {
+        Err(format!("{over} pixels more than 24 off, mean {mean:.4}"))
+    }
+}
+
+#[test]
+fn scopes_window_shows_the_offscreen_frame_and_a_click_on_a_scope_seeks() {
+    use slider_twin::render::offscreen::create_gpu;
+    use slider_twin::render::panels::{FrameLayout, PanelRenderer};
+    use slider_twin::render::scopes::{ScopeKind, t_of_x};
+    use slider_twin::viewer::scopes_ui::BAR_PX;
+
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) =
+        Xvfb::start("scopes_window_shows_the_offscreen_frame_and_a_click_on_a_scope_seeks")
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 4.0);
+    let run = dir.path().join("run");
+    run_to_dir(&s, &run, |_, _| {}).unwrap();
+    let replay = Replay::load(&run).unwrap();
+    let (t0, t1) = replay.time_range();
+    // The frame is the window less the bar; a click at 40 % of the e_x scope seeks to the
+    // time under it.
+    let (fw, fh) = (1280, 720 - BAR_PX as u32);
+    let frame = FrameLayout::new(fw, fh).unwrap();
+    let rect = frame.scopes.rect_of(ScopeKind::Error(0)).unwrap();
+    let cx = (rect.min.x + 0.4 * rect.width()).floor() + 0.5;
+    let cy = rect.center().y;
+    let t_click = t_of_x(rect, t0, t1, cx);
+    let script = format!("at 0.5 click {cx} {cy}; at 1.0 key S; at 1.4 key s; at 2.0 quit");
+    let out = x.viewer_raw(
+        dir.path(),
+        "1",
+        &[run.to_str().unwrap(), "--paused", "--script", &script],
+    );
+    assert_ok(&out);
+    let shots = screenshots(&out, dir.path());
+    assert_eq!(shots.len(), 2, "{}", stderr(&out));
+    let (t_shot, frame_png) = &shots[0];
+    assert!(
+        (t_shot - t_click).abs() < 1e-3,
+        "the click on e_x at x = {cx} seeks to {t_click} s, the screenshot is at {t_shot} s"
+    );
+    let img = image::open(frame_png).unwrap().to_rgba8();
+    assert_eq!(
+        img.dimensions(),
+        (fw, fh),
+        "the frame is the window less the bar"
+    );
+
+    // The off-screen frame of the same layout, size and time.
+    // SAFETY: every test of this binary holds DISPLAY_LOCK (see above).
+    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
+    let gpu = create_gpu(&GpuRequest::from_env().unwrap()).unwrap();
+    let opts = RenderOptions {
+        width: fw,
+        height: fh,
+        samples: if gpu.msaa4 { 4 } else { 1 },
+        ..RenderOptions::default()
+    };
+    let mut p = PanelRenderer::new(&gpu, &opts, &[&replay]).unwrap();
+    let mut buf = Vec::new();
+    p.render_rgba(&gpu, &[&replay], t_click, &mut buf).unwrap();
+    let reference = image::RgbaImage::from_raw(fw, fh, buf).unwrap();
+    if let Err(e) = within_golden_tolerance(&img, &reference) {
+        panic!("the viewer's frame against the off-screen frame: {e}");
+    }
+    // The window as seen: the same frame above the bar.
+    let win = image::open(&shots[1].1).unwrap().to_rgba8();
+    assert_eq!(win.dimensions(), (1280, 720));
+    let top = image::imageops::crop_imm(&win, 0, 0, fw, fh).to_image();
+    if let Err(e) = within_golden_tolerance(&top, &reference) {
+        panic!("the window's frame area against the off-screen frame: {e}");
+    }
+}
+
+#[test]
+fn scopes_window_frame_rate_at_1280x720() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = Xvfb::start("scopes_window_frame_rate_at_1280x720") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 4.0);
+    let run = dir.path().join("run");
+    run_to_dir(&s, &run, |_, _| {}).unwrap();
+    let out = x.viewer_raw(
+        dir.path(),
+        "1",
+        &[
+            run.to_str().unwrap(),
+            "--speed",
+            "0.5",
+            "--fps-report",
+            "--script",
+            "at 6 quit",
+        ],
+    );
+    assert_ok(&out);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("fps: "))
+        .unwrap_or_else(|| panic!("no fps line in {stdout}"))
+        .to_string();
+    let fps: f64 = line["fps: ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    println!("scene+scopes: {line}");
+    // A floor far under the display's 60 Hz (the machine is shared): a viewer that falls
+    // to a few frames per second fails, a busy machine not.
+    assert!(fps >= 15.0, "scene+scopes: {fps} frames/s: {line}");
 }

@@ -332,6 +332,11 @@ impl OffscreenTarget {
         Ok(stats)
     }
 
+    /// The texture of [`OffscreenTarget::resolved_view`] (`COPY_SRC`).
+    pub fn resolved_texture(&self) -> &wgpu::Texture {
+        &self.resolved
+    }
+
     /// The single-sample texture each frame ends in (`TEXTURE_BINDING`, so another pass
     /// can sample it).
     pub fn resolved_view(&self) -> &wgpu::TextureView {

@@ -140,6 +140,22 @@ fn raw_input(width_px: u32, height_px: u32, max_texture_side: usize) -> egui::Ra
     }
 }
 
+/// The egui-wgpu options of every panel picture: no multisampling (egui antialiases by
+/// feathering), no dithering (it would add noise to the bytes), the hardware's texture
+/// filtering (the scene is copied, not sampled, and text is drawn at whole pixels).
+pub fn egui_renderer_options() -> egui_wgpu::RendererOptions {
+    egui_wgpu::RendererOptions {
+        msaa_samples: 1,
+        depth_stencil_format: None,
+        dithering: false,
+        predictable_texture_filtering: false,
+    }
+}
+
+/// Widest texture egui may make (its font atlas grows in width up to this, not to the
+/// device's 16384).
+pub const MAX_EGUI_TEXTURE_PX: usize = 2048;
+
 /// An egui context with DejaVu Sans as its only font.
 pub fn new_egui_context() -> egui::Context {
     let ctx = egui::Context::default();
@@ -217,7 +233,6 @@ pub struct PanelRenderer {
     scene_target: OffscreenTarget,
     ctx: egui::Context,
     egui: egui_wgpu::Renderer,
-    scene_tex: egui::TextureId,
     out: wgpu::Texture,
     out_view: wgpu::TextureView,
     readbacks: [Readback; 2],
@@ -253,15 +268,10 @@ impl PanelRenderer {
         .map_err(OffscreenError::from)?;
         let scene_target =
             OffscreenTarget::new(gpu, scene_opts.width, scene_opts.height, scene_opts.samples)?;
-        let mut egui = egui_wgpu::Renderer::new(
+        let egui = egui_wgpu::Renderer::new(
             &gpu.device,
             OffscreenTarget::FORMAT,
-            egui_wgpu::RendererOptions::PREDICTABLE,
-        );
-        let scene_tex = egui.register_native_texture(
-            &gpu.device,
-            scene_target.resolved_view(),
-            wgpu::FilterMode::Nearest,
+            egui_renderer_options(),
         );
         let out = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("slider panels"),
@@ -276,6 +286,7 @@ impl PanelRenderer {
             format: OffscreenTarget::FORMAT,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST
                 | wgpu::TextureUsages::TEXTURE_BINDING,
             view_formats: &[],
         });
@@ -301,7 +312,6 @@ impl PanelRenderer {
             scene_target,
             ctx: new_egui_context(),
             egui,
-            scene_tex,
             out,
             out_view,
             readbacks,
@@ -363,29 +373,14 @@ impl PanelRenderer {
             &self.scene_opts,
         )?;
         let hud = first.hud_at(t_s);
-        let (layout, scopes, scene_opts, tex) =
-            (&self.layout, &self.scopes, &self.scene_opts, self.scene_tex);
+        let (layout, scopes, scene_opts) = (&self.layout, &self.scopes, &self.scene_opts);
         let input = raw_input(
             layout.width_px,
             layout.height_px,
-            gpu.device.limits().max_texture_dimension_2d as usize,
+            (gpu.device.limits().max_texture_dimension_2d as usize).min(MAX_EGUI_TEXTURE_PX),
         );
         let mut full = self.ctx.run_ui(input, |ui| {
             let painter = ui.painter().clone();
-            painter.rect_filled(
-                Rect::from_min_size(
-                    Pos2::ZERO,
-                    vec2(layout.width_px as f32, layout.height_px as f32),
-                ),
-                0.0,
-                PANEL_BG,
-            );
-            painter.image(
-                tex,
-                layout.scene,
-                Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
-                Color32::WHITE,
-            );
             paint_ghosts(&painter, layout, scene_opts, replays, scopes, t_s);
             paint_scopes(&painter, &layout.scopes, scopes, &hud, t_s);
         });
@@ -405,8 +400,50 @@ impl PanelRenderer {
             .egui
             .update_buffers(&gpu.device, &gpu.queue, encoder, &prims, &screen);
         debug_assert!(extra.is_empty(), "no paint callbacks are used");
+        // The background cleared, the scene copied in pixel for pixel, egui over both
+        // (llvmpipe spends tens of ns per fragment in egui's shader, so egui draws only
+        // what is not a plain copy or a clear).
+        let bg = PANEL_BG.to_normalized_gamma_f32();
+        drop(encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("slider panels clear"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &self.out_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: f64::from(bg[0]),
+                        g: f64::from(bg[1]),
+                        b: f64::from(bg[2]),
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        }));
+        encoder.copy_texture_to_texture(
+            self.scene_target.resolved_texture().as_image_copy(),
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.out,
+                mip_level: 0,
+                origin: wgpu::Origin3d {
+                    x: layout.scene.min.x as u32,
+                    y: layout.scene.min.y as u32,
+                    z: 0,
+                },
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::Extent3d {
+                width: self.scene_opts.width,
+                height: self.scene_opts.height,
+                depth_or_array_layers: 1,
+            },
+        );
         {
-            let bg = PANEL_BG.to_normalized_gamma_f32();
             let mut pass = encoder
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("slider panels"),
@@ -415,12 +452,7 @@ impl PanelRenderer {
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: f64::from(bg[0]),
-                                g: f64::from(bg[1]),
-                                b: f64::from(bg[2]),
-                                a: 1.0,
-                            }),
+                            load: wgpu::LoadOp::Load,
                             store: wgpu::StoreOp::Store,
                         },
                     })],

@@ -554,9 +554,8 @@ pub fn paint_scopes(
     t_s: f64,
 ) {
     let (t0, t1) = (scopes.t0_s, scopes.t1_s);
-    let mut mesh = Mesh::default();
-    fill(&mut mesh, layout.area.min, layout.area.max, PANEL_BG);
-    painter.add(Shape::mesh(std::mem::take(&mut mesh)));
+    // The area's background is the caller's ([`PANEL_BG`]; a clear is cheaper than a
+    // rectangle through egui's shader).
     paint_header(painter, layout.header, scopes, hud);
     let run0 = scopes.runs.first();
     let k0 = run0.map(|r| r.t_s.partition_point(|t| *t <= t_s).saturating_sub(1));

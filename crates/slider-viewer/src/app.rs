@@ -19,13 +19,18 @@ use super::camera::{Layout, ViewCamera, px_to_world};
 use super::chrome::{self, ChromeInput, Timeline};
 use super::input::{Command, Key, KeyPress, command_for};
 use super::playback::{Playback, push_impulse};
+use super::scopes_ui::{self, UiAction, UiState, WindowLayout};
 use super::script::{Action, Button, Script, When};
 use super::{FpsReport, Msaa, ViewConfig, ViewReport, ViewerError};
 use slider_render::device::{
     AdapterSummary, Gpu, GpuError, GpuRequest, create_instance, read_texture, request_gpu,
 };
+use slider_render::egui;
+use slider_render::egui_wgpu;
 use slider_render::frame::{Colours, FrameDesc, Layers, Overlay, RenderOptions};
 use slider_render::gpu::Renderer;
+use slider_render::panels::{self, PanelRenderer, PanelsError};
+use slider_render::replay::Replay;
 use slider_render::video::write_png;
 
 /// Compute a frame may spend on live ticks before it draws what it has (the view then
@@ -35,6 +40,9 @@ const TICK_BUDGET: Duration = Duration::from_millis(10);
 const MESSAGE_FOR: Duration = Duration::from_secs(4);
 /// Zoom of `--follow` (m per px): about 2.5 m across a 1280 px window.
 const FOLLOW_M_PER_PX: f64 = 0.002;
+/// The push button of the scene+scopes window: this impulse (N s, world frame) at the
+/// body origin, half the largest push a drag gives.
+const PANEL_PUSH_N_S: [f64; 2] = [0.125, 0.0];
 /// Grace around the footprint for starting a push (m).
 const PUSH_GRACE_M: f64 = 0.02;
 
@@ -53,6 +61,66 @@ struct Gfx {
     /// A 4x renderer for screenshots when the window draws with 1x.
     shot_renderer: Option<Renderer>,
     adapter: AdapterSummary,
+    /// The device as the renderer's panels take it.
+    gpu: Gpu,
+    /// The egui window of the scene+scopes layout (`None`: the scene layout).
+    ui: Option<UiGfx>,
+}
+
+/// The scene+scopes window: its egui context and renderer (for the surface's format),
+/// the panel frame drawn off-screen at the central area's size, pointer events not yet
+/// given to egui, and the last window drawn (for `s`).
+struct UiGfx {
+    ctx: egui::Context,
+    renderer: egui_wgpu::Renderer,
+    panels: Option<PanelRenderer>,
+    panel_tex: Option<egui::TextureId>,
+    /// Samples of the panel frame's scene (4 where the adapter can: the panel's scene has
+    /// the static cache, so 4x costs only the changing part).
+    panel_samples: u32,
+    events: Vec<egui::Event>,
+    inspector: bool,
+    rows_seen: usize,
+    win: Option<WindowLayout>,
+    last: Option<(Vec<egui::ClippedPrimitive>, egui_wgpu::ScreenDescriptor)>,
+}
+
+/// One egui pass of `prims` into `view`, cleared to the panels' background first.
+fn paint_egui(
+    renderer: &mut egui_wgpu::Renderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    encoder: &mut wgpu::CommandEncoder,
+    view: &wgpu::TextureView,
+    prims: &[egui::ClippedPrimitive],
+    screen: &egui_wgpu::ScreenDescriptor,
+) {
+    let _callbacks = renderer.update_buffers(device, queue, encoder, prims, screen);
+    let bg = slider_render::scopes::PANEL_BG.to_normalized_gamma_f32();
+    let mut pass = encoder
+        .begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("slider viewer egui"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: f64::from(bg[0]),
+                        g: f64::from(bg[1]),
+                        b: f64::from(bg[2]),
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        })
+        .forget_lifetime();
+    renderer.render(&mut pass, prims, screen);
 }
 
 enum Drag {
@@ -60,6 +128,10 @@ enum Drag {
         last_px: [f64; 2],
     },
     Scrub {
+        was_playing: bool,
+    },
+    /// Seeking along a scope or the timeline of the scene+scopes window.
+    Seek {
         was_playing: bool,
     },
     Push {
@@ -209,6 +281,7 @@ impl Gfx {
         .or_else(|| caps.formats.first().copied())
         .ok_or_else(|| ViewerError::NoSurfaceFormat(chosen.adapter.to_string()))?;
         let msaa4 = chosen.supports_msaa4(format);
+        let gpu = chosen.clone();
         let Gpu {
             device,
             queue,
@@ -245,6 +318,22 @@ impl Gfx {
             _ => 1,
         };
         let renderer = Renderer::new(&device, &queue, format, samples)?;
+        let ui = (cfg.layout == panels::Layout::SceneScopes).then(|| UiGfx {
+            ctx: panels::new_egui_context(),
+            renderer: egui_wgpu::Renderer::new(&device, format, panels::egui_renderer_options()),
+            panels: None,
+            panel_tex: None,
+            panel_samples: match cfg.msaa {
+                Msaa::Samples(1) => 1,
+                _ if gpu.msaa4 => 4,
+                _ => 1,
+            },
+            events: Vec::new(),
+            inspector: false,
+            rows_seen: 0,
+            win: None,
+            last: None,
+        });
         let mut g = Self {
             surface,
             window,
@@ -257,9 +346,212 @@ impl Gfx {
             msaa4,
             shot_renderer: None,
             adapter: info,
+            gpu,
+            ui,
         };
         g.make_msaa();
         Ok(g)
+    }
+
+    /// The scene+scopes window: the panel frame off-screen at the central area's size
+    /// (remade when that changes; its scopes refreshed as a live run grows), then the
+    /// egui window over it into the surface. Returns whether a frame was presented and
+    /// what the clicks asked for.
+    fn draw_panels(
+        &mut self,
+        replay: &Replay,
+        span_s: (f64, f64),
+        st: &mut UiState,
+        help: &[(&str, &str)],
+    ) -> Result<(bool, Vec<UiAction>), ViewerError> {
+        use wgpu::CurrentSurfaceTexture as C;
+        let (w, h) = (self.config.width, self.config.height);
+        let ui = self.ui.as_mut().expect("the scene+scopes layout");
+        let win = WindowLayout::new(w, h, ui.inspector, st.live, st.live_payloads.len());
+        let (fw, fh) = win.frame_size_px();
+        let same = ui
+            .panels
+            .as_ref()
+            .is_some_and(|p| (p.layout.width_px, p.layout.height_px) == (fw, fh));
+        if !same {
+            if let Some(id) = ui.panel_tex.take() {
+                ui.renderer.free_texture(&id);
+            }
+            let opts = RenderOptions {
+                width: fw,
+                height: fh,
+                samples: ui.panel_samples,
+                ..RenderOptions::default()
+            };
+            ui.panels = match PanelRenderer::new(&self.gpu, &opts, &[replay]) {
+                Ok(p) => Some(p),
+                Err(PanelsError::TooSmall { .. } | PanelsError::NoRows) => None,
+                Err(e) => return Err(e.into()),
+            };
+            ui.rows_seen = replay.records.len();
+            if let Some(p) = &ui.panels {
+                ui.panel_tex = Some(ui.renderer.register_native_texture(
+                    &self.device,
+                    p.output_view(),
+                    wgpu::FilterMode::Nearest,
+                ));
+            }
+        }
+        if let Some(p) = ui.panels.as_mut() {
+            if replay.records.len() != ui.rows_seen {
+                p.refresh_scopes(&[replay], Some(span_s));
+                ui.rows_seen = replay.records.len();
+            }
+            st.events = p
+                .scopes
+                .runs
+                .first()
+                .map(|r| {
+                    r.events
+                        .iter()
+                        .map(|e| (e.t_s, e.phase, e.attached))
+                        .collect()
+                })
+                .unwrap_or_default();
+        }
+        let (texture, suboptimal) = match self.surface.get_current_texture() {
+            C::Success(t) => (t, false),
+            C::Suboptimal(t) => (t, true),
+            C::Timeout | C::Occluded => return Ok((false, Vec::new())),
+            C::Outdated | C::Lost => {
+                self.surface.configure(&self.device, &self.config);
+                return Ok((false, Vec::new()));
+            }
+            C::Validation => return Err(ViewerError::SurfaceValidation),
+        };
+        let view = texture.texture.create_view(&Default::default());
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("slider viewer panels"),
+            });
+        if let Some(p) = ui.panels.as_mut() {
+            p.encode_frame(&self.gpu, &mut encoder, &[replay], st.t_s)?;
+        }
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(w as f32, h as f32),
+            )),
+            max_texture_side: Some(self.device.limits().max_texture_dimension_2d as usize),
+            events: std::mem::take(&mut ui.events),
+            ..Default::default()
+        };
+        let tex = ui.panel_tex;
+        let mut actions = Vec::new();
+        let mut full = ui.ctx.run_ui(input, |eui| {
+            actions = scopes_ui::window_ui(eui, &win, tex, st, help);
+        });
+        let mut textures_delta = std::mem::take(&mut full.textures_delta);
+        for (id, deltas) in &textures_delta.set {
+            for d in deltas.iter() {
+                ui.renderer
+                    .update_texture(&self.device, &self.queue, *id, d);
+            }
+        }
+        let prims = ui.ctx.tessellate(full.shapes, full.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [w, h],
+            pixels_per_point: 1.0,
+        };
+        paint_egui(
+            &mut ui.renderer,
+            &self.device,
+            &self.queue,
+            &mut encoder,
+            &view,
+            &prims,
+            &screen,
+        );
+        for id in &textures_delta.free {
+            ui.renderer.free_texture(id);
+        }
+        // Applied above; clearing says so (a dropped delta with entries panics).
+        textures_delta.clear();
+        self.queue.submit([encoder.finish()]);
+        self.window.pre_present_notify();
+        self.queue.present(texture);
+        if suboptimal {
+            self.surface.configure(&self.device, &self.config);
+        }
+        ui.last = Some((prims, screen));
+        ui.win = Some(win);
+        Ok((true, actions))
+    }
+
+    /// A screenshot of the scene+scopes window: `clean`, the panel frame alone (read
+    /// back from its off-screen texture, the bytes `slider-twin render` makes at that
+    /// size); otherwise the last window drawn again into a texture of the surface's
+    /// format and read back.
+    fn capture_panels(
+        &mut self,
+        replay: &Replay,
+        t_s: f64,
+        clean: bool,
+    ) -> Result<(u32, u32, Vec<u8>), ScreenshotError> {
+        let ui = self.ui.as_mut().expect("the scene+scopes layout");
+        if clean {
+            let p = ui.panels.as_mut().ok_or(ScreenshotError::NoFrame)?;
+            let mut buf = Vec::new();
+            p.render_rgba(&self.gpu, &[replay], t_s, &mut buf)?;
+            return Ok((p.layout.width_px, p.layout.height_px, buf));
+        }
+        let (prims, screen) = ui.last.as_ref().ok_or(ScreenshotError::NoFrame)?;
+        let [w, h] = screen.size_in_pixels;
+        let format = self.config.format;
+        use wgpu::TextureFormat as F;
+        if !matches!(
+            format,
+            F::Bgra8Unorm | F::Bgra8UnormSrgb | F::Rgba8Unorm | F::Rgba8UnormSrgb
+        ) {
+            return Err(ScreenshotError::Format(format));
+        }
+        let tex = self.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("slider viewer window screenshot"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = tex.create_view(&Default::default());
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("slider viewer window screenshot"),
+            });
+        let prims = prims.clone();
+        let screen = *screen;
+        paint_egui(
+            &mut ui.renderer,
+            &self.device,
+            &self.queue,
+            &mut encoder,
+            &view,
+            &prims,
+            &screen,
+        );
+        self.queue.submit([encoder.finish()]);
+        let mut out = read_texture(&self.device, &self.queue, &tex)?;
+        let bgra = matches!(format.remove_srgb_suffix(), wgpu::TextureFormat::Bgra8Unorm);
+        for px in out.chunks_exact_mut(4) {
+            if bgra {
+                px.swap(0, 2);
+            }
+            px[3] = 255;
+        }
+        Ok((w, h, out))
     }
 
     fn make_msaa(&mut self) {
@@ -468,6 +760,10 @@ enum ScreenshotError {
     },
     #[error(transparent)]
     Png(#[from] slider_render::VideoError),
+    #[error(transparent)]
+    Panels(#[from] PanelsError),
+    #[error("no frame drawn yet")]
+    NoFrame,
 }
 
 fn key_of(key: &WKey) -> Option<Key> {
@@ -617,6 +913,19 @@ impl App<'_> {
 
     fn cursor_moved(&mut self, p: [f64; 2]) {
         self.cursor_px = p;
+        if let Some(ui) = self.gfx.as_mut().and_then(|g| g.ui.as_mut()) {
+            ui.events.push(egui::Event::PointerMoved(egui::pos2(
+                p[0] as f32,
+                p[1] as f32,
+            )));
+            if matches!(self.drag, Some(Drag::Seek { .. }))
+                && let Some(t) = self.panels_seek_target(p)
+            {
+                self.playback.seek(t);
+            }
+            self.redraw();
+            return;
+        }
         let layout = self.layout();
         match &mut self.drag {
             Some(Drag::Pan { last_px }) => {
@@ -631,13 +940,66 @@ impl App<'_> {
                 let span = self.playback.span();
                 self.playback.seek(tl.time_at(p[0], span));
             }
-            Some(Drag::Push { .. }) => {}
+            Some(Drag::Push { .. } | Drag::Seek { .. }) => {}
             None => return,
         }
         self.redraw();
     }
 
+    /// The time a click at `p` seeks to in the scene+scopes window (on a scope or the
+    /// timeline), if any.
+    fn panels_seek_target(&self, p: [f64; 2]) -> Option<f64> {
+        let ui = self.gfx.as_ref()?.ui.as_ref()?;
+        let win = ui.win.as_ref()?;
+        let panels = ui.panels.as_ref()?;
+        scopes_ui::seek_target(
+            win,
+            &panels.layout,
+            (panels.scopes.t0_s, panels.scopes.t1_s),
+            self.playback.span(),
+            p,
+        )
+    }
+
+    /// A button in the scene+scopes window: to egui (its buttons), and a left press on a
+    /// scope or the timeline seeks (and drags seek on).
+    fn button_panels(&mut self, b: Button, pressed: bool) {
+        let p = self.cursor_px;
+        if let Some(ui) = self.gfx.as_mut().and_then(|g| g.ui.as_mut()) {
+            ui.events.push(egui::Event::PointerButton {
+                pos: egui::pos2(p[0] as f32, p[1] as f32),
+                button: match b {
+                    Button::Left => egui::PointerButton::Primary,
+                    Button::Right => egui::PointerButton::Secondary,
+                },
+                pressed,
+                modifiers: egui::Modifiers::default(),
+            });
+        }
+        match (b, pressed) {
+            (Button::Left, true) => {
+                if let Some(t) = self.panels_seek_target(p) {
+                    let was_playing = self.playback.playing();
+                    self.playback.set_playing(false);
+                    self.playback.seek(t);
+                    self.drag = Some(Drag::Seek { was_playing });
+                }
+            }
+            (Button::Left, false) => {
+                if let Some(Drag::Seek { was_playing }) = self.drag.take() {
+                    self.playback.set_playing(was_playing);
+                }
+            }
+            _ => {}
+        }
+        self.redraw();
+    }
+
     fn button(&mut self, b: Button, pressed: bool) {
+        if self.gfx.as_ref().is_some_and(|g| g.ui.is_some()) {
+            self.button_panels(b, pressed);
+            return;
+        }
         let layout = self.layout();
         let tl = Timeline::new(&layout);
         match (b, pressed) {
@@ -719,6 +1081,10 @@ impl App<'_> {
     }
 
     fn wheel(&mut self, lines: f64) {
+        if self.gfx.as_ref().is_some_and(|g| g.ui.is_some()) {
+            // The panel frame's scene keeps the table fitted.
+            return;
+        }
         let layout = self.layout();
         let scene = self.playback.scene().clone();
         let pos = self.slider_pos();
@@ -813,6 +1179,129 @@ impl App<'_> {
         path
     }
 
+    /// [`App::frame_loop`] of the scene+scopes window.
+    fn frame_loop_panels(&mut self, event_loop: &ActiveEventLoop, now: Instant, continuous: bool) {
+        let status = self.playback.status();
+        let live = self.playback.is_live();
+        let inspector = self
+            .gfx
+            .as_ref()
+            .and_then(|g| g.ui.as_ref())
+            .is_some_and(|u| u.inspector);
+        let replay = self.playback.rows();
+        let mut st = UiState {
+            t_s: status.t_s,
+            span_s: status.span_s,
+            playing: status.playing,
+            speed_label: chrome::speed_label(status.speed),
+            live_payloads: if live {
+                replay.payload_names().to_vec()
+            } else {
+                Vec::new()
+            },
+            live,
+            help: self.help,
+            message: self.message.as_ref().map(|(m, w, _)| (m.clone(), *w)),
+            inspector: if inspector {
+                scopes_ui::inspector_text(replay, status.t_s)
+            } else {
+                Vec::new()
+            },
+            events: Vec::new(),
+        };
+        let Some(gfx) = self.gfx.as_mut() else {
+            return;
+        };
+        let actions = match gfx.draw_panels(
+            self.playback.rows(),
+            status.span_s,
+            &mut st,
+            super::input::HELP,
+        ) {
+            Ok((drawn, actions)) => {
+                if drawn {
+                    self.frames += 1;
+                    if let Some(t) = self.last_frame.filter(|_| continuous) {
+                        self.intervals_s.push(now.duration_since(t).as_secs_f64());
+                    }
+                    if self.first_frame.is_none() {
+                        self.first_frame = Some(Instant::now());
+                    }
+                }
+                actions
+            }
+            Err(e) => {
+                self.fatal = Some(e);
+                event_loop.exit();
+                return;
+            }
+        };
+        self.last_frame = Some(now);
+        self.last_playing = self.playback.playing();
+        let p = self.frame_period.mul_f64(0.98);
+        self.next_due = Some(match self.next_due {
+            Some(d) if now < d + 4 * p => d + p,
+            _ => now + p,
+        });
+        for a in actions {
+            match a {
+                UiAction::TogglePlay => self.command(Command::TogglePlay, event_loop),
+                UiAction::Faster => self.command(Command::Faster, event_loop),
+                UiAction::Slower => self.command(Command::Slower, event_loop),
+                UiAction::TogglePayload(i) => self.command(Command::TogglePayload(i), event_loop),
+                UiAction::Push => match self.playback.push(PANEL_PUSH_N_S, [0.0, 0.0]) {
+                    Ok(m) => self.say(m, false),
+                    Err(e) => self.say(e.to_string(), true),
+                },
+                UiAction::ToggleInspector => {
+                    if let Some(u) = self.gfx.as_mut().and_then(|g| g.ui.as_mut()) {
+                        u.inspector = !u.inspector;
+                    }
+                    self.redraw();
+                }
+                UiAction::ToggleHelp => self.command(Command::ToggleHelp, event_loop),
+            }
+        }
+        let t = self.playback.t_s();
+        for clean in std::mem::take(&mut self.pending_shots) {
+            let path = self.screenshot_path(clean);
+            let Some(gfx) = self.gfx.as_mut() else {
+                break;
+            };
+            let res =
+                gfx.capture_panels(self.playback.rows(), t, clean)
+                    .and_then(|(w, h, rgba)| {
+                        if let Some(dir) = path.parent() {
+                            std::fs::create_dir_all(dir).map_err(|source| {
+                                ScreenshotError::CreateDir {
+                                    dir: dir.to_path_buf(),
+                                    source,
+                                }
+                            })?;
+                        }
+                        Ok(write_png(&path, w, h, &rgba)?)
+                    });
+            match res {
+                Ok(()) => {
+                    let name = path
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    self.say_short(
+                        format!("screenshot t = {t:.3} s: {}", path.display()),
+                        format!("screenshot {name}"),
+                        false,
+                    );
+                    self.screenshots.push(path);
+                }
+                Err(e) => self.say(format!("screenshot failed: {e}"), true),
+            }
+        }
+        if self.quit {
+            event_loop.exit();
+        }
+    }
+
     fn frame_loop(&mut self, event_loop: &ActiveEventLoop) {
         let now = Instant::now();
         // Time runs from the last frame drawn while playing (not from an idle pause).
@@ -836,6 +1325,10 @@ impl App<'_> {
         let Some(frame) = self.playback.frame() else {
             return;
         };
+        if self.gfx.as_ref().is_some_and(|g| g.ui.is_some()) {
+            self.frame_loop_panels(event_loop, now, continuous);
+            return;
+        }
         let layout = self.layout();
         let scene = self.playback.scene().clone();
         let opts = RenderOptions {

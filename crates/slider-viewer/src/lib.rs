@@ -46,6 +46,7 @@ pub mod camera;
 pub mod chrome;
 pub mod input;
 pub mod playback;
+pub mod scopes_ui;
 pub mod script;
 
 use std::path::{Path, PathBuf};
@@ -93,6 +94,8 @@ pub enum ViewerError {
     SurfaceValidation,
     #[error("event loop: {0}")]
     EventLoop(#[source] winit::error::EventLoopError),
+    #[error("graphics: {0}")]
+    Panels(#[from] slider_render::panels::PanelsError),
 }
 
 /// A command-line value that is not one of the accepted ones.
@@ -140,6 +143,9 @@ pub struct ViewConfig {
     pub script: Script,
     /// Present with vsync (the display rate); off to measure how fast frames can be made.
     pub vsync: bool,
+    /// What the window shows: the scene alone, or (the default) the egui window of the
+    /// scene beside the scopes ([`scopes_ui`]).
+    pub layout: slider_render::panels::Layout,
 }
 
 impl ViewConfig {
@@ -157,6 +163,7 @@ impl ViewConfig {
             follow: false,
             script: Script::default(),
             vsync: true,
+            layout: slider_render::panels::Layout::SceneScopes,
         }
     }
 }
@@ -388,6 +395,10 @@ pub struct ViewArgs {
     /// Present as fast as possible instead of at the display rate
     #[arg(long)]
     pub no_vsync: bool,
+    /// scene+scopes (default: the scene beside the scopes, a timeline with the payload
+    /// events, buttons, an inspector) or scene (the scene alone with the overlay bar)
+    #[arg(long, default_value = "scene+scopes")]
+    pub layout: slider_render::panels::Layout,
 }
 
 impl ViewArgs {
@@ -406,6 +417,7 @@ impl ViewArgs {
             follow: self.follow,
             script,
             vsync: !self.no_vsync,
+            layout: self.layout,
             ..ViewConfig::new(&self.path)
         })
     }

@@ -139,6 +139,10 @@ impl Playback {
         Ok(p)
     }
 
+    /// The rows so far, as the renderer reads them.
+    pub fn rows(&self) -> &Replay {
+        &self.replay
+    }
     pub fn is_live(&self) -> bool {
         self.live.is_some()
     }
