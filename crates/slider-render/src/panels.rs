@@ -20,7 +20,7 @@ use crate::frame::{Camera, Layers, RenderOptions, View, body_to_world};
 use crate::gpu::Renderer;
 use crate::offscreen::{OffscreenError, OffscreenTarget};
 use crate::replay::{RenderJobError, Replay};
-use crate::scopes::{PANEL_BG, Scopes, ScopesLayout, paint_scopes};
+use crate::scopes::{PANEL_BG, Part, Scopes, ScopesLayout, paint_scopes};
 use crate::video::{BackgroundSink, FrameSink, VideoFormat, open_sink, write_png};
 
 /// Smallest frame of this layout (px).
@@ -156,6 +156,89 @@ pub fn egui_renderer_options() -> egui_wgpu::RendererOptions {
 /// device's 16384).
 pub const MAX_EGUI_TEXTURE_PX: usize = 2048;
 
+/// A render pass that only clears `view` to [`PANEL_BG`].
+fn clear_pass(encoder: &mut wgpu::CommandEncoder, view: &wgpu::TextureView) {
+    let bg = PANEL_BG.to_normalized_gamma_f32();
+    drop(encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("slider panels clear"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color {
+                    r: f64::from(bg[0]),
+                    g: f64::from(bg[1]),
+                    b: f64::from(bg[2]),
+                    a: 1.0,
+                }),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    }));
+}
+
+/// One egui pass with no input: `paint` on the whole `size_px` frame, its texture
+/// updates applied, drawn over what `view` holds.
+fn egui_pass(
+    ctx: &egui::Context,
+    renderer: &mut egui_wgpu::Renderer,
+    gpu: &Gpu,
+    encoder: &mut wgpu::CommandEncoder,
+    view: &wgpu::TextureView,
+    size_px: [u32; 2],
+    mut paint: impl FnMut(&egui::Painter),
+) {
+    let input = raw_input(
+        size_px[0],
+        size_px[1],
+        (gpu.device.limits().max_texture_dimension_2d as usize).min(MAX_EGUI_TEXTURE_PX),
+    );
+    let mut full = ctx.run_ui(input, |ui| paint(ui.painter()));
+    let mut textures_delta = std::mem::take(&mut full.textures_delta);
+    for (id, deltas) in &textures_delta.set {
+        for delta in deltas.iter() {
+            renderer.update_texture(&gpu.device, &gpu.queue, *id, delta);
+        }
+    }
+    let prims = ctx.tessellate(full.shapes, full.pixels_per_point);
+    let screen = egui_wgpu::ScreenDescriptor {
+        size_in_pixels: size_px,
+        pixels_per_point: 1.0,
+    };
+    let _callbacks = renderer.update_buffers(&gpu.device, &gpu.queue, encoder, &prims, &screen);
+    {
+        let mut pass = encoder
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("slider panels egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            })
+            .forget_lifetime();
+        renderer.render(&mut pass, &prims, &screen);
+    }
+    for id in &textures_delta.free {
+        renderer.free_texture(id);
+    }
+    // Applied above; clearing says so (a dropped delta with entries panics).
+    textures_delta.clear();
+}
+
 /// An egui context with DejaVu Sans as its only font.
 pub fn new_egui_context() -> egui::Context {
     let ctx = egui::Context::default();
@@ -235,6 +318,10 @@ pub struct PanelRenderer {
     egui: egui_wgpu::Renderer,
     out: wgpu::Texture,
     out_view: wgpu::TextureView,
+    /// The static scopes ([`Part::Static`]) over the background, drawn once.
+    cache: wgpu::Texture,
+    cache_view: wgpu::TextureView,
+    cache_valid: bool,
     readbacks: [Readback; 2],
     in_flight: Option<(usize, PendingReadback)>,
     next: usize,
@@ -291,6 +378,21 @@ impl PanelRenderer {
             view_formats: &[],
         });
         let out_view = out.create_view(&Default::default());
+        let cache = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("slider panels static scopes"),
+            size: wgpu::Extent3d {
+                width: opts.width,
+                height: opts.height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OffscreenTarget::FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let cache_view = cache.create_view(&Default::default());
         let readbacks = [
             Readback::new(
                 &gpu.device,
@@ -314,6 +416,9 @@ impl PanelRenderer {
             egui,
             out,
             out_view,
+            cache,
+            cache_view,
+            cache_valid: false,
             readbacks,
             in_flight: None,
             next: 0,
@@ -336,6 +441,7 @@ impl PanelRenderer {
     /// given (a live run's whole duration, so the time axis stays put).
     pub fn refresh_scopes(&mut self, replays: &[&Replay], span_s: Option<(f64, f64)>) {
         self.scopes = Scopes::new(replays);
+        self.cache_valid = false;
         if let Some((a, b)) = span_s.filter(|(a, b)| a.is_finite() && b.is_finite() && b > a) {
             self.scopes.t0_s = a;
             self.scopes.t1_s = b;
@@ -354,7 +460,10 @@ impl PanelRenderer {
         self.encode(gpu, encoder, replays, t_s)
     }
 
-    /// Records the frame at `t_s` into the output texture.
+    /// Records the frame at `t_s` into the output texture: the static scopes drawn once
+    /// into a cache (again after [`PanelRenderer::refresh_scopes`]) and copied, the
+    /// scene drawn and copied into its panel, then egui draws only what changes with the
+    /// time (header, values, cursors, ghosts) over them.
     fn encode(
         &mut self,
         gpu: &Gpu,
@@ -373,66 +482,43 @@ impl PanelRenderer {
             &self.scene_opts,
         )?;
         let hud = first.hud_at(t_s);
-        let (layout, scopes, scene_opts) = (&self.layout, &self.scopes, &self.scene_opts);
-        let input = raw_input(
-            layout.width_px,
-            layout.height_px,
-            (gpu.device.limits().max_texture_dimension_2d as usize).min(MAX_EGUI_TEXTURE_PX),
-        );
-        let mut full = self.ctx.run_ui(input, |ui| {
-            let painter = ui.painter().clone();
-            paint_ghosts(&painter, layout, scene_opts, replays, scopes, t_s);
-            paint_scopes(&painter, &layout.scopes, scopes, &hud, t_s);
-        });
-        let mut textures_delta = std::mem::take(&mut full.textures_delta);
-        for (id, deltas) in &textures_delta.set {
-            for delta in deltas.iter() {
-                self.egui
-                    .update_texture(&gpu.device, &gpu.queue, *id, delta);
-            }
+        let (w, h) = (self.layout.width_px, self.layout.height_px);
+        if !self.cache_valid {
+            // Its own submission: egui-wgpu writes its vertex buffers through the queue,
+            // so two of its passes in one submission would both draw the second's.
+            let mut own = gpu
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("slider panels static scopes"),
+                });
+            let (layout, scopes) = (&self.layout, &self.scopes);
+            clear_pass(&mut own, &self.cache_view);
+            egui_pass(
+                &self.ctx,
+                &mut self.egui,
+                gpu,
+                &mut own,
+                &self.cache_view,
+                [w, h],
+                |painter| paint_scopes(painter, &layout.scopes, scopes, &hud, t_s, Part::Static),
+            );
+            gpu.queue.submit([own.finish()]);
+            self.cache_valid = true;
         }
-        let prims = self.ctx.tessellate(full.shapes, full.pixels_per_point);
-        let screen = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [layout.width_px, layout.height_px],
-            pixels_per_point: 1.0,
+        let full = wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
         };
-        let extra = self
-            .egui
-            .update_buffers(&gpu.device, &gpu.queue, encoder, &prims, &screen);
-        debug_assert!(extra.is_empty(), "no paint callbacks are used");
-        // The background cleared, the scene copied in pixel for pixel, egui over both
-        // (llvmpipe spends tens of ns per fragment in egui's shader, so egui draws only
-        // what is not a plain copy or a clear).
-        let bg = PANEL_BG.to_normalized_gamma_f32();
-        drop(encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("slider panels clear"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &self.out_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: f64::from(bg[0]),
-                        g: f64::from(bg[1]),
-                        b: f64::from(bg[2]),
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        }));
+        encoder.copy_texture_to_texture(self.cache.as_image_copy(), self.out.as_image_copy(), full);
         encoder.copy_texture_to_texture(
             self.scene_target.resolved_texture().as_image_copy(),
             wgpu::TexelCopyTextureInfo {
                 texture: &self.out,
                 mip_level: 0,
                 origin: wgpu::Origin3d {
-                    x: layout.scene.min.x as u32,
-                    y: layout.scene.min.y as u32,
+                    x: self.layout.scene.min.x as u32,
+                    y: self.layout.scene.min.y as u32,
                     z: 0,
                 },
                 aspect: wgpu::TextureAspect::All,
@@ -443,32 +529,19 @@ impl PanelRenderer {
                 depth_or_array_layers: 1,
             },
         );
-        {
-            let mut pass = encoder
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("slider panels"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &self.out_view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Load,
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-                .forget_lifetime();
-            self.egui.render(&mut pass, &prims, &screen);
-        }
-        for id in &textures_delta.free {
-            self.egui.free_texture(id);
-        }
-        // Applied above; clearing says so (a dropped delta with entries panics).
-        textures_delta.clear();
+        let (layout, scopes, scene_opts) = (&self.layout, &self.scopes, &self.scene_opts);
+        egui_pass(
+            &self.ctx,
+            &mut self.egui,
+            gpu,
+            encoder,
+            &self.out_view,
+            [w, h],
+            |painter| {
+                paint_ghosts(painter, layout, scene_opts, replays, scopes, t_s);
+                paint_scopes(painter, &layout.scopes, scopes, &hud, t_s, Part::Dynamic);
+            },
+        );
         Ok(())
     }
 

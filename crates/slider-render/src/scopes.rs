@@ -545,18 +545,41 @@ fn tick_step(span_s: f64) -> f64 {
         .unwrap_or(10.0 * p)
 }
 
-/// Draws the scopes (and the header) of `scopes` at time `t_s` into `layout`.
+/// Which shapes of the scopes to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    /// Everything.
+    All,
+    /// What does not change with the frame's time: plots, bounds, markers, raster,
+    /// events, axes (drawn once and cached by `super::panels`).
+    Static,
+    /// What does: the header (HUD), each plot's label with its value now, the cursor.
+    Dynamic,
+}
+
+/// Draws the scopes (and the header) of `scopes` at time `t_s` into `layout`; `part`
+/// picks the static or the changing shapes, or both. Static then dynamic gives the same
+/// picture as all at once (the dynamic shapes lie over the static ones).
 pub fn paint_scopes(
     painter: &Painter,
     layout: &ScopesLayout,
     scopes: &Scopes,
     hud: &HudText,
     t_s: f64,
+    part: Part,
 ) {
+    let mut hidden = painter.clone();
+    hidden.set_invisible();
+    let (sp, dp) = match part {
+        Part::All => (painter.clone(), painter.clone()),
+        Part::Static => (painter.clone(), hidden),
+        Part::Dynamic => (hidden, painter.clone()),
+    };
+    let painter = &sp;
     let (t0, t1) = (scopes.t0_s, scopes.t1_s);
     // The area's background is the caller's ([`PANEL_BG`]; a clear is cheaper than a
     // rectangle through egui's shader).
-    paint_header(painter, layout.header, scopes, hud);
+    paint_header(&dp, layout.header, scopes, hud);
     let run0 = scopes.runs.first();
     let k0 = run0.map(|r| r.t_s.partition_point(|t| *t <= t_s).saturating_sub(1));
     let value_at = |series: &[f64]| k0.and_then(|k| series.get(k).copied());
@@ -660,7 +683,7 @@ pub fn paint_scopes(
                     }
                     _ => String::new(),
                 };
-                label(painter, rect, top, &format!("{name} [{unit}]{now}"));
+                label(&dp, rect, top, &format!("{name} [{unit}]{now}"));
                 gutter_range(painter, rect, top, bottom, half);
             }
             ScopeKind::Wrench(i) => {
@@ -690,7 +713,7 @@ pub fn paint_scopes(
                     .filter(|v| v.is_finite())
                     .map(|v| format!("   {v:+.3}"))
                     .unwrap_or_default();
-                label(painter, rect, top, &format!("{name} body [{unit}]{now}"));
+                label(&dp, rect, top, &format!("{name} body [{unit}]{now}"));
                 gutter_range(painter, rect, top, bottom, half);
             }
             ScopeKind::Thrusters => {
@@ -797,7 +820,7 @@ pub fn paint_scopes(
             pos2(c + 1.0, rect.max.y),
             CURSOR,
         );
-        painter.add(Shape::mesh(m));
+        dp.add(Shape::mesh(m));
     }
     // time axis
     let axis = layout.axis;
