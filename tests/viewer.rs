@@ -825,7 +825,7 @@ fn scopes_window_frame_rate_at_1280x720() {
         .parse()
         .unwrap();
     println!("scene+scopes: {line}");
-    // The 60 frames/s target of issue 14 is NOT met: measured 3.0-3.7 frames/s here under
+    // The 60 frames/s target of issue 14 is NOT met: measured 3.0-6.4 frames/s here under
     // Xvfb on llvmpipe with the machine loaded (load average 8-10 on 2 cores; see the
     // README's Speed section). egui-wgpu's pass costs far more per fragment on llvmpipe
     // than the scene's shader, and the window samples the whole panel frame through it.
