@@ -609,10 +609,13 @@ pub fn paint_scopes(
                             continue;
                         }
                         let xa = x_of_t(rect, t0, t1, r.t_s[k]);
+                        // the last row ends where it is (a live run's future stays blank)
                         let xb = r
                             .t_s
                             .get(k + 1)
-                            .map_or(rect.max.x, |t| x_of_t(rect, t0, t1, *t));
+                            .map_or((xa + MIN_INTERVAL_PX).min(rect.max.x), |t| {
+                                x_of_t(rect, t0, t1, *t)
+                            });
                         fill(
                             &mut m,
                             pos2(xa, y_lin(top, bottom, half, bk)),
