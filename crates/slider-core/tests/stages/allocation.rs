@@ -439,6 +439,8 @@ fn random_feasible_wrenches_are_met_exactly_with_least_effort() {
             );
         }
         assert_eq!(a.stats().active_set_rejected, 0);
+        // polishing off means raw interior-point answers
+        assert_eq!(raw.stats().polished, 0);
         assert_polished_agrees(&mut a, &mut c, &mut rng);
     }
 }
@@ -500,6 +502,8 @@ fn random_saturated_wrenches_give_the_best_achievable() {
             }
         }
         assert_eq!(a.stats().active_set_rejected, 0);
+        // polishing off means raw interior-point answers
+        assert_eq!(raw.stats().polished, 0);
         assert_polished_agrees(&mut a, &mut c, &mut rng);
     }
 }
