@@ -1268,19 +1268,9 @@ impl App<'_> {
             let Some(gfx) = self.gfx.as_mut() else {
                 break;
             };
-            let res =
-                gfx.capture_panels(self.playback.rows(), t, clean)
-                    .and_then(|(w, h, rgba)| {
-                        if let Some(dir) = path.parent() {
-                            std::fs::create_dir_all(dir).map_err(|source| {
-                                ScreenshotError::CreateDir {
-                                    dir: dir.to_path_buf(),
-                                    source,
-                                }
-                            })?;
-                        }
-                        Ok(write_png(&path, w, h, &rgba)?)
-                    });
+            let res = gfx
+                .capture_panels(self.playback.rows(), t, clean)
+                .and_then(|(w, h, rgba)| write_capture(&path, w, h, &rgba));
             match res {
                 Ok(()) => {
                     let name = path
@@ -1397,17 +1387,7 @@ impl App<'_> {
             let gfx = self.gfx.as_mut().expect("drawn above");
             let res = gfx
                 .capture(&scene, &frame, &opts, if clean { &none } else { &overlay })
-                .and_then(|(w, h, rgba)| {
-                    if let Some(dir) = path.parent() {
-                        std::fs::create_dir_all(dir).map_err(|source| {
-                            ScreenshotError::CreateDir {
-                                dir: dir.to_path_buf(),
-                                source,
-                            }
-                        })?;
-                    }
-                    Ok(write_png(&path, w, h, &rgba)?)
-                });
+                .and_then(|(w, h, rgba)| write_capture(&path, w, h, &rgba));
             match res {
                 Ok(()) => {
                     let name = path
@@ -1586,4 +1566,15 @@ impl ApplicationHandler for App<'_> {
             }
         }
     }
+}
+
+/// Writes a captured frame to `path` as PNG, creating its directory first.
+fn write_capture(path: &Path, w: u32, h: u32, rgba: &[u8]) -> Result<(), ScreenshotError> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|source| ScreenshotError::CreateDir {
+            dir: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    Ok(write_png(path, w, h, rgba)?)
 }
