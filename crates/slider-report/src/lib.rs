@@ -1014,6 +1014,7 @@ fn scenario_section(
         ReferenceSpec::Hold { .. } => "hold",
         ReferenceSpec::Circle { .. } => "circle",
         ReferenceSpec::Waypoints { .. } => "waypoints",
+        ReferenceSpec::Recorded { .. } => "recorded",
     };
     doc.p(format!(
         "{} File {}; reference `{kind}`; {} s in {} control ticks of {} s (physics step {} s); peaks after {} s. Run directories: `runs/{}/<controller>/`.",

@@ -1,6 +1,10 @@
 //! Desired trajectories (Assumption 2: smooth and bounded): hold a pose, follow a circle,
-//! or pass through timed waypoints with quintic (minimum-jerk) segments that start and end
-//! at rest, so position, velocity and acceleration are continuous everywhere.
+//! pass through timed waypoints with quintic (minimum-jerk) segments that start and end
+//! at rest, so position, velocity and acceleration are continuous everywhere, or follow a
+//! recorded reference: samples joined by shape-preserving cubics (PCHIP), so position and
+//! velocity are continuous and no overshoot appears between samples (a recorded step stays
+//! a monotone ramp between its two samples); the acceleration is that of the cubics,
+//! continuous inside a segment and not across samples.
 
 use serde::Deserialize;
 use std::f64::consts::TAU;
@@ -46,6 +50,13 @@ pub enum ReferenceSpec {
     /// Timed waypoints `[t s, x m, y m, theta rad]`, strictly increasing in time, the first
     /// at t = 0; the pose is held after the last one.
     Waypoints { points: Vec<[f64; 4]> },
+    /// A recorded reference: samples `[t s, x m, y m, theta rad]` (heading unwrapped),
+    /// strictly increasing in time from t >= 0, joined by monotone cubic Hermite segments
+    /// (Fritsch-Carlson slopes, as SciPy's `PchipInterpolator`) with zero slope at the
+    /// first and last sample; the first pose is held before it and the last after it, so
+    /// the velocity is continuous everywhere. `slider-twin import` writes this kind from
+    /// a recording's `/slider/reference`.
+    Recorded { points: Vec<[f64; 4]> },
 }
 
 impl ReferenceSpec {
@@ -87,36 +98,16 @@ impl ReferenceSpec {
                 }
             }
             ReferenceSpec::Waypoints { points } => {
-                if points.is_empty() {
-                    return Err(ConfigError::new(
-                        "reference.points",
-                        "[]",
-                        "at least one waypoint",
-                    ));
-                }
-                if points[0][0] != 0.0 {
+                if let Some(p) = points.first().filter(|p| p[0] != 0.0) {
                     return Err(ConfigError::number(
                         "reference.points[0][0]",
-                        points[0][0],
+                        p[0],
                         "0 (the first waypoint is at t = 0)",
                     ));
                 }
-                for (k, p) in points.iter().enumerate() {
-                    let key = |i: usize| format!("reference.points[{k}][{i}]");
-                    check::within(&key(0), p[0], 0.0, MAX_DURATION_S, "s")?;
-                    pos(&key(1), p[1])?;
-                    pos(&key(2), p[2])?;
-                    ang(&key(3), p[3])?;
-                    if k > 0 && p[0] <= points[k - 1][0] {
-                        return Err(ConfigError::number(
-                            key(0),
-                            p[0],
-                            "later than the waypoint before it",
-                        ));
-                    }
-                }
-                Ok(())
+                check_points(points)
             }
+            ReferenceSpec::Recorded { points } => check_points(points),
         }
     }
 
@@ -154,6 +145,7 @@ impl ReferenceSpec {
                 )
             }
             ReferenceSpec::Waypoints { points } => waypoints_at(points, t_s),
+            ReferenceSpec::Recorded { points } => recorded_at(points, t_s),
         };
         Reference {
             t_s,
@@ -162,6 +154,33 @@ impl ReferenceSpec {
             acc_in_world: a,
         }
     }
+}
+
+/// Timed samples `[t, x, y, theta]`: at least one, times from 0 to an hour and strictly
+/// increasing, positions and headings in range.
+fn check_points(points: &[[f64; 4]]) -> Result<(), ConfigError> {
+    if points.is_empty() {
+        return Err(ConfigError::new(
+            "reference.points",
+            "[]",
+            "at least one point",
+        ));
+    }
+    for (k, p) in points.iter().enumerate() {
+        let key = |i: usize| format!("reference.points[{k}][{i}]");
+        check::within(&key(0), p[0], 0.0, MAX_DURATION_S, "s")?;
+        check::magnitude_at_most(&key(1), p[1], MAX_POSITION_M, "m")?;
+        check::magnitude_at_most(&key(2), p[2], MAX_POSITION_M, "m")?;
+        check::magnitude_at_most(&key(3), p[3], MAX_HEADING_RAD, "rad")?;
+        if k > 0 && p[0] <= points[k - 1][0] {
+            return Err(ConfigError::number(
+                key(0),
+                p[0],
+                "later than the point before it",
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Quintic rest-to-rest blend between successive waypoints.
@@ -184,6 +203,65 @@ fn waypoints_at(points: &[[f64; 4]], t_s: f64) -> (Vec3, Vec3, Vec3) {
     let dds = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (d * d);
     let delta = pose(k + 1) - pose(k);
     (pose(k) + delta * s, delta * ds, delta * dds)
+}
+
+/// Fritsch-Carlson slope of axis `i` at interior sample `k`: zero where the secants on
+/// either side differ in sign or one is flat, else their weighted harmonic mean; zero
+/// at the first and last sample.
+fn pchip_slope(points: &[[f64; 4]], k: usize, i: usize) -> f64 {
+    if k == 0 || k + 1 >= points.len() {
+        return 0.0;
+    }
+    let (h0, h1) = (
+        points[k][0] - points[k - 1][0],
+        points[k + 1][0] - points[k][0],
+    );
+    let (d0, d1) = (
+        (points[k][i] - points[k - 1][i]) / h0,
+        (points[k + 1][i] - points[k][i]) / h1,
+    );
+    if d0 == 0.0 || d1 == 0.0 || (d0 > 0.0) != (d1 > 0.0) {
+        return 0.0;
+    }
+    let (w0, w1) = (2.0 * h1 + h0, h1 + 2.0 * h0);
+    (w0 + w1) / (w0 / d0 + w1 / d1)
+}
+
+/// Monotone cubic Hermite interpolation of recorded samples (see [`ReferenceSpec::Recorded`]).
+fn recorded_at(points: &[[f64; 4]], t_s: f64) -> (Vec3, Vec3, Vec3) {
+    let pose = |k: usize| Vec3::new(points[k][1], points[k][2], points[k][3]);
+    let last = points.len() - 1;
+    if t_s >= points[last][0] {
+        return (pose(last), Vec3::zeros(), Vec3::zeros());
+    }
+    if t_s <= points[0][0] {
+        return (pose(0), Vec3::zeros(), Vec3::zeros());
+    }
+    let k = points.partition_point(|p| p[0] <= t_s) - 1;
+    let h = points[k + 1][0] - points[k][0];
+    let u = (t_s - points[k][0]) / h;
+    let mut out = [[0.0; 3]; 3];
+    for i in 0..3 {
+        let (m0, m1) = (
+            pchip_slope(points, k, i + 1),
+            pchip_slope(points, k + 1, i + 1),
+        );
+        let delta = points[k + 1][i + 1] - points[k][i + 1];
+        // p(u) = p_k + delta (3u^2 - 2u^3) + h (m0 (u - 2u^2 + u^3) + m1 (u^3 - u^2)):
+        // a flat segment (delta = m0 = m1 = 0) gives p_k exactly
+        let p = points[k][i + 1]
+            + delta * u * u * (3.0 - 2.0 * u)
+            + h * (m0 * u * (1.0 - u) * (1.0 - u) + m1 * u * u * (u - 1.0));
+        let v = delta * 6.0 * u * (1.0 - u) / h
+            + m0 * (1.0 - 4.0 * u + 3.0 * u * u)
+            + m1 * u * (3.0 * u - 2.0);
+        let a =
+            delta * (6.0 - 12.0 * u) / (h * h) + (m0 * (6.0 * u - 4.0) + m1 * (6.0 * u - 2.0)) / h;
+        out[0][i] = p;
+        out[1][i] = v;
+        out[2][i] = a;
+    }
+    (Vec3::from(out[0]), Vec3::from(out[1]), Vec3::from(out[2]))
 }
 
 #[cfg(test)]
@@ -272,6 +350,107 @@ mod tests {
         assert!(mid.acc_in_world.norm() < 1e-12);
         assert!(
             w.at(0.0).vel_in_world.norm() < 1e-12 && w.at(9.999_999).vel_in_world.norm() < 1e-6
+        );
+    }
+    #[test]
+    fn recorded_samples_by_hand() {
+        // Three samples on x: (0 s, 0 m), (1 s, 1 m), (3 s, 2 m); y and heading flat.
+        // Secants 1 and 0.5 m/s; the slope at t = 1 s is the weighted harmonic mean with
+        // w0 = 2 h1 + h0 = 5, w1 = h1 + 2 h0 = 4: 9 / (5/1 + 4/0.5) = 9/13 m/s. End slopes 0.
+        let r = ReferenceSpec::Recorded {
+            points: vec![
+                [0.0, 0.0, 0.5, 0.2],
+                [1.0, 1.0, 0.5, 0.2],
+                [3.0, 2.0, 0.5, 0.2],
+            ],
+        };
+        let m1 = 9.0 / 13.0;
+        let near =
+            |a: f64, b: f64, what: &str| assert!((a - b).abs() < 1e-12, "{what}: {a} vs {b}");
+        // at the samples: the sample, with its slope
+        near(r.at(1.0).pose_in_world.x, 1.0, "x at 1 s");
+        near(r.at(1.0).vel_in_world.x, m1, "vx at 1 s");
+        // mid first segment (u = 1/2, h = 1): 0 + 1 * 1/2 + 1 * (0 * 1/8 + m1 * (-1/8))
+        near(r.at(0.5).pose_in_world.x, 0.5 - m1 / 8.0, "x at 0.5 s");
+        // velocity there: 6 * 1/4 * 1 + m1 * (1/2 * (3/2 - 2)) = 1.5 - m1/4
+        near(r.at(0.5).vel_in_world.x, 1.5 - m1 / 4.0, "vx at 0.5 s");
+        // acceleration at u = 1/2: 0 + (0 + m1 * 1) / 1
+        near(r.at(0.5).acc_in_world.x, m1, "ax at 0.5 s");
+        // second segment at u = 1/2 (t = 2 s, h = 2): 1 + 1/2 + 2 (m1/8 + 0)
+        near(r.at(2.0).pose_in_world.x, 1.5 + m1 / 4.0, "x at 2 s");
+        // flat axes stay exactly flat, held before and after
+        assert_eq!(r.at(0.7).pose_in_world.y, 0.5);
+        assert_eq!(r.at(0.7).pose_in_world.z, 0.2);
+        assert_eq!(r.at(2.9).vel_in_world.y, 0.0);
+        assert_eq!(r.at(10.0).pose_in_world.x, 2.0);
+        assert_eq!(r.at(10.0).vel_in_world.x, 0.0);
+        // velocity continuous across the sample at 1 s
+        assert!((r.at(1.0 - 1e-9).vel_in_world.x - m1).abs() < 1e-8);
+        assert!((r.at(1.0 + 1e-9).vel_in_world.x - m1).abs() < 1e-8);
+    }
+
+    #[test]
+    fn recorded_step_is_a_monotone_ramp_without_overshoot() {
+        // a held setpoint that steps at 2 s: samples every 0.01 s
+        let points: Vec<[f64; 4]> = (0..400)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                [t, if t < 2.0 { 0.0 } else { 0.3 }, 0.0, 0.0]
+            })
+            .collect();
+        let r = ReferenceSpec::Recorded { points };
+        let mut last = 0.0;
+        for k in 0..4000 {
+            let x = r.at(k as f64 * 0.001).pose_in_world.x;
+            assert!(
+                (0.0..=0.3).contains(&x),
+                "overshoot {x} at {} s",
+                k as f64 * 0.001
+            );
+            assert!(x >= last, "not monotone at {} s", k as f64 * 0.001);
+            last = x;
+        }
+        // flat before the step (both neighbouring secants zero): exactly the held value
+        assert_eq!(r.at(1.985).pose_in_world.x, 0.0);
+        assert_eq!(r.at(2.005).pose_in_world.x, 0.3);
+        // the ramp between the two samples: a smoothstep over 10 ms, peak 1.5 * 0.3 / 0.01
+        let mid = r.at(1.995);
+        assert!((mid.pose_in_world.x - 0.15).abs() < 1e-9);
+        assert!((mid.vel_in_world.x - 45.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn recorded_points_are_checked() {
+        let bad = |points: Vec<[f64; 4]>| {
+            ReferenceSpec::Recorded { points }
+                .validate()
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(bad(vec![]).contains("reference.points"));
+        let e = bad(vec![[0.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]);
+        assert!(
+            e.contains("reference.points[1][0]") && e.contains("later"),
+            "{e}"
+        );
+        let e = bad(vec![[0.0, f64::NAN, 0.0, 0.0]]);
+        assert!(e.contains("reference.points[0][1]"), "{e}");
+        let e = bad(vec![[-1.0, 0.0, 0.0, 0.0]]);
+        assert!(e.contains("reference.points[0][0]"), "{e}");
+        // a recording may start later than 0 s, unlike waypoints
+        assert!(
+            ReferenceSpec::Recorded {
+                points: vec![[0.5, 0.0, 0.0, 0.0]]
+            }
+            .validate()
+            .is_ok()
+        );
+        assert!(
+            ReferenceSpec::Waypoints {
+                points: vec![[0.5, 0.0, 0.0, 0.0]]
+            }
+            .validate()
+            .is_err()
         );
     }
 }
