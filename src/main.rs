@@ -148,6 +148,11 @@ struct CompareRealArgs {
     /// Output directory
     #[arg(long)]
     out: PathBuf,
+    /// Skip the video (DIR/render/): the recording with both twins as ghosts, scene+scopes
+    #[arg(long)]
+    no_video: bool,
+    #[command(flatten)]
+    video: VideoArgs,
 }
 
 fn identify_command(a: IdentifyArgs) -> Result<()> {
@@ -208,9 +213,19 @@ fn identify_command(a: IdentifyArgs) -> Result<()> {
 
 fn compare_real_command(a: CompareRealArgs) -> Result<()> {
     use slider_twin::ident;
+    if !a.no_video {
+        a.video.check()?;
+    }
     let rec = ident::Recording::load(&a.real_dir)?;
     let scenario = a.scenario.as_deref().map(Scenario::load).transpose()?;
-    let c = ident::compare::compare_real(&rec, scenario.as_ref(), a.controller, &a.out, |_, _| {})?;
+    let c = ident::compare::compare_real(
+        &rec,
+        scenario.as_ref(),
+        a.controller,
+        &a.out,
+        Some(interrupt()?),
+        |_, _| {},
+    )?;
     for (i, (n, u, _)) in ident::compare::STATES.iter().enumerate() {
         eprintln!(
             "{n:>6} ({u}): closed loop RMS {:.3e} max {:.3e}; open loop RMS {:.3e} max {:.3e}",
@@ -218,6 +233,47 @@ fn compare_real_command(a: CompareRealArgs) -> Result<()> {
         );
     }
     eprintln!("wrote {}", a.out.join("comparison.md").display());
+    // The video of the three: the recording, each twin a ghost in the scene and a trace in
+    // the scopes, labelled by what it is. Not after a stop: the closed loop is cut short.
+    if !a.no_video && c.closed_stop.is_none() {
+        let label = |dir: &Path, what: String| -> Result<Replay> {
+            let run = slider_core::rundir::read_run_dir(dir)?;
+            for w in &run.warnings {
+                eprintln!("warning: {}: {w}", dir.display());
+            }
+            let mut r = Replay::of_run(run)?;
+            r.scene.controller_name = what;
+            Ok(r)
+        };
+        let ctrl = c.closed_loop_controller.to_uppercase();
+        let real = label(&a.real_dir, "real".into())?;
+        let others = [
+            label(&c.closed_dir, format!("twin, closed loop ({ctrl})"))?,
+            label(&c.open_dir, "twin, open loop".into())?,
+        ];
+        render_replays(
+            &real,
+            &others,
+            &a.out.join("render"),
+            RenderRange::default(),
+            LayoutArg::Fixed(Layout::SceneScopes),
+            &a.video,
+        )?;
+    }
+    if let Some(st) = &c.closed_stop {
+        return Err(RunStopped {
+            message: format!(
+                "compare-real: the closed-loop twin stopped after {} of {} ticks: {}; {} holds its rows, comparison.md covers the first {} rows of the recording (no video)",
+                st.ticks,
+                st.total_ticks,
+                st.reason,
+                c.closed_dir.display(),
+                st.rows_compared
+            ),
+            code: st.signal.map_or(3, |s| (128 + s).clamp(0, 255) as u8),
+        }
+        .into());
+    }
     Ok(())
 }
 
@@ -496,6 +552,40 @@ fn render_dir(
         }
         others.push(Replay::of_run(run)?);
     }
+    let out = out.unwrap_or_else(|| log_dir.join("render"));
+    let range = RenderRange {
+        from,
+        to,
+        still,
+        overview,
+    };
+    render_replays(&replay, &others, &out, range, layout, video)
+}
+
+/// What of a replay `render` draws: a time range of a video, one still, or the overview.
+#[derive(Debug, Clone, Copy, Default)]
+struct RenderRange {
+    from: Option<f64>,
+    to: Option<f64>,
+    still: Option<f64>,
+    overview: bool,
+}
+
+/// Renders `replay` (with `others` overlaid in scene+scopes) into `out`.
+fn render_replays(
+    replay: &Replay,
+    others: &[Replay],
+    out: &Path,
+    range: RenderRange,
+    layout: LayoutArg,
+    video: &VideoArgs,
+) -> Result<()> {
+    let RenderRange {
+        from,
+        to,
+        still,
+        overview,
+    } = range;
     let layout = match layout {
         LayoutArg::Fixed(l) => l,
         LayoutArg::Auto
@@ -514,7 +604,7 @@ fn render_dir(
     if !others.is_empty() && layout == Layout::Scene {
         anyhow::bail!("--runs overlays runs in the scene+scopes layout; add --layout scene+scopes");
     }
-    let replays: Vec<&Replay> = std::iter::once(&replay).chain(others.iter()).collect();
+    let replays: Vec<&Replay> = std::iter::once(replay).chain(others.iter()).collect();
     let (t0, t1) = replay.time_range();
     for (name, v) in [("--still", still), ("--from", from), ("--to", to)] {
         if let Some(v) = v.filter(|v| *v < t0 - 1e-9 || *v > t1 + 1e-9) {
@@ -531,19 +621,18 @@ fn render_dir(
             video.fps
         );
     }
-    let out = out.unwrap_or_else(|| log_dir.join("render"));
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut off = offscreen(video.options())?;
     let started = Instant::now();
     let (what, path) = if layout == Layout::SceneScopes {
         let opts = video.options();
         if let Some(t) = still {
-            let path = output_path(&out, Output::Still(t));
+            let path = output_path(out, Output::Still(t));
             render_panel_still(&replays, &off.gpu, &opts, t, &path)?;
             ("1 still (scene+scopes)".to_string(), path)
         } else {
             let times = replay.frame_times(video.fps, from, to);
-            let path = output_path(&out, Output::Frames(video.format));
+            let path = output_path(out, Output::Frames(video.format));
             let pb = frame_bar(times.len());
             let n = render_panel_frames(
                 &replays,
@@ -565,19 +654,19 @@ fn render_dir(
             (format!("{n} frames (scene+scopes)"), path)
         }
     } else if let Some(t) = still {
-        let path = output_path(&out, Output::Still(t));
-        render_still(&replay, &mut off, t, &path)?;
+        let path = output_path(out, Output::Still(t));
+        render_still(replay, &mut off, t, &path)?;
         ("1 still".to_string(), path)
     } else if overview {
-        let path = output_path(&out, Output::Overview);
-        render_overview(&replay, &mut off, &path)?;
+        let path = output_path(out, Output::Overview);
+        render_overview(replay, &mut off, &path)?;
         ("the overview".to_string(), path)
     } else {
         let times = replay.frame_times(video.fps, from, to);
-        let path = output_path(&out, Output::Frames(video.format));
+        let path = output_path(out, Output::Frames(video.format));
         let pb = frame_bar(times.len());
         let n = render_frames(
-            &replay,
+            replay,
             &mut off,
             video.format,
             &path,

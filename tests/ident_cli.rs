@@ -113,6 +113,14 @@ fn identify_and_compare_real_from_the_command_line() {
             rec.to_str().unwrap(),
             "--controller",
             "blf",
+            "--format",
+            "png",
+            "--fps",
+            "0.5",
+            "--size",
+            "960x540",
+            "--msaa",
+            "1",
             "--out",
         ])
         .arg(&cmp)
@@ -134,4 +142,72 @@ fn identify_and_compare_real_from_the_command_line() {
     assert!(md.contains("| x (m) |") && md.contains("delta-V"), "{md}");
     // The open-loop run directory reads back as a log.
     slider_twin::log::read_log(&cmp.join("twin_open_loop/log.csv")).unwrap();
+    // The imported recording's reference is the scenario's, so the twin follows it exactly.
+    assert!(md.contains("at most 0.0000e0 m"), "{md}");
+    // The video: the recording's 30 s (rows 0 to 29.99 s) at 0.5 fps is frames at 0, 2, ...
+    // 28 s: 15 frames of the requested size, scene+scopes with both twins overlaid.
+    let frames: Vec<_> = std::fs::read_dir(cmp.join("render/frames"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "png"))
+        .collect();
+    assert_eq!(frames.len(), 15, "{frames:?}");
+    let img = image::open(&frames[0]).unwrap();
+    assert_eq!((img.width(), img.height()), (960, 540));
+}
+
+/// A compare-real stopped by SIGTERM while its closed loop runs: exit 143, the closed
+/// loop's rows kept, the comparison of the rows it reached written and saying so.
+#[test]
+fn a_terminated_compare_real_keeps_what_it_made_and_exits_143() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rec = tmp.path().join("rec");
+    let truth = common::Truth {
+        mass_scale: 1.0,
+        thrust_factors: [1.0; 8],
+        latency_s: 0.0,
+        torque_bias_nm: 0.0,
+        noise_std: [0.0; 3],
+        seed: 1,
+    };
+    // long enough that the closed loop is still running when its rows reach the disk
+    common::make_recording(&rec, 1800.0, &truth);
+    let cmp = tmp.path().join("cmp");
+    let mut child = twin()
+        .args(["compare-real", rec.to_str().unwrap(), "--no-video", "--out"])
+        .arg(&cmp)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let log = cmp.join("twin_closed_loop/log.csv");
+    let started = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&log)
+            .map(|t| t.lines().count().saturating_sub(1))
+            .unwrap_or(0);
+        if n >= 20 {
+            break;
+        }
+        assert!(child.try_wait().unwrap().is_none(), "compare-real ended first");
+        assert!(started.elapsed().as_secs() < 120, "{n} rows after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    // SAFETY: kill(2) on our own child's pid has no memory effects.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("stopped after") && err.contains("SIGTERM"), "{err}");
+    let n = slider_twin::log::read_log(&log).unwrap().records.len();
+    assert!((20..18_000).contains(&n), "{n} closed-loop rows");
+    let md = std::fs::read_to_string(cmp.join("comparison.md")).unwrap();
+    assert!(
+        md.contains(&format!("stopped early** after {n} of 18000 ticks")),
+        "{md}"
+    );
+    // the recording rows up to the closed loop's last tick (rows every 0.1 s from 0)
+    assert!(md.contains(&format!("the first {n} of the recording's 18000 rows")), "{md}");
+    for f in ["state_x.png", "twin_open_loop/log.csv"] {
+        assert!(cmp.join(f).is_file(), "{f}");
+    }
 }

@@ -10,10 +10,13 @@
 //! state (`state_x.png` ... overlaid real, closed loop, open loop), and `comparison.md`:
 //! residual RMS and max per state for both twins and the three runs' metrics side by side.
 //!
-//! Limits: the scenario format has no recorded reference, so where the log's reference
-//! is not the scenario's (an import writes a `hold` at the first recorded reference) the
-//! closed-loop twin follows the scenario's; `comparison.md` states the largest
-//! difference. Twin rows are linearly interpolated to the recording's times.
+//! The closed-loop twin follows the scenario's reference: for an imported recording that
+//! is the recorded one (`kind = "recorded"`), which the log's reference columns hold too;
+//! `comparison.md` states the largest difference (non-zero with a `--scenario` of another
+//! reference). Twin rows are linearly interpolated to the recording's times. A closed
+//! loop that stops early (a non-finite value, a stage error) keeps its run directory; the
+//! comparison is then made over the rows it reached, says so, and
+//! [`Comparison::closed_stop`] carries the reason (the CLI exits with 3).
 
 use std::path::{Path, PathBuf};
 
@@ -21,6 +24,10 @@ use slider_core::control::{ControllerKind, wrap_angle};
 use slider_core::scenario::Scenario;
 use slider_doc::doc::markdown_table;
 use slider_doc::plot::{Figure, Item, Panel, padded, write_figure};
+
+use slider_core::log::LogRow;
+use slider_sim::run::RunError;
+use slider_sim::session::{Interrupt, Progress, RunSession, Stop};
 
 use crate::params::Values;
 use crate::recording::Recording;
@@ -70,10 +77,27 @@ pub struct Comparison {
     pub reference_mismatch_m: f64,
     pub closed_dir: PathBuf,
     pub open_dir: PathBuf,
+    /// The closed-loop twin's controller (`blf`, `asmc`, `pd`).
+    pub closed_loop_controller: String,
+    /// The closed loop stopped early: why, and the recording rows its comparison covers.
+    pub closed_stop: Option<ClosedLoopStop>,
+}
+
+/// A closed-loop twin that did not reach the recording's end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosedLoopStop {
+    pub reason: String,
+    /// The signal that stopped it (SIGINT, SIGTERM), if one did.
+    pub signal: Option<i32>,
+    /// Ticks it ran, of the ticks the recording's length needs.
+    pub ticks: usize,
+    pub total_ticks: usize,
+    /// Recording rows up to its last tick (the closed-loop statistics cover these).
+    pub rows_compared: usize,
 }
 
 fn stats(real: &Track, twin: &Track) -> ResidualStats {
-    let n = real.len().max(1) as f64;
+    let n = real.len().min(twin.len()).max(1) as f64;
     let mut rms = [0.0; 6];
     let mut max = [0.0f64; 6];
     for (r, t) in real.iter().zip(twin) {
@@ -247,6 +271,7 @@ pub fn compare_real(
     scenario: Option<&Scenario>,
     controller: Option<ControllerKind>,
     out: &Path,
+    interrupt: Option<Interrupt>,
     progress: impl FnMut(usize, usize),
 ) -> Result<Comparison, IdentError> {
     let base = scenario.unwrap_or(&rec.scenario);
@@ -263,10 +288,21 @@ pub fn compare_real(
         })
         .collect();
 
-    // Closed loop.
+    // Closed loop, through the run session, so a run that stops early keeps its rows.
     let s_cl = closed_loop_scenario(base, rec, controller)?;
     let closed_dir = out.join("twin_closed_loop");
-    let run = slider_sim::run::run_to_dir(&s_cl, &closed_dir, progress)?;
+    let mut progress = progress;
+    let mut session = RunSession::to_dir(&s_cl, &closed_dir).map_err(RunError::from)?;
+    if let Some(i) = interrupt {
+        session = session.interruptible(i);
+    }
+    let mut session = session.observe(move |_: &LogRow, p: Progress| {
+            progress(p.done, p.total);
+            Ok(())
+        });
+    session.run_to_end().map_err(RunError::from)?;
+    let total_ticks = session.sim().n_ticks();
+    let run = session.finish().map_err(RunError::from)?;
     let tw: Vec<f64> = run.rows.iter().map(|r| r.t_s + t0).collect();
     let vw: Vec<[f64; 6]> = run
         .rows
@@ -276,7 +312,26 @@ pub fn compare_real(
             [p.x, p.y, p.z, v.x, v.y, v.z]
         })
         .collect();
-    let closed_loop: Track = rec.t_s.iter().map(|t| interp(&tw, &vw, *t)).collect();
+    // the recording rows the closed loop reached (all of them unless it stopped)
+    let n_cl = match (run.stop.is_some(), tw.last()) {
+        (false, _) => n,
+        (true, None) => 0,
+        (true, Some(last)) => rec.t_s.partition_point(|t| *t <= *last + 1e-9),
+    };
+    let closed_stop = run.stop.as_ref().map(|stop| ClosedLoopStop {
+        reason: stop.to_string(),
+        signal: match stop {
+            Stop::Interrupted { signal } => Some(*signal),
+            _ => None,
+        },
+        ticks: run.rows.len(),
+        total_ticks,
+        rows_compared: n_cl,
+    });
+    let closed_loop: Track = rec.t_s[..n_cl]
+        .iter()
+        .map(|t| interp(&tw, &vw, *t))
+        .collect();
     let reference_mismatch_m = run
         .rows
         .iter()
@@ -386,8 +441,7 @@ pub fn compare_real(
         .iter()
         .map(|r| r.mass_kg.unwrap_or(base.platform.mass_kg))
         .collect();
-    let thr_cl: Vec<[f64; 8]> = rec
-        .t_s
+    let thr_cl: Vec<[f64; 8]> = rec.t_s[..n_cl]
         .iter()
         .map(|t| {
             let j = tw
@@ -397,8 +451,7 @@ pub fn compare_real(
             run.rows[j].delivered.thrust_n
         })
         .collect();
-    let des_cl: Vec<[f64; 3]> = rec
-        .t_s
+    let des_cl: Vec<[f64; 3]> = rec.t_s[..n_cl]
         .iter()
         .map(|t| {
             let j = tw
@@ -424,6 +477,8 @@ pub fn compare_real(
         reference_mismatch_m,
         closed_dir,
         open_dir,
+        closed_loop_controller: s_cl.file.controller.as_str().to_string(),
+        closed_stop,
     };
     write_file(&out.join("comparison.md"), &comparison_md(&cmp, rec))?;
     Ok(cmp)
@@ -436,6 +491,16 @@ fn g(x: f64) -> String {
 /// `comparison.md`.
 pub fn comparison_md(c: &Comparison, rec: &Recording) -> String {
     let mut s = format!("# Real against twin: {}\n\n", rec.dir.display());
+    if let Some(st) = &c.closed_stop {
+        s.push_str(&format!(
+            "**The closed-loop twin stopped early** after {} of {} ticks: {}. Its run directory holds those rows; its residuals and metrics below cover the first {} of the recording's {} rows.\n\n",
+            st.ticks,
+            st.total_ticks,
+            st.reason,
+            st.rows_compared,
+            c.real.len()
+        ));
+    }
     s.push_str("## Residuals, real minus twin\n\n");
     let header: Vec<String> = [
         "state",

@@ -22,7 +22,7 @@ use slider_core::control::wrap_angle;
 use slider_core::log::{LogRow, MAX_LOG_DURATION_S};
 use slider_core::msg::{
     AllocPath, BoundsNow, ControlOutput, Delivered, Measurement, N_GAINS, N_THRUSTERS, PlantState,
-    Reference, ThrustCmd, TrackingError, Vec3,
+    ThrustCmd, TrackingError, Vec3,
 };
 use slider_core::scenario::{Scenario, ScenarioError};
 
@@ -806,6 +806,46 @@ fn differentiate(t: &[f64], p: &[[f64; 3]]) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The samples of a recorded reference as the scenario's `recorded` points `[t, x, y,
+/// theta]`: in time order (a later duplicate stamp replaces the earlier), headings
+/// unwrapped, samples before time zero folded into one at t = 0 (the latest of them, if
+/// no sample is at 0), and the inside samples of exact holds dropped (the interpolation
+/// is flat there either way, so the reference is the same and the file short).
+fn recorded_points(mut samples: Vec<(f64, [f64; 3])>) -> Vec<[f64; 4]> {
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut dedup: Vec<(f64, [f64; 3])> = Vec::with_capacity(samples.len());
+    for s in samples {
+        match dedup.last_mut() {
+            Some(last) if last.0 == s.0 => *last = s,
+            _ => dedup.push(s),
+        }
+    }
+    let mut poses: Vec<[f64; 3]> = dedup.iter().map(|s| s.1).collect();
+    unwrap(&mut poses);
+    let before = dedup.iter().take_while(|s| s.0 < 0.0).count();
+    let start = if before > 0 && dedup.get(before).is_none_or(|s| s.0 > 0.0) {
+        before - 1
+    } else {
+        before
+    };
+    let pts: Vec<[f64; 4]> = (start..dedup.len())
+        .map(|k| {
+            let p = poses[k];
+            [dedup[k].0.max(0.0), p[0], p[1], p[2]]
+        })
+        .collect();
+    let same = |a: &[f64; 4], b: &[f64; 4]| a[1..] == b[1..];
+    let mut out: Vec<[f64; 4]> = Vec::with_capacity(pts.len());
+    for k in 0..pts.len() {
+        let inside_hold =
+            k > 0 && k + 1 < pts.len() && same(&pts[k - 1], &pts[k]) && same(&pts[k], &pts[k + 1]);
+        if !inside_hold {
+            out.push(pts[k]);
+        }
+    }
+    out
+}
+
 /// Unwraps headings in place along a series (each step taken as the shortest turn).
 fn unwrap(poses: &mut [[f64; 3]]) {
     for k in 1..poses.len() {
@@ -1008,17 +1048,11 @@ pub fn assemble(
         );
     }
 
-    // reference: recorded (held, unwrapped, velocity by differences) or the scenario's
-    let reference = rec.reference.take().map(|mut r| {
-        let rt: Vec<f64> = r.iter().map(|s| secs(s.t_ns)).collect();
-        let mut rp: Vec<[f64; 3]> = r.iter().map(|s| s.v).collect();
-        unwrap(&mut rp);
-        let rv = differentiate(&rt, &rp);
-        for (k, s) in r.iter_mut().enumerate() {
-            s.v = rp[k];
-        }
-        (r, rv)
-    });
+    // reference: recorded (the scenario's `recorded` kind, written below) or the scenario's
+    let reference: Option<Vec<[f64; 4]>> = rec
+        .reference
+        .take()
+        .map(|r| recorded_points(r.iter().map(|s| (secs(s.t_ns), s.v)).collect()));
 
     // payload events: recorded, else the map's
     let mut events: Vec<(f64, bool, String, String, usize)> = Vec::new(); // (t_s or key, attach, name, source, index)
@@ -1076,7 +1110,6 @@ pub fn assemble(
             .clamp(1.0, (1.0 / dt).floor());
         steps * dt
     };
-    let first_ref = reference.as_ref().and_then(|(r, _)| r.first().map(|s| s.v));
     let (scenario_text, scenario) = scenario_for(
         base,
         map,
@@ -1085,7 +1118,7 @@ pub fn assemble(
         tick,
         poses[0],
         vel[0],
-        first_ref,
+        reference.as_deref(),
         &events,
         &mut rec.warnings,
     )?;
@@ -1098,7 +1131,10 @@ pub fn assemble(
     } else {
         columns.insert(
             "x_des_m y_des_m theta_des_rad",
-            format!("recorded {} (held, heading unwrapped)", src("reference")),
+            format!(
+                "recorded {} (the scenario's `recorded` reference at t_s: the samples at their stamps, heading unwrapped, joined by monotone cubics; rates and accelerations of the cubics)",
+                src("reference")
+            ),
         );
     }
 
@@ -1154,23 +1190,7 @@ pub fn assemble(
                 vel_in_world: state.vel_in_world,
             },
         };
-        let reference_now = match &reference {
-            Some((r, rv)) => match held(r, key) {
-                Some(i) => Reference {
-                    t_s,
-                    pose_in_world: Vec3::from(r[i].v),
-                    vel_in_world: Vec3::from(rv[i]),
-                    acc_in_world: Vec3::zeros(),
-                },
-                None => Reference {
-                    t_s,
-                    pose_in_world: Vec3::from(r[0].v),
-                    vel_in_world: Vec3::zeros(),
-                    acc_in_world: Vec3::zeros(),
-                },
-            },
-            None => sf.reference.at(t_s),
-        };
+        let reference_now = sf.reference.at(t_s);
         let error = match held_v(&rec.errors, key) {
             Some(e) => TrackingError {
                 e: Vec3::new(e[0], e[1], e[2]),
@@ -1449,7 +1469,7 @@ fn scenario_for(
     tick: f64,
     pose0: [f64; 3],
     vel0: [f64; 3],
-    ref0: Option<[f64; 3]>,
+    recorded: Option<&[[f64; 4]]>,
     events: &[(f64, bool, String, String, usize)],
     warnings: &mut Vec<ImportWarning>,
 ) -> Result<(String, Scenario), ImportError> {
@@ -1511,12 +1531,16 @@ fn scenario_for(
     initial.insert("pose".into(), arr(&pose0));
     initial.insert("velocity".into(), arr(&vel0));
     table.insert("initial".into(), V::Table(initial));
-    if let Some(r) = ref0 {
+    if let Some(points) = recorded {
         let mut rt = toml::Table::new();
-        rt.insert("kind".into(), V::String("hold".into()));
-        rt.insert("pose".into(), arr(&clamp3(r, 100.0, 1000.0)));
+        rt.insert("kind".into(), V::String("recorded".into()));
+        rt.insert(
+            "points".into(),
+            V::Array(points.iter().map(|p| arr(p)).collect()),
+        );
         table.insert("reference".into(), V::Table(rt));
     }
+    let ref0 = recorded.map(|p| [p[0][1], p[0][2], p[0][3]]);
     // payload events: intervals of each payload
     let mut ev_tables = Vec::new();
     let mut open: BTreeMap<String, f64> = BTreeMap::new();
@@ -1641,4 +1665,39 @@ pub fn write_run_dir(out: &Path, imp: &Imported) -> Result<Vec<PathBuf>, ImportE
         written.push(p);
     }
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::recorded_points;
+
+    #[test]
+    fn recorded_points_sort_fold_unwrap_and_drop_holds() {
+        let pi = std::f64::consts::PI;
+        let pts = recorded_points(vec![
+            (0.3, [1.0, 0.0, 0.0]),
+            (-0.2, [5.0, 5.0, 0.0]),
+            (-0.1, [0.5, 0.0, 0.0]),
+            (0.1, [1.0, 0.0, 0.0]),
+            (0.2, [1.0, 0.0, 0.0]),
+            (0.2, [1.0, 0.0, 0.0]),
+            (0.4, [1.0, 0.0, pi - 0.1]),
+            (0.5, [1.0, 0.0, -pi + 0.1]),
+        ]);
+        // -0.2 s dropped, -0.1 s folded to 0 (no sample at 0), 0.2 s inside the hold
+        // 0.1-0.3 s dropped (the duplicate stamp too), heading unwrapped across pi
+        assert_eq!(
+            pts,
+            vec![
+                [0.0, 0.5, 0.0, 0.0],
+                [0.1, 1.0, 0.0, 0.0],
+                [0.3, 1.0, 0.0, 0.0],
+                [0.4, 1.0, 0.0, pi - 0.1],
+                [0.5, 1.0, 0.0, pi - 0.1 + 0.2],
+            ]
+        );
+        // a sample at 0 keeps its place; earlier ones go
+        let pts = recorded_points(vec![(-0.1, [9.0, 0.0, 0.0]), (0.0, [1.0, 0.0, 0.0])]);
+        assert_eq!(pts, vec![[0.0, 1.0, 0.0, 0.0]]);
+    }
 }

@@ -153,6 +153,28 @@ fn export_then_import_gives_back_the_log() {
     assert!((ev[0].1 - 1.0).abs() < 1e-9 && (ev[0].2.unwrap() - 3.5).abs() < 1e-9);
     assert_eq!(ev[1].0, "disk");
     assert!((ev[1].1 - 3.0).abs() < 1e-9 && (ev[1].2.unwrap() - 3.5).abs() < 1e-9);
+    // the scenario follows the recorded reference: one point per reference message at
+    // its stamp (no two alike here, so none dropped), the same numbers as the log's
+    match &s.reference {
+        slider_core::scenario::ReferenceSpec::Recorded { points } => {
+            assert_eq!(points.len(), 40);
+            for (k, p) in points.iter().enumerate() {
+                let r = row(k);
+                assert!(
+                    (p[0] - r.t_s).abs() <= 0.5e-9 + 1e-15,
+                    "point {k} time {}",
+                    p[0]
+                );
+                assert_eq!(p[1], r.reference.pose_in_world.x, "point {k} x");
+                assert_eq!(p[2], r.reference.pose_in_world.y, "point {k} y");
+                assert!(
+                    (p[3] - r.reference.pose_in_world.z).abs() < 1e-12,
+                    "point {k} heading"
+                );
+            }
+        }
+        other => panic!("the imported scenario's reference is {other:?}, not recorded"),
+    }
     // the run directory reads back as any run's
     let rd = slider_core::rundir::read_run_dir(&out).unwrap();
     assert_eq!(rd.records.len(), 40);
