@@ -297,9 +297,9 @@ pub fn compare_real(
         session = session.interruptible(i);
     }
     let mut session = session.observe(move |_: &LogRow, p: Progress| {
-            progress(p.done, p.total);
-            Ok(())
-        });
+        progress(p.done, p.total);
+        Ok(())
+    });
     session.run_to_end().map_err(RunError::from)?;
     let total_ticks = session.sim().n_ticks();
     let run = session.finish().map_err(RunError::from)?;

@@ -13,7 +13,7 @@ use slider_core::msg::N_THRUSTERS;
 use slider_core::scenario::Scenario;
 
 pub fn tracking_path() -> PathBuf {
-    // From the crate's own tests and from the root package's (tests/ident_cli.rs).
+    // From the crate's own tests and from the root package's (tests/recordings_cli.rs).
     let here = Path::new(env!("CARGO_MANIFEST_DIR"));
     let root = here.join("assets/scenarios/tracking.toml");
     if root.is_file() {

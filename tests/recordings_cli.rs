@@ -1,6 +1,8 @@
-//! `slider-twin identify` and `compare-real` end to end on a recording made from a
-//! perturbed twin run (crates/slider-ident/tests/common): exit codes, the files written,
-//! a fitted value against the perturbation applied, the fitted scenario running as it is.
+//! Recordings from the command line. `import` of the README's Vicon CSV map and `export`
+//! then `import` of a twin run: numbers against the units and the log, exit codes.
+//! `identify` and `compare-real` end to end on a recording made from a perturbed twin run
+//! (crates/slider-ident/tests/common): exit codes, the files written, a fitted value
+//! against the perturbation applied, the fitted scenario running as it is.
 
 #[path = "../crates/slider-ident/tests/common/mod.rs"]
 mod common;
@@ -188,7 +190,10 @@ fn a_terminated_compare_real_keeps_what_it_made_and_exits_143() {
         if n >= 20 {
             break;
         }
-        assert!(child.try_wait().unwrap().is_none(), "compare-real ended first");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "compare-real ended first"
+        );
         assert!(started.elapsed().as_secs() < 120, "{n} rows after 120 s");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
@@ -197,7 +202,10 @@ fn a_terminated_compare_real_keeps_what_it_made_and_exits_143() {
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(143), "{err}");
-    assert!(err.contains("stopped after") && err.contains("SIGTERM"), "{err}");
+    assert!(
+        err.contains("stopped after") && err.contains("SIGTERM"),
+        "{err}"
+    );
     let n = slider_twin::log::read_log(&log).unwrap().records.len();
     assert!((20..18_000).contains(&n), "{n} closed-loop rows");
     let md = std::fs::read_to_string(cmp.join("comparison.md")).unwrap();
@@ -206,8 +214,179 @@ fn a_terminated_compare_real_keeps_what_it_made_and_exits_143() {
         "{md}"
     );
     // the recording rows up to the closed loop's last tick (rows every 0.1 s from 0)
-    assert!(md.contains(&format!("the first {n} of the recording's 18000 rows")), "{md}");
+    assert!(
+        md.contains(&format!("the first {n} of the recording's 18000 rows")),
+        "{md}"
+    );
     for f in ["state_x.png", "twin_open_loop/log.csv"] {
         assert!(cmp.join(f).is_file(), "{f}");
     }
+}
+
+/// The map file of the README's section that starts with `heading` (its first `toml` block).
+fn readme_map(heading: &str) -> String {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let at = readme
+        .find(heading)
+        .unwrap_or_else(|| panic!("README has no `{heading}`"));
+    let block = &readme[at..];
+    let start = block.find("```toml\n").unwrap() + "```toml\n".len();
+    let len = block[start..].find("```").unwrap();
+    block[start..start + len].to_string()
+}
+
+#[test]
+fn import_a_vicon_csv_with_the_readme_map() {
+    let tmp = tempfile::tempdir().unwrap();
+    let map = tmp.path().join("vicon.toml");
+    std::fs::write(&map, readme_map("A Vicon Tracker CSV export")).unwrap();
+    // Objects, the rate, the header, a units line; 100 Hz frames from 1, mm and degrees
+    let mut csv =
+        String::from("Objects\n100\nFrame,Sub Frame,RX,RY,RZ,TX,TY,TZ\n,,deg,deg,deg,mm,mm,mm\n");
+    for f in 1..=3000 {
+        let k = f as f64;
+        csv.push_str(&format!(
+            "{f},0,0,0,{},{},{},0\n",
+            0.01 * k,
+            100.0 + 0.1 * k,
+            -50.0
+        ));
+    }
+    let rec = tmp.path().join("vicon.csv");
+    std::fs::write(&rec, csv).unwrap();
+    let out = tmp.path().join("imported");
+    let o = twin()
+        .args([
+            "import",
+            rec.to_str().unwrap(),
+            "--map",
+            map.to_str().unwrap(),
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = slider_twin::log::read_log(&out.join("log.csv"))
+        .unwrap()
+        .records;
+    assert_eq!(log.len(), 3000);
+    // frame 1 is t = 0; frame 1001 is 10 s: x = (100 + 100.1) mm, y = -50 mm, heading
+    // 10.01 degrees
+    let r = &log[1000];
+    assert!((r.t_s - 10.0).abs() < 1e-9, "{}", r.t_s);
+    assert!((r.pose[0] - 0.2001).abs() < 1e-12, "{:?}", r.pose);
+    assert!((r.pose[1] + 0.05).abs() < 1e-12, "{:?}", r.pose);
+    assert!(
+        (r.pose[2] - 10.01f64.to_radians()).abs() < 1e-12,
+        "{:?}",
+        r.pose
+    );
+    // velocity by central differences: 0.1 mm per 10 ms = 0.01 m/s
+    assert!((r.vel[0] - 0.01).abs() < 1e-9, "{:?}", r.vel);
+    // the map's payload event: attached at 20 s in the scenario, in the log from then
+    let s = slider_twin::scenario::Scenario::load(&out.join("scenario.toml")).unwrap();
+    assert_eq!(s.file.events.len(), 1);
+    assert_eq!(
+        (s.file.events[0].payload.as_str(), s.file.events[0].attach_s),
+        ("box", 20.0)
+    );
+    assert_eq!(s.file.timing.control_period_s, 0.01);
+    assert!(
+        log[1999].payloads.is_empty() && log[2000].payloads == ["box"],
+        "{:?}",
+        log[2000].payloads
+    );
+
+    // bad input: a map key out of range names the key and the value, exit 2
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, "[units]\nlength = \"inch\"\n").unwrap();
+    let o = twin()
+        .args([
+            "import",
+            rec.to_str().unwrap(),
+            "--map",
+            bad.to_str().unwrap(),
+            "--out",
+        ])
+        .arg(tmp.path().join("x"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("units.length") && err.contains("inch"),
+        "{err}"
+    );
+    assert!(
+        !tmp.path().join("x").exists(),
+        "a refused import wrote its directory"
+    );
+}
+
+#[test]
+fn export_then_import_from_the_command_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rec = tmp.path().join("rec");
+    let truth = common::Truth {
+        mass_scale: 1.0,
+        thrust_factors: [1.0; 8],
+        latency_s: 0.0,
+        torque_bias_nm: 0.0,
+        noise_std: [0.0005, 0.0005, 0.001],
+        seed: 2,
+    };
+    common::make_recording(&rec, 20.0, &truth);
+    let bag = tmp.path().join("rec.mcap");
+    let o = twin()
+        .args(["export", rec.to_str().unwrap(), "--format", "mcap", "--out"])
+        .arg(&bag)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&bag).unwrap();
+    // MCAP's magic at both ends (the MCAP specification)
+    assert_eq!(&bytes[..8], b"\x89MCAP0\r\n");
+    assert_eq!(&bytes[bytes.len() - 8..], b"\x89MCAP0\r\n");
+    let out = tmp.path().join("back");
+    let o = twin()
+        .args(["import", bag.to_str().unwrap(), "--scenario"])
+        .arg(rec.join("scenario.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = slider_twin::log::read_log(&rec.join("log.csv"))
+        .unwrap()
+        .records;
+    let b = slider_twin::log::read_log(&out.join("log.csv"))
+        .unwrap()
+        .records;
+    assert_eq!(a.len(), b.len());
+    for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+        // times through integer nanoseconds; poses and commands as they were
+        assert!((x.t_s - y.t_s).abs() <= 0.5e-9 + 1e-15, "row {k}");
+        assert_eq!(x.pose[..2], y.pose[..2], "row {k}");
+        assert!((x.pose[2] - y.pose[2]).abs() < 1e-12, "row {k}");
+        assert_eq!(x.thrust_n, y.thrust_n, "row {k}");
+        assert_eq!(x.pose_des[..2], y.pose_des[..2], "row {k}");
+    }
+    // bad input: an unknown format and a missing run directory, exit 2
+    let o = twin()
+        .args(["export", rec.to_str().unwrap(), "--format", "csv", "--out"])
+        .arg(tmp.path().join("x.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let o = twin()
+        .args(["export", tmp.path().join("none").to_str().unwrap(), "--out"])
+        .arg(tmp.path().join("y.mcap"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("none"), "{err}");
+    assert!(!tmp.path().join("y.mcap").exists());
 }
