@@ -144,8 +144,16 @@ fn identify_and_compare_real_from_the_command_line() {
     assert!(md.contains("| x (m) |") && md.contains("delta-V"), "{md}");
     // The open-loop run directory reads back as a log.
     slider_twin::log::read_log(&cmp.join("twin_open_loop/log.csv")).unwrap();
-    // The imported recording's reference is the scenario's, so the twin follows it exactly.
-    assert!(md.contains("at most 0.0000e0 m"), "{md}");
+    // The imported recording's reference is the scenario's, so the twin follows it: the
+    // same interpolation at tick times k 0.1 s against the log's times through integer
+    // nanoseconds, equal to rounding.
+    let at_most: f64 = md
+        .split("by at most ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no reference difference in {md}"));
+    assert!(at_most < 1e-12, "reference difference {at_most} m");
     // The video: the recording's 30 s (rows 0 to 29.99 s) at 0.5 fps is frames at 0, 2, ...
     // 28 s: 15 frames of the requested size, scene+scopes with both twins overlaid.
     let frames: Vec<_> = std::fs::read_dir(cmp.join("render/frames"))

@@ -1,16 +1,25 @@
 //! Recordings made for the tests: a closed-loop twin run of a perturbed scenario (the
-//! "real" Slider), written as `slider-twin import` would write a bag of it: the measured
-//! pose (motion capture with noise and latency, stamped on arrival) in the pose columns,
-//! velocities by central differences, the commanded valve states as open fractions
-//! (`thr_l`), and the *nominal* scenario, which is all identification is told.
+//! "real" Slider), written as a ROS 2 bag in MCAP storage (the `mcap` crate's writer,
+//! CDR by slider-record's encoder) as the lab's stack would record it: the measured pose
+//! (motion capture with noise and latency, stamped on arrival) on `/slider/pose` at
+//! each control tick, the reference on `/slider/reference`, and the valve states on
+//! `/slider/valves` each time one switches (at physics-step times, each message valid
+//! until the next); then imported by `slider_record::import` with the *nominal*
+//! scenario, which is all identification is told, into a run directory.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 
+use std::collections::BTreeMap;
+
 use slider_core::actuation::pwm::Pwm;
-use slider_core::log::write_log;
 use slider_core::msg::N_THRUSTERS;
 use slider_core::scenario::Scenario;
+use slider_record::cdr::Cdr;
+use slider_record::ros::{
+    Header, MultiArrayLayout, Pose, PoseStamped, Time, UInt8MultiArray, schema_text, topic,
+    type_name as ty,
+};
 
 pub fn tracking_path() -> PathBuf {
     // From the crate's own tests and from the root package's (tests/recordings_cli.rs).
@@ -76,7 +85,8 @@ pub fn truth_table(nominal: &toml::Table, truth: &Truth) -> toml::Table {
     t
 }
 
-/// Runs the real Slider and writes the recording's run directory in `dir`.
+/// Runs the real Slider, records it as the bag `<dir>.mcap` and imports that into the
+/// run directory `dir`.
 pub fn make_recording(dir: &Path, duration_s: f64, truth: &Truth) {
     let nominal_t = nominal_table(duration_s);
     let nominal = scenario_of(&nominal_t);
@@ -87,36 +97,86 @@ pub fn make_recording(dir: &Path, duration_s: f64, truth: &Truth) {
     .unwrap();
     let rows = slider_sim::run::run(&real, |_, _| {}).unwrap().rows;
     let f = &real.file;
-    let tmax = real.platform.thrust_max_n;
+    let dt = f.timing.physics_dt_s;
     let n = real.steps_per_tick();
-    let mut pwm = Pwm::new(&f.pwm, f.timing.physics_dt_s, tmax).unwrap();
-    let meas: Vec<[f64; 3]> = rows
-        .iter()
-        .map(|r| {
-            let p = r.measurement.pose_in_world;
-            [p.x, p.y, p.z]
-        })
-        .collect();
-    let t: Vec<f64> = rows.iter().map(|r| r.t_s).collect();
-    let mut out = Vec::with_capacity(rows.len());
+    let mut pwm = Pwm::new(&f.pwm, dt, real.platform.thrust_max_n).unwrap();
+    // the recording's clock starts at 1 s; times in integer nanoseconds
+    let ns = |t_s: f64| 1_000_000_000 + (t_s * 1e9).round() as u64;
+    let mut msgs: Vec<(&str, &str, u64, Vec<u8>)> = Vec::new();
+    let pose = |t: u64, p: slider_core::msg::Vec3| {
+        PoseStamped {
+            header: Header {
+                stamp: Time::from_ns(t as i64).unwrap(),
+                frame_id: "world".into(),
+            },
+            pose: Pose::planar([p.x, p.y, p.z]),
+        }
+        .to_cdr()
+    };
+    let mut last_valves: Option<Vec<u8>> = None;
     for (k, r) in rows.iter().enumerate() {
-        let mut open = [0usize; N_THRUSTERS];
-        for _ in 0..n {
-            let v = pwm.step(&r.cmd);
-            for l in 0..N_THRUSTERS {
-                open[l] += v[l] as usize;
+        let t = ns(r.t_s);
+        msgs.push((
+            topic::POSE,
+            ty::POSE_STAMPED,
+            t,
+            pose(t, r.measurement.pose_in_world),
+        ));
+        msgs.push((
+            topic::REFERENCE,
+            ty::POSE_STAMPED,
+            t,
+            pose(t, r.reference.pose_in_world),
+        ));
+        for j in 0..n {
+            let v: Vec<u8> = pwm.step(&r.cmd).iter().map(|o| u8::from(*o)).collect();
+            if last_valves.as_ref() != Some(&v) {
+                let at = ns((k * n + j) as f64 * dt);
+                let msg = UInt8MultiArray {
+                    layout: MultiArrayLayout::one("valve", N_THRUSTERS),
+                    data: v.clone(),
+                }
+                .to_cdr();
+                msgs.push((topic::VALVES, ty::UINT8_ARRAY, at, msg));
+                last_valves = Some(v);
             }
         }
-        let (a, b) = (k.saturating_sub(1), (k + 1).min(rows.len() - 1));
-        let vel: [f64; 3] = std::array::from_fn(|i| (meas[b][i] - meas[a][i]) / (t[b] - t[a]));
-        let mut row = r.clone();
-        row.state.pose_in_world = meas[k].into();
-        row.state.vel_in_world = vel.into();
-        row.delivered.thrust_n = open.map(|o| o as f64 / n as f64 * tmax);
-        row.measurement.t_s = r.t_s;
-        out.push(row);
     }
-    std::fs::create_dir_all(dir).unwrap();
-    write_log(&dir.join("log.csv"), &out).unwrap();
-    std::fs::write(dir.join("scenario.toml"), nominal.resolved_toml()).unwrap();
+    msgs.sort_by_key(|m| m.2);
+    let mut w = mcap::WriteOptions::new()
+        .compression(None)
+        .profile("ros2")
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    let mut channels: BTreeMap<&str, u16> = BTreeMap::new();
+    for (seq, (topic, type_name, t, data)) in msgs.iter().enumerate() {
+        let id = match channels.get(topic) {
+            Some(id) => *id,
+            None => {
+                let text = schema_text(type_name).unwrap();
+                let sc = w.add_schema(type_name, "ros2msg", text.as_bytes()).unwrap();
+                let id = w.add_channel(sc, topic, "cdr", &BTreeMap::new()).unwrap();
+                channels.insert(topic, id);
+                id
+            }
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id: id,
+            sequence: seq as u32,
+            log_time: *t,
+            publish_time: *t,
+        };
+        w.write_to_known_channel(&header, data).unwrap();
+    }
+    w.finish().unwrap();
+    let bag = dir.with_extension("mcap");
+    std::fs::write(&bag, w.into_inner().into_inner()).unwrap();
+    let imported =
+        slider_record::import(&bag, &slider_record::ImportMap::default(), &nominal).unwrap();
+    assert!(
+        imported.report.warnings.is_empty(),
+        "{:?}",
+        imported.report.warnings
+    );
+    slider_record::write_run_dir(dir, &imported).unwrap();
 }
