@@ -825,10 +825,9 @@ fn scopes_window_frame_rate_at_1280x720() {
         .parse()
         .unwrap();
     println!("scene+scopes: {line}");
-    // The 60 frames/s target of issue 14 is NOT met: measured 3.0-6.4 frames/s here under
-    // Xvfb on llvmpipe with the machine loaded (load average 8-10 on 2 cores; see the
-    // README's Speed section). egui-wgpu's pass costs far more per fragment on llvmpipe
-    // than the scene's shader, and the window samples the whole panel frame through it.
-    // The floor only catches a viewer that stalls (no frames while playing).
+    // The 60 frames/s target of issue 14 is not shown met: 26 frames/s measured here under
+    // Xvfb on llvmpipe at load average 6 on 2 cores, 48.6 at load 3 (see the README's Speed
+    // section); frame rates are benchmark figures, not test assertions. The floor only
+    // catches a viewer that stalls (no frames while playing).
     assert!(fps >= 1.0, "scene+scopes: {fps} frames/s: {line}");
 }

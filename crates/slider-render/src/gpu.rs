@@ -322,7 +322,7 @@ impl Renderer {
         })
     }
 
-    fn vertex_buffer(device: &wgpu::Device, size: u64) -> wgpu::Buffer {
+    pub(crate) fn vertex_buffer(device: &wgpu::Device, size: u64) -> wgpu::Buffer {
         device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("slider vertices"),
             size,

@@ -543,6 +543,179 @@ fn part_for(rect: [u32; 4], frame_px: [u32; 2]) -> FramePart {
     }
 }
 
+/// The composite shader's pipeline for targets of `format` (premultiplied-alpha blending
+/// over what the target holds) and its one-texture bind group layout.
+fn composite_pipeline(
+    device: &wgpu::Device,
+    format: wgpu::TextureFormat,
+) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+    let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("slider composite shader"),
+        source: wgpu::ShaderSource::Wgsl(COMPOSITE_WGSL.into()),
+    });
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("slider composite layout"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        }],
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("slider composite layout"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let attributes = wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x2];
+    let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("slider composite"),
+        layout: Some(&pipeline_layout),
+        vertex: wgpu::VertexState {
+            module: &shader,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: size_of::<[f32; 4]>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &attributes,
+            })],
+        },
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: None,
+        multisample: wgpu::MultisampleState::default(),
+        fragment: Some(wgpu::FragmentState {
+            module: &shader,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format,
+                blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    });
+    (pipeline, layout)
+}
+
+/// The quad (two triangles of `[x_ndc, y_ndc, texel_x, texel_y]`) laying the frame pixels
+/// `rect` (`[x0, y0, x1, y1]`) of a target of `whole_px` with the texels of a texture whose
+/// texel (0, 0) lies at frame pixel `origin_px`.
+fn quad(rect: [u32; 4], origin_px: [u32; 2], whole_px: [u32; 2]) -> [[f32; 4]; 6] {
+    let (w, h) = (whole_px[0] as f32, whole_px[1] as f32);
+    let corner = |x: u32, y: u32| {
+        [
+            x as f32 / w * 2.0 - 1.0,
+            1.0 - y as f32 / h * 2.0,
+            (x - origin_px[0]) as f32,
+            (y - origin_px[1]) as f32,
+        ]
+    };
+    let [x0, y0, x1, y1] = rect;
+    let (a, b, c, d) = (
+        corner(x0, y0),
+        corner(x1, y0),
+        corner(x1, y1),
+        corner(x0, y1),
+    );
+    [a, b, c, a, c, d]
+}
+
+/// Lays a whole texture into a target of another format at a pixel origin, with the
+/// composite shader (one texel per pixel, no filtering): a window surface in `Bgra8Unorm`
+/// showing an `Rgba8Unorm` frame, where `copy_texture_to_texture` cannot go and a
+/// general-purpose textured quad (egui's) costs several times more per pixel on a
+/// software rasteriser. The texture must be opaque or premultiplied (it is blended over).
+pub struct Blit {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    vertices: wgpu::Buffer,
+}
+
+impl std::fmt::Debug for Blit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Blit").finish_non_exhaustive()
+    }
+}
+
+impl Blit {
+    /// A blit into targets of `format`.
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let (pipeline, layout) = composite_pipeline(device, format);
+        Self {
+            pipeline,
+            layout,
+            vertices: Renderer::vertex_buffer(device, 6 * size_of::<[f32; 4]>() as u64),
+        }
+    }
+
+    /// Records the pass laying `src` (`src_px`) into `target` (`target_px`) with its
+    /// top-left texel at `origin_px`; the part outside the target is cut.
+    #[allow(clippy::too_many_arguments)]
+    pub fn encode(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        src: &wgpu::TextureView,
+        src_px: [u32; 2],
+        target: &wgpu::TextureView,
+        target_px: [u32; 2],
+        origin_px: [u32; 2],
+    ) {
+        let x1 = (origin_px[0] + src_px[0]).min(target_px[0]);
+        let y1 = (origin_px[1] + src_px[1]).min(target_px[1]);
+        if x1 <= origin_px[0] || y1 <= origin_px[1] {
+            return;
+        }
+        let quad = quad([origin_px[0], origin_px[1], x1, y1], origin_px, target_px);
+        let bytes = upload(
+            device,
+            queue,
+            &mut self.vertices,
+            bytemuck::cast_slice(&quad),
+        );
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("slider blit source"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(src),
+            }],
+        });
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("slider blit"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.set_vertex_buffer(0, self.vertices.slice(..bytes));
+        pass.draw(0..6, 0..1);
+    }
+}
+
 impl Composite {
     fn new(
         device: &wgpu::Device,
@@ -550,62 +723,7 @@ impl Composite {
         format: wgpu::TextureFormat,
         samples: u32,
     ) -> Result<Self, RenderError> {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("slider composite shader"),
-            source: wgpu::ShaderSource::Wgsl(COMPOSITE_WGSL.into()),
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("slider composite layout"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("slider composite layout"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let attributes = wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x2];
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("slider composite"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: size_of::<[f32; 4]>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attributes,
-                })],
-            },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let (pipeline, layout) = composite_pipeline(device, format);
         let vertices = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("slider composite quad"),
             size: 6 * size_of::<[f32; 4]>() as u64,
@@ -691,23 +809,7 @@ impl Composite {
         rect: [u32; 4],
         whole: FramePart,
     ) -> u32 {
-        let (w, h) = (whole.size_px[0] as f32, whole.size_px[1] as f32);
-        let corner = |x: u32, y: u32| {
-            [
-                x as f32 / w * 2.0 - 1.0,
-                1.0 - y as f32 / h * 2.0,
-                (x - part.origin_px[0]) as f32,
-                (y - part.origin_px[1]) as f32,
-            ]
-        };
-        let [x0, y0, x1, y1] = rect;
-        let (a, b, c, d) = (
-            corner(x0, y0),
-            corner(x1, y0),
-            corner(x1, y1),
-            corner(x0, y1),
-        );
-        let quad = [a, b, c, a, c, d];
+        let quad = quad(rect, part.origin_px, whole.size_px);
         let bytes = upload(
             device,
             queue,

@@ -29,6 +29,7 @@ use slider_render::egui;
 use slider_render::egui_wgpu;
 use slider_render::frame::{Colours, FrameDesc, Layers, Overlay, RenderOptions};
 use slider_render::gpu::Renderer;
+use slider_render::layered::Blit;
 use slider_render::panels::{self, PanelRenderer, PanelsError};
 use slider_render::replay::Replay;
 use slider_render::video::write_png;
@@ -68,13 +69,14 @@ struct Gfx {
 }
 
 /// The scene+scopes window: its egui context and renderer (for the surface's format),
-/// the panel frame drawn off-screen at the central area's size, pointer events not yet
-/// given to egui, and the last window drawn (for `s`).
+/// the panel frame drawn off-screen at the central area's size and the blit that lays it
+/// into the surface, pointer events not yet given to egui, and the last window drawn
+/// (for `s`).
 struct UiGfx {
     ctx: egui::Context,
     renderer: egui_wgpu::Renderer,
     panels: Option<PanelRenderer>,
-    panel_tex: Option<egui::TextureId>,
+    blit: Blit,
     /// Samples of the panel frame's scene (4 where the adapter can: the panel's scene has
     /// the static cache, so 4x costs only the changing part).
     panel_samples: u32,
@@ -85,42 +87,73 @@ struct UiGfx {
     last: Option<(Vec<egui::ClippedPrimitive>, egui_wgpu::ScreenDescriptor)>,
 }
 
-/// One egui pass of `prims` into `view`, cleared to the panels' background first.
-fn paint_egui(
-    renderer: &mut egui_wgpu::Renderer,
+/// The scene+scopes window into `view` (the surface, or a screenshot texture of its size
+/// and format): cleared to the panels' background, the panel frame laid into `win.frame`
+/// one texel a pixel (a blit, not an egui image: egui's shader costs several times more
+/// per pixel on a software rasteriser), then egui's pass of `prims` (bar, inspector,
+/// help) over it.
+#[allow(clippy::too_many_arguments)]
+fn compose_window(
+    ui: &mut UiGfx,
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     encoder: &mut wgpu::CommandEncoder,
     view: &wgpu::TextureView,
+    win: &WindowLayout,
     prims: &[egui::ClippedPrimitive],
     screen: &egui_wgpu::ScreenDescriptor,
 ) {
-    let _callbacks = renderer.update_buffers(device, queue, encoder, prims, screen);
+    let _callbacks = ui
+        .renderer
+        .update_buffers(device, queue, encoder, prims, screen);
     let bg = slider_render::scopes::PANEL_BG.to_normalized_gamma_f32();
-    let mut pass = encoder
-        .begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("slider viewer egui"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: f64::from(bg[0]),
-                        g: f64::from(bg[1]),
-                        b: f64::from(bg[2]),
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        })
-        .forget_lifetime();
-    renderer.render(&mut pass, prims, screen);
+    let pass = |encoder: &mut wgpu::CommandEncoder, load| {
+        encoder
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("slider viewer egui"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            })
+            .forget_lifetime()
+    };
+    drop(pass(
+        encoder,
+        wgpu::LoadOp::Clear(wgpu::Color {
+            r: f64::from(bg[0]),
+            g: f64::from(bg[1]),
+            b: f64::from(bg[2]),
+            a: 1.0,
+        }),
+    ));
+    if let Some(p) = &ui.panels {
+        let (fw, fh) = (p.layout.width_px, p.layout.height_px);
+        ui.blit.encode(
+            device,
+            queue,
+            encoder,
+            p.output_view(),
+            [fw, fh],
+            view,
+            screen.size_in_pixels,
+            [
+                win.frame.min.x.max(0.0) as u32,
+                win.frame.min.y.max(0.0) as u32,
+            ],
+        );
+    }
+    let mut egui_pass = pass(encoder, wgpu::LoadOp::Load);
+    ui.renderer.render(&mut egui_pass, prims, screen);
 }
 
 enum Drag {
@@ -322,7 +355,7 @@ impl Gfx {
             ctx: panels::new_egui_context(),
             renderer: egui_wgpu::Renderer::new(&device, format, panels::egui_renderer_options()),
             panels: None,
-            panel_tex: None,
+            blit: Blit::new(&device, format),
             panel_samples: match cfg.msaa {
                 Msaa::Samples(1) => 1,
                 _ if gpu.msaa4 => 4,
@@ -374,9 +407,6 @@ impl Gfx {
             .as_ref()
             .is_some_and(|p| (p.layout.width_px, p.layout.height_px) == (fw, fh));
         if !same {
-            if let Some(id) = ui.panel_tex.take() {
-                ui.renderer.free_texture(&id);
-            }
             let opts = RenderOptions {
                 width: fw,
                 height: fh,
@@ -389,13 +419,6 @@ impl Gfx {
                 Err(e) => return Err(e.into()),
             };
             ui.rows_seen = replay.records.len();
-            if let Some(p) = &ui.panels {
-                ui.panel_tex = Some(ui.renderer.register_native_texture(
-                    &self.device,
-                    p.output_view(),
-                    wgpu::FilterMode::Nearest,
-                ));
-            }
         }
         if let Some(p) = ui.panels.as_mut() {
             if replay.records.len() != ui.rows_seen {
@@ -442,10 +465,9 @@ impl Gfx {
             events: std::mem::take(&mut ui.events),
             ..Default::default()
         };
-        let tex = ui.panel_tex;
         let mut actions = Vec::new();
         let mut full = ui.ctx.run_ui(input, |eui| {
-            actions = scopes_ui::window_ui(eui, &win, tex, st, help);
+            actions = scopes_ui::window_ui(eui, &win, st, help);
         });
         let mut textures_delta = std::mem::take(&mut full.textures_delta);
         for (id, deltas) in &textures_delta.set {
@@ -459,12 +481,13 @@ impl Gfx {
             size_in_pixels: [w, h],
             pixels_per_point: 1.0,
         };
-        paint_egui(
-            &mut ui.renderer,
+        compose_window(
+            ui,
             &self.device,
             &self.queue,
             &mut encoder,
             &view,
+            &win,
             &prims,
             &screen,
         );
@@ -531,14 +554,15 @@ impl Gfx {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("slider viewer window screenshot"),
             });
-        let prims = prims.clone();
-        let screen = *screen;
-        paint_egui(
-            &mut ui.renderer,
+        let (prims, screen) = (prims.clone(), *screen);
+        let win = ui.win.clone().ok_or(ScreenshotError::NoFrame)?;
+        compose_window(
+            ui,
             &self.device,
             &self.queue,
             &mut encoder,
             &view,
+            &win,
             &prims,
             &screen,
         );

@@ -212,25 +212,17 @@ pub fn inspector_text(replay: &Replay, t_s: f64) -> Vec<(String, Vec<String>)> {
     ]
 }
 
-/// Draws the window: the frame texture, the bar, the inspector, help and message.
+/// Draws the window's chrome: the bar, the inspector, help and message. The panel frame
+/// in `win.frame` is laid into the surface before this pass, and the background is the
+/// pass's clear colour (both cheaper than egui shapes).
 pub fn window_ui(
     ui: &mut egui::Ui,
     win: &WindowLayout,
-    frame_tex: Option<egui::TextureId>,
     st: &UiState,
     help: &[(&str, &str)],
 ) -> Vec<UiAction> {
     let mut actions = Vec::new();
     let painter = ui.painter().clone();
-    // The background is the pass's clear colour (cheaper than a rectangle).
-    if let Some(tex) = frame_tex {
-        painter.image(
-            tex,
-            win.frame,
-            Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)),
-            Color32::WHITE,
-        );
-    }
     // bottom bar
     painter.rect_filled(win.bar, 0.0, Color32::from_rgb(250, 250, 252));
     let mut x = win.bar.min.x + 4.0;
