@@ -831,3 +831,95 @@ fn scopes_window_frame_rate_at_1280x720() {
     // catches a viewer that stalls (no frames while playing).
     assert!(fps >= 1.0, "scene+scopes: {fps} frames/s: {line}");
 }
+
+#[test]
+fn runs_overlaid_in_the_window_are_the_offscreen_overlay() {
+    use slider_twin::render::offscreen::create_gpu;
+    use slider_twin::render::panels::PanelRenderer;
+    use slider_twin::viewer::scopes_ui::BAR_PX;
+
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) = Xvfb::start("runs_overlaid_in_the_window_are_the_offscreen_overlay") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 4.0);
+    let (blf, pd) = (dir.path().join("blf"), dir.path().join("pd"));
+    run_to_dir(&s, &blf, |_, _| {}).unwrap();
+    let s_pd = slider_twin::run::with_controller(&s, slider_twin::control::ControllerKind::Pd);
+    run_to_dir(&s_pd, &pd, |_, _| {}).unwrap();
+    // paused at 1.5 s (scrubbed there by the script), the clean frame
+    let out = x.viewer_raw(
+        dir.path(),
+        "1",
+        &[
+            blf.to_str().unwrap(),
+            "--runs",
+            pd.to_str().unwrap(),
+            "--paused",
+            "--script",
+            "at 0.5 key S; at 1.0 quit",
+        ],
+    );
+    assert_ok(&out);
+    let shots = screenshots(&out, dir.path());
+    assert_eq!(shots.len(), 1, "{}", stderr(&out));
+    let (t_shot, png) = &shots[0];
+    let img = image::open(png).unwrap().to_rgba8();
+    let (fw, fh) = (1280, 720 - BAR_PX as u32);
+    assert_eq!(img.dimensions(), (fw, fh));
+
+    // SAFETY: every test of this binary holds DISPLAY_LOCK (see above).
+    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
+    let gpu = create_gpu(&GpuRequest::from_env().unwrap()).unwrap();
+    let opts = RenderOptions {
+        width: fw,
+        height: fh,
+        samples: if gpu.msaa4 { 4 } else { 1 },
+        ..RenderOptions::default()
+    };
+    let (rb, rp) = (Replay::load(&blf).unwrap(), Replay::load(&pd).unwrap());
+    let mut both = PanelRenderer::new(&gpu, &opts, &[&rb, &rp]).unwrap();
+    let mut buf = Vec::new();
+    both.render_rgba(&gpu, &[&rb, &rp], *t_shot, &mut buf)
+        .unwrap();
+    let reference = image::RgbaImage::from_raw(fw, fh, buf).unwrap();
+    if let Err(e) = within_golden_tolerance(&img, &reference) {
+        panic!("the window's overlay against the off-screen overlay: {e}");
+    }
+    // and the overlay is there: the frame of the BLF run alone differs from it
+    let mut one = PanelRenderer::new(&gpu, &opts, &[&rb]).unwrap();
+    let mut alone = Vec::new();
+    one.render_rgba(&gpu, &[&rb], *t_shot, &mut alone).unwrap();
+    let alone = image::RgbaImage::from_raw(fw, fh, alone).unwrap();
+    assert!(
+        within_golden_tolerance(&img, &alone).is_err(),
+        "the window with --runs shows the run alone"
+    );
+}
+
+#[test]
+fn runs_are_refused_in_the_scene_layout_and_a_missing_one_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, s) = short_scenario(dir.path(), 1.0);
+    let run = dir.path().join("run");
+    run_to_dir(&s, &run, |_, _| {}).unwrap();
+    let view = |args: &[&str]| {
+        let o = bin().arg("view").args(args).output().unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let r = run.to_str().unwrap();
+    let (code, err) = view(&[r, "--runs", r, "--layout", "scene"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--runs") && err.contains("scene+scopes"),
+        "{err}"
+    );
+    let missing = dir.path().join("nothing");
+    let (code, err) = view(&[r, "--runs", missing.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains(missing.to_str().unwrap()), "{err}");
+}

@@ -176,6 +176,8 @@ enum Drag {
 struct App<'a> {
     cfg: &'a ViewConfig,
     playback: Playback,
+    /// Runs overlaid on the main one (`--runs`).
+    others: Vec<Replay>,
     script: Vec<super::script::Event>,
     next_event: usize,
     end_events: Vec<super::script::Event>,
@@ -209,6 +211,7 @@ pub(super) fn run(
     cfg: &ViewConfig,
     playback: Playback,
     script: Script,
+    others: Vec<Replay>,
 ) -> Result<ViewReport, ViewerError> {
     let event_loop = EventLoop::new().map_err(|e| ViewerError::NoDisplay(e.to_string()))?;
     let (end_events, script): (Vec<_>, Vec<_>) =
@@ -216,6 +219,7 @@ pub(super) fn run(
     let mut app = App {
         cfg,
         playback,
+        others,
         script,
         next_event: 0,
         end_events,
@@ -393,6 +397,7 @@ impl Gfx {
     fn draw_panels(
         &mut self,
         replay: &Replay,
+        others: &[Replay],
         span_s: (f64, f64),
         st: &mut UiState,
         help: &[(&str, &str)],
@@ -400,6 +405,7 @@ impl Gfx {
         use wgpu::CurrentSurfaceTexture as C;
         let (w, h) = (self.config.width, self.config.height);
         let ui = self.ui.as_mut().expect("the scene+scopes layout");
+        let all: Vec<&Replay> = std::iter::once(replay).chain(others).collect();
         let win = WindowLayout::new(w, h, ui.inspector, st.live, st.live_payloads.len());
         let (fw, fh) = win.frame_size_px();
         let same = ui
@@ -413,7 +419,7 @@ impl Gfx {
                 samples: ui.panel_samples,
                 ..RenderOptions::default()
             };
-            ui.panels = match PanelRenderer::new(&self.gpu, &opts, &[replay]) {
+            ui.panels = match PanelRenderer::new(&self.gpu, &opts, &all) {
                 Ok(p) => Some(p),
                 Err(PanelsError::TooSmall { .. } | PanelsError::NoRows) => None,
                 Err(e) => return Err(e.into()),
@@ -422,7 +428,7 @@ impl Gfx {
         }
         if let Some(p) = ui.panels.as_mut() {
             if replay.records.len() != ui.rows_seen {
-                p.refresh_scopes(&[replay], Some(span_s));
+                p.refresh_scopes(&all, Some(span_s));
                 ui.rows_seen = replay.records.len();
             }
             st.events = p
@@ -454,7 +460,7 @@ impl Gfx {
                 label: Some("slider viewer panels"),
             });
         if let Some(p) = ui.panels.as_mut() {
-            p.encode_frame(&self.gpu, &mut encoder, &[replay], st.t_s)?;
+            p.encode_frame(&self.gpu, &mut encoder, &all, st.t_s)?;
         }
         let input = egui::RawInput {
             screen_rect: Some(egui::Rect::from_min_size(
@@ -514,6 +520,7 @@ impl Gfx {
     fn capture_panels(
         &mut self,
         replay: &Replay,
+        others: &[Replay],
         t_s: f64,
         clean: bool,
     ) -> Result<(u32, u32, Vec<u8>), ScreenshotError> {
@@ -521,7 +528,8 @@ impl Gfx {
         if clean {
             let p = ui.panels.as_mut().ok_or(ScreenshotError::NoFrame)?;
             let mut buf = Vec::new();
-            p.render_rgba(&self.gpu, &[replay], t_s, &mut buf)?;
+            let all: Vec<&Replay> = std::iter::once(replay).chain(others).collect();
+            p.render_rgba(&self.gpu, &all, t_s, &mut buf)?;
             return Ok((p.layout.width_px, p.layout.height_px, buf));
         }
         let (prims, screen) = ui.last.as_ref().ok_or(ScreenshotError::NoFrame)?;
@@ -1238,6 +1246,7 @@ impl App<'_> {
         };
         let actions = match gfx.draw_panels(
             self.playback.rows(),
+            &self.others,
             status.span_s,
             &mut st,
             super::input::HELP,
@@ -1293,7 +1302,7 @@ impl App<'_> {
                 break;
             };
             let res = gfx
-                .capture_panels(self.playback.rows(), t, clean)
+                .capture_panels(self.playback.rows(), &self.others, t, clean)
                 .and_then(|(w, h, rgba)| write_capture(&path, w, h, &rgba));
             match res {
                 Ok(()) => {

@@ -96,6 +96,14 @@ pub enum ViewerError {
     EventLoop(#[source] winit::error::EventLoopError),
     #[error("graphics: {0}")]
     Panels(#[from] slider_render::panels::PanelsError),
+    #[error("--runs overlays runs in the scene+scopes layout, not in --layout scene")]
+    RunsNeedScopes,
+    #[error("--runs {}: {source}", dir.display())]
+    OtherRun {
+        dir: PathBuf,
+        #[source]
+        source: slider_render::replay::ReplayError,
+    },
 }
 
 /// A command-line value that is not one of the accepted ones.
@@ -146,6 +154,9 @@ pub struct ViewConfig {
     /// What the window shows: the scene alone, or (the default) the egui window of the
     /// scene beside the scopes ([`scopes_ui`]).
     pub layout: slider_render::panels::Layout,
+    /// Run directories overlaid on the main run (scene+scopes: a ghost Slider each in the
+    /// scene, a trace each in the scopes, in the legend's colours).
+    pub runs: Vec<PathBuf>,
 }
 
 impl ViewConfig {
@@ -164,6 +175,7 @@ impl ViewConfig {
             script: Script::default(),
             vsync: true,
             layout: slider_render::panels::Layout::SceneScopes,
+            runs: Vec::new(),
         }
     }
 }
@@ -304,9 +316,22 @@ pub fn run(cfg: &ViewConfig) -> Result<ViewReport, ViewerError> {
             hi,
         });
     }
+    if !cfg.runs.is_empty() && cfg.layout == slider_render::panels::Layout::Scene {
+        return Err(ViewerError::RunsNeedScopes);
+    }
+    let others = cfg
+        .runs
+        .iter()
+        .map(|dir| {
+            Replay::load(dir).map_err(|source| ViewerError::OtherRun {
+                dir: dir.clone(),
+                source,
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let playback = load(cfg)?;
     display_available()?;
-    app::run(cfg, playback, cfg.script.clone())
+    app::run(cfg, playback, cfg.script.clone(), others)
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), ArgError> {
@@ -399,6 +424,10 @@ pub struct ViewArgs {
     /// events, buttons, an inspector) or scene (the scene alone with the overlay bar)
     #[arg(long, default_value = "scene+scopes")]
     pub layout: slider_render::panels::Layout,
+    /// Further run directories overlaid on PATH's run or live run (scene+scopes: a ghost
+    /// Slider each in the scene, a trace each in the scopes), comma-separated
+    #[arg(long, value_delimiter = ',')]
+    pub runs: Vec<PathBuf>,
 }
 
 impl ViewArgs {
@@ -418,6 +447,7 @@ impl ViewArgs {
             script,
             vsync: !self.no_vsync,
             layout: self.layout,
+            runs: self.runs.clone(),
             ..ViewConfig::new(&self.path)
         })
     }
