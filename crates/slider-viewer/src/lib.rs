@@ -102,7 +102,7 @@ pub enum ViewerError {
     OtherRun {
         dir: PathBuf,
         #[source]
-        source: slider_render::replay::ReplayError,
+        source: Box<slider_render::replay::ReplayError>,
     },
 }
 
@@ -325,7 +325,7 @@ pub fn run(cfg: &ViewConfig) -> Result<ViewReport, ViewerError> {
         .map(|dir| {
             Replay::load(dir).map_err(|source| ViewerError::OtherRun {
                 dir: dir.clone(),
-                source,
+                source: Box::new(source),
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
