@@ -1,8 +1,8 @@
-// Text shader of the slider-twin renderer: glyph quads textured from an 8x8-font atlas.
+// Text shader of the slider-twin renderer: glyph quads textured from a glyph atlas.
 //
 // Vertices arrive in pixels (x right, y down, origin top-left) with atlas coordinates
-// and an sRGB colour with straight alpha. The atlas (R8, nearest filtering) holds 1 where
-// a glyph pixel is lit; the fragment's alpha is the colour's alpha times that coverage.
+// and an sRGB colour with straight alpha. The atlas (R8, nearest filtering) holds each
+// glyph pixel's coverage (antialiased, 0 to 1); the fragment's alpha is the colour's alpha times that coverage.
 
 struct Globals {
     // Target size in pixels.

@@ -149,8 +149,9 @@ fn the_legend_stays_on_top_of_a_slider_under_it() {
     let mut away = f.clone();
     away.pose_in_world[0] += 1.5;
     let (_, clear) = both(opts, &scene, &away);
+    // (the legend box spans x 16-290, y 447-661 at the default text scale)
     for y in 460..650 {
-        for x in 30..370 {
+        for x in 30..280 {
             let (a, b) = (cached.get_pixel(x, y), clear.get_pixel(x, y));
             assert!(
                 (0..3).all(|c| a[c].abs_diff(b[c]) <= 2),

@@ -392,9 +392,9 @@ fn srgb_target_gives_the_same_colours() {
         .unwrap();
     let srgb = image::RgbaImage::from_raw(1280, 720, bytes).unwrap();
     let d = render_common::difference(&plain, &srgb);
-    // Opaque areas (background, table, text, panels) agree; only blends and edges, which
-    // mix in linear light on the sRGB target, may differ.
-    for (x, y) in [(5, 5), (700, 100), (30, 40), (1270, 700)] {
+    // Opaque areas (background, table, panels) agree; only blends and edges (antialiased
+    // text among them), which mix in linear light on the sRGB target, may differ.
+    for (x, y) in [(5, 5), (700, 100), (300, 20), (1270, 700)] {
         let (a, b) = (plain.get_pixel(x, y), srgb.get_pixel(x, y));
         assert!(
             (0..3).all(|c| a[c].abs_diff(b[c]) <= 1),

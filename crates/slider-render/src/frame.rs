@@ -215,7 +215,7 @@ pub struct RenderOptions {
     pub layers: Layers,
     pub camera: Camera,
     pub colours: Colours,
-    /// Text scale: each font pixel becomes `text_scale` x `text_scale` pixels (8x8 font).
+    /// Text scale: a line box of `8 * text_scale` px, an em of `10 * text_scale` px.
     pub text_scale: u32,
 }
 
@@ -549,8 +549,8 @@ pub struct OverlayLine {
     pub arrow: bool,
 }
 
-/// One line of text with its top-left corner at `origin_px`, `scale` (1..=8) screen
-/// pixels per font pixel (the font is 8x8).
+/// One line of text with the top-left corner of its line box at `origin_px`, at text
+/// scale `scale` (1..=8: a line box of `8 * scale` px, see [`crate::text`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OverlayText {
     pub origin_px: [f32; 2],

@@ -17,8 +17,9 @@
 //! Assumptions and limits: the renderer knows neither rapier nor winit, only the plain
 //! data of [`frame`]. Every number is validated first (a NaN is an error naming its
 //! field). Geometry is tessellated on the CPU into one vertex buffer and drawn by one
-//! shader (`shaders/scene.wgsl`); text is the 8x8 `font8x8` bitmap font, rasterised once
-//! into a glyph atlas and drawn as one textured quad per character (`shaders/text.wgsl`).
+//! shader (`shaders/scene.wgsl`); text is DejaVu Sans (`assets/fonts/`), rasterised once
+//! with ab_glyph into a glyph atlas and drawn antialiased as one textured quad per
+//! character (`shaders/text.wgsl`, [`text`]).
 //! Output is deterministic for a given adapter and driver; pictures are compared across
 //! machines with a tolerance (`tests/render/render_golden.rs`), with the backend pinned.
 

@@ -1,79 +1,133 @@
-//! Text from the 8x8 bitmap font of the `font8x8` crate (public-domain glyphs by Daniel
-//! Hepper, crate under MIT), compiled in from the crate: the renderer reads no font file.
-//! (The DejaVu Sans in `assets/fonts/` is the report's figure font, not used here.)
+//! The scene's text (HUD, legend, scale bar) in DejaVu Sans ([`super::fonts`], the
+//! typeface of the scope panels too), antialiased, from a glyph atlas.
 //!
-//! The glyphs are rasterised once into a small texture atlas ([`GlyphAtlas`]); each
-//! character is one textured quad of `8 * scale` pixels, placed on whole pixels and
-//! sampled with nearest filtering so glyphs stay crisp (`shaders/text.wgsl`). Covers
-//! ASCII, Latin-1 and Greek (θ, ρ); anything else is drawn as `?`.
+//! What it does: the glyphs of ASCII, Latin-1 and Greek are rasterised once with
+//! `ab_glyph` (coverage 0-255) into an R8 texture atlas ([`GlyphAtlas`]) at each text
+//! scale 1 to [`ATLAS_SCALES`], packed in shelves; [`draw_text`] lays one textured quad
+//! per glyph on whole pixels along the pen (advances and kerning from the font), sampled
+//! with nearest filtering so each texel is one pixel (`shaders/text.wgsl` blends the
+//! colour by the coverage). Inputs: the text, its top-left corner, the text scale, the
+//! colour. Output: quads in [`Mesh::text`].
+//!
+//! Sizes: a text scale `s` sets the em to `EM_PX_PER_SCALE * s` pixels and a line box of
+//! `GLYPH_PX * s` pixels (capitals fill it; descenders go below it, into the line gap the
+//! layouts leave). Limits: scales above [`ATLAS_SCALES`] magnify the largest glyphs
+//! (blockier); characters DejaVu Sans lacks, and any outside the rasterised blocks, are
+//! drawn as `?`.
 
 use super::frame::Rgba8;
 use super::mesh::{Mesh, TextVertex};
-use font8x8::{BASIC_FONTS, GREEK_FONTS, LATIN_FONTS, UnicodeFonts};
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
 use std::sync::OnceLock;
 
-/// Width and height of one glyph cell in font pixels.
+/// Height of the line box at text scale 1 (px).
 pub const GLYPH_PX: u32 = 8;
 
-fn glyph(c: char) -> [u8; 8] {
-    // font8x8 draws '|' as a broken bar; a solid one reads better in "|e|".
-    if c == '|' {
-        return [0x18; 8];
-    }
-    BASIC_FONTS
-        .get(c)
-        .or_else(|| LATIN_FONTS.get(c))
-        .or_else(|| GREEK_FONTS.get(c))
-        .or_else(|| BASIC_FONTS.get('?'))
-        .unwrap_or([0; 8])
+/// The em at text scale 1 (px): DejaVu Sans's capitals are 0.73 em, so they fill the box.
+pub const EM_PX_PER_SCALE: f32 = 10.0;
+
+/// The baseline below the top of the line box at text scale 1 (px): ascenders (0.76 em)
+/// start at its top.
+const BASELINE_PX_PER_SCALE: f32 = 7.8;
+
+/// Text scales rasterised at their own size.
+pub const ATLAS_SCALES: u32 = 4;
+
+/// Side of the atlas texture in texels (square).
+pub const ATLAS_PX: u32 = 1024;
+
+/// One glyph at one scale: where its bitmap lies in the atlas and relative to the pen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct GlyphBox {
+    /// Atlas texels `[x, y, w, h]` (empty for a blank glyph).
+    texels: [u32; 4],
+    /// Bitmap top-left relative to the pen on the baseline (px).
+    offset_px: [f32; 2],
+    advance_px: f32,
 }
 
-/// Glyph cells per row and per column of the atlas.
-const ATLAS_CELLS: u32 = 16;
-
-/// Size of the atlas texture in texels (square).
-pub const ATLAS_PX: u32 = ATLAS_CELLS * GLYPH_PX;
-
-/// Every glyph the renderer can draw, rasterised once into an `ATLAS_PX` square R8
-/// texture (255 lit, 0 dark) of 8x8 cells: ASCII, Latin-1 and Greek.
+/// Every glyph the renderer draws, rasterised once (see the module doc).
 pub struct GlyphAtlas {
-    /// `ATLAS_PX * ATLAS_PX` texels, row by row, top row first.
+    /// `ATLAS_PX * ATLAS_PX` coverage texels, row by row, top row first.
     pub texels: Vec<u8>,
-    /// `(char, cell)`, sorted by char.
-    cells: Vec<(char, u16)>,
-    fallback: u16,
+    /// Per scale 1..=ATLAS_SCALES: `(char, glyph)`, sorted by char.
+    glyphs: Vec<Vec<(char, GlyphBox)>>,
+    font: FontRef<'static>,
+}
+
+fn font() -> FontRef<'static> {
+    FontRef::try_from_slice(super::fonts::DEJAVU_SANS_TTF).expect("the shipped DejaVu Sans parses")
+}
+
+/// ab_glyph's scale for an em of `em_px` (its `PxScale` is the ascent-to-descent height).
+fn px_scale(font: &FontRef<'static>, em_px: f32) -> PxScale {
+    let units = font.units_per_em().expect("DejaVu Sans has units per em");
+    PxScale::from(em_px * font.height_unscaled() / units)
 }
 
 impl GlyphAtlas {
     fn build() -> Self {
-        let mut chars: Vec<char> = (' '..='~').chain('\u{a0}'..='\u{ff}').collect();
-        chars.extend(GREEK_FONTS.iter().map(|g| g.char()));
-        chars.sort_unstable();
-        chars.dedup();
-        chars.truncate((ATLAS_CELLS * ATLAS_CELLS) as usize);
+        let font = font();
+        let chars: Vec<char> = (' '..='~')
+            .chain('\u{a0}'..='\u{ff}')
+            .chain('\u{391}'..='\u{3c9}')
+            .filter(|c| *c == ' ' || *c == '?' || font.glyph_id(*c).0 != 0)
+            .collect();
         let mut texels = vec![0u8; (ATLAS_PX * ATLAS_PX) as usize];
-        let mut cells = Vec::with_capacity(chars.len());
-        for (i, &c) in chars.iter().enumerate() {
-            let (cx, cy) = (i as u32 % ATLAS_CELLS, i as u32 / ATLAS_CELLS);
-            for (row, bits) in glyph(c).iter().enumerate() {
-                for col in 0..GLYPH_PX {
-                    if bits & (1 << col) != 0 {
-                        let x = cx * GLYPH_PX + col;
-                        let y = cy * GLYPH_PX + row as u32;
-                        texels[(y * ATLAS_PX + x) as usize] = 255;
-                    }
+        let (mut x, mut y, mut row_h) = (1u32, 1u32, 0u32);
+        let mut glyphs = Vec::new();
+        for scale in 1..=ATLAS_SCALES {
+            let px = px_scale(&font, EM_PX_PER_SCALE * scale as f32);
+            let scaled = font.as_scaled(px);
+            let mut list = Vec::with_capacity(chars.len());
+            for &c in &chars {
+                let id = font.glyph_id(c);
+                let advance_px = scaled.h_advance(id);
+                let glyph = id.with_scale_and_position(px, point(0.0, 0.0));
+                let Some(outline) = font.outline_glyph(glyph) else {
+                    list.push((
+                        c,
+                        GlyphBox {
+                            texels: [0; 4],
+                            offset_px: [0.0; 2],
+                            advance_px,
+                        },
+                    ));
+                    continue;
+                };
+                let b = outline.px_bounds();
+                let (w, h) = (b.width().ceil() as u32, b.height().ceil() as u32);
+                if x + w + 1 > ATLAS_PX {
+                    x = 1;
+                    y += row_h + 1;
+                    row_h = 0;
                 }
+                assert!(y + h < ATLAS_PX, "the glyph atlas is too small");
+                let (ox, oy) = (x, y);
+                outline.draw(|gx, gy, cov| {
+                    if gx < w && gy < h {
+                        let i = ((oy + gy) * ATLAS_PX + ox + gx) as usize;
+                        texels[i] = (cov.clamp(0.0, 1.0) * 255.0).round() as u8;
+                    }
+                });
+                list.push((
+                    c,
+                    GlyphBox {
+                        texels: [ox, oy, w, h],
+                        offset_px: [b.min.x, b.min.y],
+                        advance_px,
+                    },
+                ));
+                x += w + 1;
+                row_h = row_h.max(h);
             }
-            cells.push((c, i as u16));
+            list.sort_by_key(|g| g.0);
+            glyphs.push(list);
         }
-        let fallback = cells
-            .binary_search_by_key(&'?', |&(c, _)| c)
-            .map(|i| cells[i].1)
-            .unwrap_or(0);
         Self {
             texels,
-            cells,
-            fallback,
+            glyphs,
+            font,
         }
     }
 
@@ -83,53 +137,86 @@ impl GlyphAtlas {
         ATLAS.get_or_init(GlyphAtlas::build)
     }
 
-    /// The cell of `c` (the cell of `?` for characters the font lacks).
-    pub fn cell(&self, c: char) -> u16 {
-        match self.cells.binary_search_by_key(&c, |&(k, _)| k) {
-            Ok(i) => self.cells[i].1,
-            Err(_) => self.fallback,
+    /// The glyph of `c` at atlas scale `s` (1..=ATLAS_SCALES), `?`'s when it has none.
+    fn glyph(&self, s: u32, c: char) -> GlyphBox {
+        let list = &self.glyphs[(s - 1) as usize];
+        let find = |c: char| {
+            list.binary_search_by_key(&c, |g| g.0)
+                .ok()
+                .map(|i| list[i].1)
+        };
+        find(c).or_else(|| find('?')).expect("the atlas has `?`")
+    }
+
+    /// Kerning between `a` and `b` at atlas scale `s` (px).
+    fn kern(&self, s: u32, a: char, b: char) -> f32 {
+        let scaled = self
+            .font
+            .as_scaled(px_scale(&self.font, EM_PX_PER_SCALE * s as f32));
+        scaled.kern(self.font.glyph_id(a), self.font.glyph_id(b))
+    }
+}
+
+/// The atlas scale for text scale `scale` and the magnification over it.
+fn atlas_scale(scale: u32) -> (u32, f32) {
+    let s = scale.clamp(1, ATLAS_SCALES);
+    (s, scale.max(1) as f32 / s as f32)
+}
+
+/// Pen positions of `text`'s glyphs from 0 along the baseline, and the pen at the end (px).
+fn layout(atlas: &GlyphAtlas, text: &str, scale: u32) -> (Vec<(char, f32)>, f32) {
+    let (s, mag) = atlas_scale(scale);
+    let mut pen = 0.0;
+    let mut prev: Option<char> = None;
+    let mut out = Vec::with_capacity(text.len());
+    for c in text.chars() {
+        if let Some(p) = prev {
+            pen += atlas.kern(s, p, c) * mag;
         }
+        out.push((c, pen));
+        pen += atlas.glyph(s, c).advance_px * mag;
+        prev = Some(c);
     }
-
-    /// Texture coordinates `[u0, v0, u1, v1]` of a cell.
-    pub fn uv(&self, cell: u16) -> [f32; 4] {
-        let (cx, cy) = (u32::from(cell) % ATLAS_CELLS, u32::from(cell) / ATLAS_CELLS);
-        let k = 1.0 / ATLAS_CELLS as f32;
-        [
-            cx as f32 * k,
-            cy as f32 * k,
-            (cx + 1) as f32 * k,
-            (cy + 1) as f32 * k,
-        ]
-    }
+    (out, pen)
 }
 
-/// Size in pixels of `text` drawn at `scale` on one line: `[width, height]`.
+/// Size in pixels of `text` drawn at `scale` on one line: `[width, height]` (the line box).
 pub fn text_size_px(text: &str, scale: u32) -> [u32; 2] {
-    let n = text.chars().count() as u32;
-    [n * GLYPH_PX * scale, GLYPH_PX * scale]
+    let (_, end) = layout(GlyphAtlas::get(), text, scale);
+    [end.ceil().max(0.0) as u32, GLYPH_PX * scale]
 }
 
-/// Draws `text` with its top-left corner at `origin_px` (rounded to whole pixels):
-/// one textured quad per glyph into [`Mesh::text`].
+/// Draws `text` with the top-left corner of its line box at `origin_px` (rounded to whole
+/// pixels): one textured quad per glyph into [`Mesh::text`].
 pub fn draw_text(mesh: &mut Mesh, origin_px: [f32; 2], text: &str, scale: u32, colour: Rgba8) {
     let atlas = GlyphAtlas::get();
-    let size = (GLYPH_PX * scale) as f32;
+    let (s, mag) = atlas_scale(scale);
     let x0 = origin_px[0].round();
-    let y0 = origin_px[1].round();
-    for (k, c) in text.chars().enumerate() {
-        if c == ' ' {
+    let baseline = (origin_px[1] + BASELINE_PX_PER_SCALE * scale as f32).round();
+    let k = 1.0 / ATLAS_PX as f32;
+    let (pens, _) = layout(atlas, text, scale);
+    for (c, pen) in pens {
+        let g = atlas.glyph(s, c);
+        let [tx, ty, tw, th] = g.texels;
+        if tw == 0 || th == 0 {
             continue;
         }
-        let [u0, v0, u1, v1] = atlas.uv(atlas.cell(c));
-        let gx = x0 + k as f32 * size;
+        let gx = (x0 + pen + g.offset_px[0] * mag).round();
+        let gy = (baseline + g.offset_px[1] * mag).round();
+        let (w, h) = (tw as f32 * mag, th as f32 * mag);
+        let [u0, v0, u1, v1] = [
+            tx as f32 * k,
+            ty as f32 * k,
+            (tx + tw) as f32 * k,
+            (ty + th) as f32 * k,
+        ];
         let v = |x: f32, y: f32, u: f32, w: f32| TextVertex {
             pos_px: [x, y],
             uv: [u, w],
             colour,
         };
-        let (a, b) = (v(gx, y0, u0, v0), v(gx + size, y0, u1, v0));
-        let (c2, d) = (v(gx + size, y0 + size, u1, v1), v(gx, y0 + size, u0, v1));
+        let (a, b) = (v(gx, gy, u0, v0), v(gx + w, gy, u1, v0));
+        let (c2, d) = (v(gx + w, gy + h, u1, v1), v(gx, gy + h, u0, v1));
         mesh.text.extend_from_slice(&[a, b, c2, a, c2, d]);
     }
 }
@@ -140,38 +227,54 @@ mod tests {
 
     #[test]
     fn greek_and_unknown_characters_have_glyphs() {
-        assert_ne!(glyph('θ'), [0; 8]);
-        assert_ne!(glyph('ρ'), [0; 8]);
-        assert_eq!(glyph('\u{2603}'), glyph('?'));
         let atlas = GlyphAtlas::get();
-        assert_ne!(atlas.cell('θ'), atlas.cell('?'));
-        assert_eq!(atlas.cell('\u{2603}'), atlas.cell('?'));
-    }
-
-    #[test]
-    fn atlas_cells_hold_their_glyphs() {
-        let atlas = GlyphAtlas::get();
-        for c in ('!'..='~').chain("θρäé".chars()) {
-            let [u0, v0, _, _] = atlas.uv(atlas.cell(c));
-            let (x0, y0) = ((u0 * ATLAS_PX as f32) as u32, (v0 * ATLAS_PX as f32) as u32);
-            for (row, bits) in glyph(c).iter().enumerate() {
-                for col in 0..GLYPH_PX {
-                    let t = atlas.texels[((y0 + row as u32) * ATLAS_PX + x0 + col) as usize];
-                    assert_eq!(t == 255, bits & (1 << col) != 0, "{c:?} at ({col}, {row})");
-                }
-            }
+        for s in 1..=ATLAS_SCALES {
+            assert_ne!(atlas.glyph(s, 'θ'), atlas.glyph(s, '?'));
+            assert_ne!(atlas.glyph(s, 'ρ'), atlas.glyph(s, '?'));
+            assert_eq!(atlas.glyph(s, '\u{2603}'), atlas.glyph(s, '?'));
         }
     }
 
     #[test]
-    fn text_quads_lie_inside_the_text_box() {
+    fn glyph_bitmaps_are_antialiased_and_sized_by_the_em() {
+        let atlas = GlyphAtlas::get();
+        for s in 1..=ATLAS_SCALES {
+            // DejaVu Sans's capital H is 0.729 em tall: 7.29 px per scale, so its bitmap
+            // is 8 s px within a pixel, and its advance 0.752 em
+            let h = atlas.glyph(s, 'H');
+            let em = EM_PX_PER_SCALE * s as f32;
+            assert!(
+                (h.texels[3] as f32 - 0.729 * em).abs() <= 1.0,
+                "H at scale {s}: {:?}",
+                h.texels
+            );
+            assert!((h.advance_px - 0.752 * em).abs() < 0.05, "{}", h.advance_px);
+            let [x, y, w, hh] = atlas.glyph(s, 'o').texels;
+            let cov: Vec<u8> = (y..y + hh)
+                .flat_map(|r| (x..x + w).map(move |c| (r, c)))
+                .map(|(r, c)| atlas.texels[(r * ATLAS_PX + c) as usize])
+                .collect();
+            // a round glyph has edge pixels partly covered: antialiased, not a bitmap font
+            assert!(cov.iter().any(|&c| c > 20 && c < 235), "scale {s}");
+            assert!(cov.contains(&255) || s == 1, "scale {s}");
+        }
+    }
+
+    #[test]
+    fn text_quads_lie_inside_the_text_box_and_advance_by_the_font() {
         let mut m = Mesh::default();
         draw_text(&mut m, [10.0, 20.0], "A b", 2, [0, 0, 0, 255]);
         let [w, h] = text_size_px("A b", 2);
         assert_eq!(m.text.len(), 12, "two glyph quads, none for the space");
         for v in &m.text {
-            assert!(v.pos_px[0] >= 10.0 && v.pos_px[0] <= 10.0 + w as f32);
-            assert!(v.pos_px[1] >= 20.0 && v.pos_px[1] <= 20.0 + h as f32);
+            assert!(v.pos_px[0] >= 10.0 && v.pos_px[0] <= 10.0 + w as f32 + 1.0);
+            // the capital and the ascender of b lie in the line box
+            assert!(v.pos_px[1] >= 20.0 && v.pos_px[1] <= 20.0 + h as f32 + 1.0);
         }
+        // proportional: "il" is narrower than "mw"
+        assert!(text_size_px("il", 2)[0] < text_size_px("mw", 2)[0]);
+        // scales above the atlas's magnify: twice the width of scale 4 at 8, to a pixel
+        let (w4, w8) = (text_size_px("slider", 4)[0], text_size_px("slider", 8)[0]);
+        assert!((w8 as f32 - 2.0 * w4 as f32).abs() <= 2.0, "{w4} {w8}");
     }
 }
