@@ -317,15 +317,30 @@ struct SweepArgs {
     /// Worker threads [default: all cores]
     #[arg(long)]
     threads: Option<usize>,
-    /// Run only the cases with index % N == I (I/N), for a campaign over many machines
+    /// Run only the cases with index % N == I (I/N), for a campaign over many machines [default: from SLURM_ARRAY_TASK_ID/_COUNT or JOB_COMPLETION_INDEX/SLIDER_TWIN_SHARD_COUNT when set]
     #[arg(long, conflicts_with = "case")]
     shard: Option<slider_twin::sweep::Shard>,
-    /// Output directory [default: captures/sweeps/<name>/, shard-I-of-N/ or case-K/ in it]
+    /// Output directory [default: captures/sweeps/<name>/, shard-I-of-N/ or case-K/ in it; with --emit-*: slurm-N/ or k8s-N/ in it]
     #[arg(long)]
     out: Option<PathBuf>,
     /// Rerun case K alone and write its full run directory (log.csv, metrics.json, scenario.toml)
     #[arg(long)]
     case: Option<usize>,
+    /// Write a Slurm job array of N shards, its afterok merge job and submit.sh into --out (runs a pilot case to size them) instead of running
+    #[arg(long, value_name = "N", conflicts_with_all = ["case", "shard", "emit_k8s"])]
+    emit_slurm: Option<usize>,
+    /// Write a Kubernetes Indexed Job of N shards, its merge Job and submit-k8s.sh into --out instead of running
+    #[arg(long, value_name = "N", conflicts_with_all = ["case", "shard"])]
+    emit_k8s: Option<usize>,
+    /// The slider-twin binary the job files run [default: this executable]
+    #[arg(long, value_name = "PATH")]
+    binary: Option<PathBuf>,
+    /// Container image of the Kubernetes jobs [default: slider-twin:<version>]
+    #[arg(long, requires = "emit_k8s")]
+    image: Option<String>,
+    /// PersistentVolumeClaim mounted at --out in the Kubernetes jobs [default: slider-twin-sweeps]
+    #[arg(long, requires = "emit_k8s")]
+    claim: Option<String>,
 }
 
 /// `sweep-merge`.
@@ -973,6 +988,11 @@ fn real_main(cli: Cli) -> Result<()> {
                 shard: a.shard,
                 out: a.out,
                 case: a.case,
+                emit_slurm: a.emit_slurm,
+                emit_k8s: a.emit_k8s,
+                binary: a.binary,
+                image: a.image,
+                claim: a.claim,
             })?
         }
         Command::SweepMerge(a) => slider_twin::sweep::cli::merge_command(&a.dirs, a.out)?,

@@ -1,6 +1,9 @@
 //! Sweeps: determinism (the same sweep twice, 1 vs 2 threads), shards merged equal the
 //! unsharded sweep, failing cases (invalid, panicking, NaN) are reported while the rest
-//! complete, `--case K` reproduces row K exactly, and the sweep file is checked strictly.
+//! complete, `--case K` reproduces row K exactly, and the sweep file is checked strictly;
+//! shards from Slurm's and Kubernetes' variables, resumes from `sweep.progress`, the
+//! Parquet table (checked with pyarrow, `pip install pyarrow`, which `scripts/test`
+//! installs) and the emitted job files.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,7 +11,7 @@ use std::process::Command;
 
 use slider_twin::metrics::Metrics;
 use slider_twin::scenario::Scenario;
-use slider_twin::sweep::{self, Shard, Status, Sweep};
+use slider_twin::sweep::{self, Shard, Status, Sweep, progress};
 
 const HOLD_BOX: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -72,13 +75,15 @@ fn ok(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-/// Every file of a sweep directory but `sweep.json` (which says how it was made).
+/// Every file of a sweep directory but `sweep.json` and `sweep.progress` (which say how
+/// it was made).
 fn outputs(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     let mut m = BTreeMap::new();
     for sub in ["", "plots"] {
         for e in std::fs::read_dir(dir.join(sub)).unwrap() {
             let p = e.unwrap().path();
-            if p.is_file() && p.file_name().unwrap() != "sweep.json" {
+            let name = p.file_name().unwrap();
+            if p.is_file() && name != "sweep.json" && name != "sweep.progress" {
                 m.insert(
                     p.strip_prefix(dir).unwrap().display().to_string(),
                     std::fs::read(&p).unwrap(),
@@ -813,4 +818,514 @@ map = ["x0", "y0"]
             }
         }
     }
+}
+
+// ---------------------------------------------------------------- engines, resume, Parquet
+
+/// FNV-1a 64 as the progress file's format says: the record's bytes, then one zero byte
+/// (offset basis and prime from the FNV specification).
+fn fnv1a64_of(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes.iter().chain(&[0u8]) {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+/// The entries of a progress file as (checksum, record) after checking its framing.
+fn progress_entries(bytes: &[u8]) -> (String, Vec<(u64, Vec<u8>)>) {
+    let nl = bytes.iter().position(|&c| c == b'\n').unwrap();
+    let header = String::from_utf8(bytes[..nl].to_vec()).unwrap();
+    let mut at = nl + 1;
+    let mut v = Vec::new();
+    while at < bytes.len() {
+        let rest = &bytes[at..];
+        let sp1 = rest.iter().position(|&c| c == b' ').unwrap();
+        let sum = u64::from_str_radix(std::str::from_utf8(&rest[..sp1]).unwrap(), 16).unwrap();
+        let rest2 = &rest[sp1 + 1..];
+        let sp2 = rest2.iter().position(|&c| c == b' ').unwrap();
+        let len: usize = std::str::from_utf8(&rest2[..sp2]).unwrap().parse().unwrap();
+        let rec = rest2[sp2 + 1..sp2 + 1 + len].to_vec();
+        assert_eq!(rest2[sp2 + 1 + len], b'\n');
+        v.push((sum, rec));
+        at += sp1 + 1 + sp2 + 1 + len + 1;
+    }
+    (header, v)
+}
+
+fn sweep_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_rerun_resumes_from_complete_progress_entries_and_gives_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), &small_sweep());
+    let s = sweep.to_str().unwrap();
+    let a = dir.path().join("a");
+    ok(&["sweep", s, "--threads", "2", "--out", a.to_str().unwrap()]);
+    let full = std::fs::read(a.join(progress::FILE)).unwrap();
+    let (header, entries) = progress_entries(&full);
+    let meta = sweep_json(&a);
+    assert_eq!(
+        header,
+        format!(
+            "slider-twin sweep progress 1 {} 12 all",
+            meta["sweep_hash"].as_str().unwrap()
+        )
+    );
+    // a finished progress file: every case once, in case order, each checksum right, each
+    // record the row of sweep.csv
+    let csv = std::fs::read_to_string(a.join("sweep.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(entries.len(), 12);
+    for (k, (sum, rec)) in entries.iter().enumerate() {
+        assert_eq!(*sum, fnv1a64_of(rec), "entry {k}");
+        assert_eq!(std::str::from_utf8(rec).unwrap(), lines[k]);
+    }
+    assert_eq!(meta["run"]["resumed"], 0);
+    assert_eq!(meta["run"]["ran"], 12);
+
+    // killed after 5 complete entries, in the middle of the 6th: 5 resumed, 7 run
+    let cut = |n_entries: usize, extra: usize| -> Vec<u8> {
+        let mut at = full.iter().position(|&c| c == b'\n').unwrap() + 1;
+        for (sum, rec) in &entries[..n_entries] {
+            at += format!("{sum:016x} {} ", rec.len()).len() + rec.len() + 1;
+        }
+        full[..at + extra].to_vec()
+    };
+    let b = dir.path().join("b");
+    std::fs::create_dir_all(&b).unwrap();
+    std::fs::write(b.join(progress::FILE), cut(5, 30)).unwrap();
+    let out = run_cli(&["sweep", s, "--threads", "2", "--out", b.to_str().unwrap()]);
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr
+            .contains("5 of 12 cases complete, 7 to run (30 bytes of an incomplete entry dropped)"),
+        "{stderr}"
+    );
+    let mb = sweep_json(&b);
+    assert_eq!(mb["run"]["resumed"], 5);
+    assert_eq!(mb["run"]["ran"], 7);
+    assert_eq!(
+        mb["run"]["ran_cases"],
+        serde_json::json!([5, 6, 7, 8, 9, 10, 11])
+    );
+    assert_eq!(
+        outputs(&b),
+        outputs(&a),
+        "resumed = uninterrupted, every output"
+    );
+    assert_eq!(std::fs::read(b.join(progress::FILE)).unwrap(), full);
+
+    // a flipped byte in entry 3's record: its checksum fails, it and what follows rerun
+    let c = dir.path().join("c");
+    std::fs::create_dir_all(&c).unwrap();
+    let mut bad = cut(6, 0);
+    let at3 = cut(3, 0).len() + 20;
+    bad[at3] ^= 0x01;
+    std::fs::write(c.join(progress::FILE), &bad).unwrap();
+    ok(&["sweep", s, "--threads", "1", "--out", c.to_str().unwrap()]);
+    let mc = sweep_json(&c);
+    assert_eq!(mc["run"]["resumed"], 3);
+    assert_eq!(mc["run"]["ran"], 9);
+    assert_eq!(outputs(&c), outputs(&a));
+
+    // a finished directory rerun runs nothing and writes the same bytes
+    ok(&["sweep", s, "--out", a.to_str().unwrap()]);
+    assert_eq!(sweep_json(&a)["run"]["ran"], 0);
+    assert_eq!(outputs(&b), outputs(&a));
+
+    // the progress of another shard is refused, not mixed in
+    let out = run_cli(&["sweep", s, "--shard", "1/3", "--out", a.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("is the progress of another sweep, version or shard"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn shards_come_from_slurm_and_kubernetes_variables() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = write_sweep(dir.path(), &small_sweep());
+    let s = sweep.to_str().unwrap();
+    let by_flag = dir.path().join("flag");
+    ok(&[
+        "sweep",
+        s,
+        "--shard",
+        "1/3",
+        "--threads",
+        "1",
+        "--out",
+        by_flag.to_str().unwrap(),
+    ]);
+    let run_env = |vars: &[(&str, &str)], out: &Path| {
+        let mut cmd = bin();
+        cmd.args(["sweep", s, "--threads", "1", "--out", out.to_str().unwrap()]);
+        for v in [
+            "SLURM_ARRAY_TASK_ID",
+            "SLURM_ARRAY_TASK_COUNT",
+            "SLURM_ARRAY_TASK_MIN",
+            "SLURM_ARRAY_TASK_MAX",
+            "JOB_COMPLETION_INDEX",
+            "SLIDER_TWIN_SHARD_COUNT",
+        ] {
+            cmd.env_remove(v);
+        }
+        cmd.envs(vars.iter().copied());
+        cmd.output().unwrap()
+    };
+    // shard 1 of 3, from Slurm (count, and min/max of an array 4-6) and from Kubernetes
+    for (vars, engine) in [
+        (
+            &[
+                ("SLURM_ARRAY_TASK_ID", "1"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ][..],
+            "slurm",
+        ),
+        (
+            &[
+                ("SLURM_ARRAY_TASK_ID", "5"),
+                ("SLURM_ARRAY_TASK_MIN", "4"),
+                ("SLURM_ARRAY_TASK_MAX", "6"),
+            ][..],
+            "slurm",
+        ),
+        (
+            &[
+                ("JOB_COMPLETION_INDEX", "1"),
+                ("SLIDER_TWIN_SHARD_COUNT", "3"),
+            ][..],
+            "kubernetes",
+        ),
+    ] {
+        let out = dir.path().join(format!("env-{}", vars[0].1));
+        let o = run_env(vars, &out);
+        assert!(
+            o.status.success(),
+            "{vars:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert_eq!(
+            std::fs::read(out.join("sweep.csv")).unwrap(),
+            std::fs::read(by_flag.join("sweep.csv")).unwrap(),
+            "{vars:?}"
+        );
+        let m = sweep_json(&out);
+        assert_eq!(m["shard"], serde_json::json!([1, 3]));
+        assert_eq!(m["run"]["shard_from"], engine);
+    }
+    // conflicting or out-of-range values are refused, naming them
+    for (vars, needle) in [
+        (
+            &[
+                ("SLURM_ARRAY_TASK_ID", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ][..],
+            "shard 3 of 3",
+        ),
+        (
+            &[
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "4"),
+                ("SLURM_ARRAY_TASK_MIN", "0"),
+                ("SLURM_ARRAY_TASK_MAX", "6"),
+            ][..],
+            "a step or gaps",
+        ),
+        (
+            &[("SLURM_ARRAY_TASK_ID", "0"), ("JOB_COMPLETION_INDEX", "0")][..],
+            "which engine",
+        ),
+        (
+            &[("JOB_COMPLETION_INDEX", "2")][..],
+            "SLIDER_TWIN_SHARD_COUNT",
+        ),
+        (
+            &[
+                ("SLURM_ARRAY_TASK_ID", "x1"),
+                ("SLURM_ARRAY_TASK_COUNT", "3"),
+            ][..],
+            "\"x1\" is not a whole number",
+        ),
+    ] {
+        let o = run_env(vars, &dir.path().join("refused"));
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{vars:?}: {stderr}");
+        assert!(stderr.contains(needle), "{needle:?} in {stderr}");
+    }
+    assert!(!dir.path().join("refused").exists());
+}
+
+/// A sweep whose parameter columns have every Parquet type: an integer axis, a float
+/// range, a boolean-free text column (variant labels) and a drawn float; 2 s cases.
+fn typed_sweep() -> String {
+    format!(
+        r#"
+name = "typed"
+scenario = "{HOLD_BOX}"
+seed = 9
+
+[set]
+duration_s = 2.0
+"metrics.peak_after_s" = 0.5
+
+[[parameters]]
+name = "scenario_seed"
+key = "seed"
+values = [3, 4]
+
+[[parameters]]
+name = "mass_kg"
+key = "payloads[0].mass_kg"
+range = {{ start = 0.5, stop = 1.5, count = 2 }}
+
+[[parameters]]
+name = "load"
+variants = [
+  {{ label = "light", set = {{ "payloads[0].mass_kg" = 0.2 }} }},
+  {{ label = "bad", set = {{ "payloads[0].mass_kg" = -1.0 }} }},
+]
+
+[[parameters]]
+key = "initial.pose[0]"
+uniform = [0.4, 0.5]
+"#
+    )
+}
+
+fn python_pyarrow(test: &str) -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import pyarrow.parquet"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return true;
+    }
+    if std::env::var("SLIDER_TWIN_ALLOW_MISSING_TOOLS").as_deref() == Ok("1") {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: {test}: python3 with pyarrow missing"
+        );
+        return false;
+    }
+    panic!("{test}: python3 with pyarrow is missing: pip install pyarrow (scripts/test does)");
+}
+
+#[test]
+fn sweep_parquet_has_typed_columns_and_the_rows_of_sweep_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_sweep(dir.path(), &typed_sweep());
+    let out = dir.path().join("out");
+    ok(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let again = dir.path().join("again");
+    ok(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--threads",
+        "1",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    // deterministic: the same rows, the same bytes
+    assert_eq!(
+        std::fs::read(out.join("sweep.parquet")).unwrap(),
+        std::fs::read(again.join("sweep.parquet")).unwrap()
+    );
+    // read back in Rust: the rows of sweep.csv exactly
+    let sweep = Sweep::load(&path).unwrap();
+    let from_csv = sweep::report::read_csv_text(
+        &sweep.spec,
+        &std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+        "sweep.csv",
+    )
+    .unwrap();
+    let from_pq =
+        sweep::table::read_parquet(&sweep.spec, &out.join("sweep.parquet"), "sweep.parquet")
+            .unwrap();
+    assert_eq!(from_pq, from_csv);
+    assert_eq!(from_pq.len(), 2 * 2 * 2);
+    assert_eq!(
+        from_pq
+            .iter()
+            .filter(|r| r.status == Status::Invalid)
+            .count(),
+        4,
+        "the `bad` variant (negative mass) is invalid: its metric columns are null"
+    );
+    // and with pyarrow, an independent reader
+    if !python_pyarrow("sweep_parquet_has_typed_columns_and_the_rows_of_sweep_csv") {
+        return;
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/sweep_parquet_check.py");
+    let types = "case=int64,seed=int64,scenario_seed=int64,mass_kg=double,load=string,\
+                 initial.pose[0]=double,controller=string,status=string,reason=string,\
+                 ticks=int64,rms_x_m=double,violation_ticks_x=int64,solver_failures=int64";
+    let o = Command::new("python3")
+        .args([script, out.to_str().unwrap(), types])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("ok 8 rows"));
+}
+
+#[test]
+fn emitted_slurm_and_kubernetes_files_run_every_shard_then_the_merge() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_sweep(dir.path(), &typed_sweep());
+    let p = path.to_str().unwrap();
+    let slurm = dir.path().join("slurm");
+    let printed = ok(&[
+        "sweep",
+        p,
+        "--emit-slurm",
+        "4",
+        "--threads",
+        "2",
+        "--out",
+        slurm.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        printed.trim(),
+        slurm.join("submit.sh").display().to_string()
+    );
+    let shards = std::fs::read_to_string(slurm.join("shards.sbatch")).unwrap();
+    let bin_path = env!("CARGO_BIN_EXE_slider-twin");
+    for want in [
+        "#SBATCH --array=0-3\n".to_string(),
+        "#SBATCH --cpus-per-task=2\n".to_string(),
+        format!(
+            "exec '{bin_path}' sweep '{p}' --shard \"${{SLURM_ARRAY_TASK_ID}}/4\" --threads 2 --out \"{}/shard-${{SLURM_ARRAY_TASK_ID}}-of-4\"",
+            slurm.display()
+        ),
+    ] {
+        assert!(shards.contains(&want), "{want:?} in\n{shards}");
+    }
+    // memory: at least the resident set of a process that has loaded and run a case
+    let mem: u64 = shards
+        .lines()
+        .find_map(|l| l.strip_prefix("#SBATCH --mem="))
+        .and_then(|m| m.strip_suffix('M'))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(mem >= 64 + 1, "{mem} MiB");
+    let merge = std::fs::read_to_string(slurm.join("merge.sbatch")).unwrap();
+    assert!(merge.contains("for i in $(seq 0 3)"), "{merge}");
+    assert!(merge.contains("sweep-merge"), "{merge}");
+    let submit = std::fs::read_to_string(slurm.join("submit.sh")).unwrap();
+    assert!(
+        submit.contains("--dependency=afterok:\"$array\" merge.sbatch"),
+        "{submit}"
+    );
+    for f in ["shards.sbatch", "merge.sbatch", "submit.sh"] {
+        let o = Command::new("bash")
+            .args(["-n", slurm.join(f).to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{f}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+
+    let k8s = dir.path().join("k8s");
+    ok(&[
+        "sweep",
+        p,
+        "--emit-k8s",
+        "4",
+        "--out",
+        k8s.to_str().unwrap(),
+    ]);
+    let job: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(k8s.join("shards-job.json")).unwrap())
+            .unwrap();
+    assert_eq!(job["kind"], "Job");
+    assert_eq!(job["spec"]["completionMode"], "Indexed");
+    assert_eq!(job["spec"]["completions"], 4);
+    let c = &job["spec"]["template"]["spec"]["containers"][0];
+    assert_eq!(
+        c["env"][0],
+        serde_json::json!({"name": "SLIDER_TWIN_SHARD_COUNT", "value": "4"})
+    );
+    assert!(
+        c["command"][2]
+            .as_str()
+            .unwrap()
+            .contains("shard-${JOB_COMPLETION_INDEX}-of-4")
+    );
+    assert_eq!(job["metadata"]["name"], "typed-shards");
+    let merge: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(k8s.join("merge-job.json")).unwrap())
+            .unwrap();
+    assert!(
+        merge["spec"]["template"]["spec"]["containers"][0]["command"][2]
+            .as_str()
+            .unwrap()
+            .contains("sweep-merge")
+    );
+
+    // the shard commands run here as the engines would run them: 4 shards, then the merge
+    let whole = dir.path().join("whole");
+    ok(&["sweep", p, "--out", whole.to_str().unwrap()]);
+    for i in 0..4 {
+        let o = Command::new("bash")
+            .arg(slurm.join("shards.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", i.to_string())
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "shard {i}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        // the memory asked for covers what a real shard of 2 threads used at its peak
+        let m = sweep_json(&slurm.join(format!("shard-{i}-of-4")));
+        let peak_kib = m["run"]["peak_rss_kib"].as_u64().unwrap();
+        assert!(
+            peak_kib > 1024,
+            "a process of the twin uses more than 1 MiB: {peak_kib}"
+        );
+        assert!(
+            peak_kib <= mem * 1024,
+            "peak {peak_kib} KiB within --mem={mem}M"
+        );
+        assert_eq!(m["run"]["threads"], 2);
+    }
+    let o = Command::new("bash")
+        .arg(slurm.join("merge.sbatch"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "merge: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(outputs(&slurm.join("merged")), outputs(&whole));
+
+    // a count that is not 1 to the number of cases is refused
+    let o = run_cli(&[
+        "sweep",
+        p,
+        "--emit-slurm",
+        "9",
+        "--out",
+        slurm.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("1 to the sweep's 8 cases"));
 }

@@ -12,7 +12,7 @@
 pub const ALLOW_MISSING_VAR: &str = "SLIDER_TWIN_ALLOW_MISSING_TOOLS";
 
 /// What installs every program these tests run (Debian/Ubuntu package names).
-pub const INSTALL: &str = "apt-get install xvfb x11-apps imagemagick ffmpeg";
+pub const INSTALL: &str = "apt-get install xvfb x11-apps imagemagick ffmpeg slurm-wlm munge";
 
 /// Whether `program` is an executable file in a directory of `PATH`.
 pub fn on_path(program: &str) -> bool {

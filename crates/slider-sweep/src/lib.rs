@@ -4,7 +4,8 @@
 //! the parameters to vary; every case is the base scenario's TOML with some keys set,
 //! validated like any scenario file, run in memory ([`slider_sim::run::run`]), and reduced to
 //! its metrics. Outputs: `sweep.csv` (one row per case, in case order), `sweep.json`
-//! (what the sweep was, with its hash, for merges), `summary.md` and `plots/*.svg`. The summary
+//! (what the sweep was, with its hash, for merges), `sweep.parquet` (the same rows, typed),
+//! `sweep.progress` (the rows as they completed, for resumes), `summary.md` and `plots/*.svg`. The summary
 //! is written by the document writer and the plots in the figure style that the report
 //! uses ([`slider_doc`]).
 //!
@@ -128,16 +129,29 @@
 //! and `sweep.json`; `sweep-merge` checks that every shard carries the same sweep hash
 //! (FNV-1a 64 of the program version, the sweep file, the base scenario and its platform
 //! file: [`Sweep::hash`]) and that together they hold every case exactly once, then writes
-//! `sweep.csv`, `summary.md` and the plots, byte-identical to an unsharded run.
+//! `sweep.csv`, `summary.md` and the plots, byte-identical to an unsharded run. Without
+//! `--shard`, the shard comes from a Slurm array task or a Kubernetes Indexed Job when
+//! their variables are set ([`engine::shard_from_env`]); `--emit-slurm N` and `--emit-k8s N`
+//! write the job files of an `N`-shard campaign and its merge ([`engine`]).
+//!
+//! # Resume and Parquet
+//! Every run appends each finished case's row, with a checksum, to `sweep.progress` in its
+//! output directory; a rerun into the same directory keeps the complete rows and runs only
+//! the other cases ([`progress`]), and its outputs are byte-identical to an uninterrupted
+//! run. Every directory also gets `sweep.parquet`, the rows of `sweep.csv` with typed
+//! columns ([`table`]); `sweep-merge` reads both and refuses a directory where they differ.
 
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
 pub mod calibrate;
 pub mod cli;
+pub mod engine;
 pub mod plots;
+pub mod progress;
 pub mod report;
 pub mod spec;
+pub mod table;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
@@ -172,6 +186,20 @@ pub enum SweepError {
     Merge(#[from] MergeError),
     #[error("sweep-merge: {0}")]
     ReadCsv(#[from] report::CsvError),
+    #[error("sweep progress: {0}")]
+    Progress(progress::ProgressError),
+    #[error("{0}")]
+    Table(#[from] table::TableError),
+    #[error("{0}")]
+    EnvShard(#[from] engine::EnvShardError),
+    #[error("--emit-slurm/--emit-k8s: {0}")]
+    Measure(#[from] engine::MeasureError),
+    #[error("{csv} and {parquet} do not hold the same rows (first difference at row {row})")]
+    TablesDiffer {
+        csv: String,
+        parquet: String,
+        row: usize,
+    },
     #[error("plot: {0}")]
     Plot(#[from] slider_doc::plot::PlotError),
     #[error("cannot start a pool of {threads} threads: {source}")]
@@ -300,6 +328,28 @@ pub struct SweepMeta {
     pub program: String,
     /// The sweep file's text (a merge rebuilds the spec from it).
     pub sweep_text: String,
+    /// How this directory's rows were run (absent for a merge).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<RunInfo>,
+}
+
+/// How a sweep or shard ran: what `sweep.json` records for resumes and resource planning.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// Cases taken from `sweep.progress` (complete before this run).
+    pub resumed: usize,
+    /// Cases this run ran.
+    pub ran: usize,
+    /// The cases this run ran, when there are at most 1000 of them.
+    #[serde(default)]
+    pub ran_cases: Option<Vec<usize>>,
+    pub threads: usize,
+    /// Wall time of this run's cases (s).
+    pub seconds: f64,
+    /// Peak resident set of the process (`VmHWM`, KiB), on Linux.
+    pub peak_rss_kib: Option<u64>,
+    /// Where the shard came from: `--shard`, `slurm`, `kubernetes` (absent for a whole sweep).
+    pub shard_from: Option<String>,
 }
 
 /// A loaded sweep: the checked spec and the base scenario's table.
@@ -343,7 +393,7 @@ fn read(path: &Path) -> Result<String, SweepError> {
     })
 }
 
-fn program() -> String {
+pub(crate) fn program() -> String {
     format!("slider-twin {}", env!("CARGO_PKG_VERSION"))
 }
 
@@ -476,6 +526,7 @@ impl Sweep {
             base_scenario: self.base_path.display().to_string(),
             program: program(),
             sweep_text: self.spec.text.clone(),
+            run: None,
         }
     }
 }
@@ -605,6 +656,10 @@ pub fn run_cases(
 }
 
 fn write(path: &Path, text: &str) -> Result<(), SweepError> {
+    write_bytes(path, text.as_bytes())
+}
+
+fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
     let err = |e: std::io::Error| SweepError::Write {
         path: path.display().to_string(),
         reason: e.to_string(),
@@ -614,11 +669,11 @@ fn write(path: &Path, text: &str) -> Result<(), SweepError> {
         .map(|n| n.to_string_lossy())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!("{name}.partial"));
-    std::fs::write(&tmp, text).map_err(err)?;
+    std::fs::write(&tmp, bytes).map_err(err)?;
     std::fs::rename(&tmp, path).map_err(err)
 }
 
-/// Writes a sweep directory: `sweep.csv` and `sweep.json`, and for a whole sweep (not a
+/// Writes a sweep directory: `sweep.csv`, `sweep.parquet` and `sweep.json`, and for a whole sweep (not a
 /// shard) `summary.md` and `plots/`. Returns the files written.
 pub fn write_outputs(
     dir: &Path,
@@ -634,20 +689,27 @@ pub fn write_outputs(
     };
     mkdir(dir)?;
     let mut files = Vec::new();
-    let mut put = |p: PathBuf, text: &str| -> Result<(), SweepError> {
-        write(&p, text)?;
+    let mut put = |p: PathBuf, bytes: &[u8]| -> Result<(), SweepError> {
+        write_bytes(&p, bytes)?;
         files.push(p);
         Ok(())
     };
-    put(dir.join("sweep.csv"), &report::csv_text(spec, rows))?;
+    put(
+        dir.join("sweep.csv"),
+        report::csv_text(spec, rows).as_bytes(),
+    )?;
+    put(
+        dir.join("sweep.parquet"),
+        &table::parquet_bytes(spec, rows)?,
+    )?;
     put(
         dir.join("sweep.json"),
-        &(serde_json::to_string_pretty(meta).expect("meta serialises") + "\n"),
+        (serde_json::to_string_pretty(meta).expect("meta serialises") + "\n").as_bytes(),
     )?;
     if meta.shard.is_none() {
         put(
             dir.join("summary.md"),
-            &report::summary_md(spec, &meta.sweep_hash, rows),
+            report::summary_md(spec, &meta.sweep_hash, rows).as_bytes(),
         )?;
         let plots = dir.join("plots");
         mkdir(&plots)?;
@@ -659,13 +721,17 @@ pub fn write_outputs(
             figures.push(("violation_map", m));
         }
         for (stem, fig) in figures {
-            put(plots.join(format!("{stem}.svg")), &plots::svg(&fig, stem)?)?;
+            put(
+                plots.join(format!("{stem}.svg")),
+                plots::svg(&fig, stem)?.as_bytes(),
+            )?;
         }
     }
     Ok(files)
 }
 
-/// Reads a sweep directory (`sweep.json` and `sweep.csv`).
+/// Reads a sweep directory (`sweep.json`, `sweep.csv` and `sweep.parquet`, which must
+/// hold the same rows).
 pub fn read_dir(dir: &Path) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), SweepError> {
     let mpath = dir.join("sweep.json");
     let meta: SweepMeta = serde_json::from_str(&read(&mpath)?).map_err(|e| SweepError::Parse {
@@ -675,6 +741,20 @@ pub fn read_dir(dir: &Path) -> Result<(SweepMeta, SweepSpec, Vec<CaseRow>), Swee
     let spec = SweepSpec::parse(&meta.sweep_text).map_err(|e| spec_error(&mpath, e))?;
     let cpath = dir.join("sweep.csv");
     let rows = report::read_csv_text(&spec, &read(&cpath)?, &cpath.display().to_string())?;
+    let ppath = dir.join("sweep.parquet");
+    let prows = table::read_parquet(&spec, &ppath, &ppath.display().to_string())?;
+    if prows != rows {
+        let row = rows
+            .iter()
+            .zip(&prows)
+            .position(|(a, b)| a != b)
+            .unwrap_or(rows.len().min(prows.len()));
+        return Err(SweepError::TablesDiffer {
+            csv: cpath.display().to_string(),
+            parquet: ppath.display().to_string(),
+            row,
+        });
+    }
     Ok((meta, spec, rows))
 }
 

@@ -278,41 +278,58 @@ pub fn read_csv_text(spec: &SweepSpec, text: &str, shown: &str) -> Result<Vec<Ca
     for rec in rdr.records() {
         let rec = rec.map_err(csv_err)?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let bad = |what: String| CsvError::Row {
+        let c: Vec<&str> = rec.iter().collect();
+        rows.push(row_from_cells(np, &c).map_err(|e| CsvError::Row {
             shown: shown.to_string(),
             line,
-            what,
-        };
-        let c: Vec<&str> = rec.iter().collect();
-        let case = c[0]
-            .parse::<usize>()
-            .map_err(|_| bad(format!("case {:?} is not an index", c[0])))?;
-        let tail = &c[2 + np..];
-        let status = Status::parse(tail[1])
-            .ok_or_else(|| bad(format!("status {:?} is not ok, invalid or failed", tail[1])))?;
-        let metrics = if tail[3].is_empty() {
-            None
-        } else {
-            Some(RowMetrics::from_cells(&tail[3..]).map_err(|e| bad(e.to_string()))?)
-        };
-        if status == Status::Ok
-            && let Some((name, v)) = metrics.as_ref().and_then(|m| m.first_non_finite())
-        {
-            return Err(bad(format!(
-                "case {case} has status ok but `{name}` = {v} is not finite"
-            )));
-        }
-        rows.push(CaseRow {
-            case,
-            seed: c[1].to_string(),
-            params: c[2..2 + np].iter().map(|s| s.to_string()).collect(),
-            controller: tail[0].to_string(),
-            status,
-            reason: tail[2].to_string(),
-            metrics,
-        });
+            what: e.0,
+        })?);
     }
     Ok(rows)
+}
+
+/// What is wrong with the cells of a row (one line, naming the column and value).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct BadRow(pub String);
+
+/// A row from its cells in [`SweepSpec::header`] order (`np` parameter columns), with the
+/// checks of [`read_csv_text`]; the error says what is wrong with the cells.
+pub fn row_from_cells(np: usize, c: &[&str]) -> Result<CaseRow, BadRow> {
+    if c.len() != 2 + np + TAIL_COLUMNS.len() {
+        return Err(BadRow(format!(
+            "{} cells where the sweep has {} columns",
+            c.len(),
+            2 + np + TAIL_COLUMNS.len()
+        )));
+    }
+    let case = c[0]
+        .parse::<usize>()
+        .map_err(|_| BadRow(format!("case {:?} is not an index", c[0])))?;
+    let tail = &c[2 + np..];
+    let status = Status::parse(tail[1])
+        .ok_or_else(|| BadRow(format!("status {:?} is not ok, invalid or failed", tail[1])))?;
+    let metrics = if tail[3].is_empty() {
+        None
+    } else {
+        Some(RowMetrics::from_cells(&tail[3..]).map_err(|e| BadRow(e.to_string()))?)
+    };
+    if status == Status::Ok
+        && let Some((name, v)) = metrics.as_ref().and_then(|m| m.first_non_finite())
+    {
+        return Err(BadRow(format!(
+            "case {case} has status ok but `{name}` = {v} is not finite"
+        )));
+    }
+    Ok(CaseRow {
+        case,
+        seed: c[1].to_string(),
+        params: c[2..2 + np].iter().map(|s| s.to_string()).collect(),
+        controller: tail[0].to_string(),
+        status,
+        reason: tail[2].to_string(),
+        metrics,
+    })
 }
 
 // ---------------------------------------------------------------- statistics

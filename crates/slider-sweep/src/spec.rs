@@ -196,6 +196,46 @@ pub struct Param {
     /// (those have their own columns, holding what the case ran with).
     pub column: Option<String>,
     pub kind: ParamKind,
+    /// The type of its values, which types its Parquet column.
+    pub value_type: ValueType,
+}
+
+/// The type of a column's values in `sweep.parquet`, from the TOML values that fill it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ValueType {
+    /// Every value a TOML integer: Int64.
+    Int,
+    /// Integers and floats, at least one float: Float64.
+    Float,
+    /// Every value a boolean: Boolean.
+    Bool,
+    /// Anything else (strings, dates, arrays, tables, mixed types, variant labels): Utf8,
+    /// the `sweep.csv` cell.
+    Text,
+}
+
+impl ValueType {
+    /// The type of a column holding these values (Text when there are none).
+    pub fn of<'a>(values: impl IntoIterator<Item = &'a toml::Value>) -> Self {
+        let mut t: Option<ValueType> = None;
+        for v in values {
+            let vt = match v {
+                toml::Value::Integer(_) => ValueType::Int,
+                toml::Value::Float(_) => ValueType::Float,
+                toml::Value::Boolean(_) => ValueType::Bool,
+                _ => ValueType::Text,
+            };
+            t = Some(match (t, vt) {
+                (None, x) => x,
+                (Some(a), b) if a == b => a,
+                (Some(ValueType::Int | ValueType::Float), ValueType::Int | ValueType::Float) => {
+                    ValueType::Float
+                }
+                _ => ValueType::Text,
+            });
+        }
+        t.unwrap_or(ValueType::Text)
+    }
 }
 
 /// A checked sweep file.
@@ -488,10 +528,22 @@ fn parse_param(i: usize, p: &ParamFile) -> Result<Param, SpecError> {
             "not one of the fixed sweep.csv columns (give the parameter a `name`)",
         ));
     }
+    let value_type = match &pk {
+        ParamKind::Axis(levels) if kind != "variants" => {
+            ValueType::of(levels.iter().flat_map(|l| l.sets.iter().map(|(_, v)| v)))
+        }
+        ParamKind::Axis(_) => ValueType::Text,
+        ParamKind::Draw {
+            dist: Dist::Choice(c),
+            ..
+        } => ValueType::of(c),
+        ParamKind::Draw { .. } => ValueType::Float,
+    };
     Ok(Param {
         name,
         column,
         kind: pk,
+        value_type,
     })
 }
 
@@ -605,6 +657,35 @@ impl SweepSpec {
             .iter()
             .filter_map(|p| p.column.as_deref())
             .collect()
+    }
+
+    /// The type of the `seed` column: integers, unless `[set]` or a parameter sets the
+    /// `seed` key to other values.
+    pub fn seed_type(&self) -> ValueType {
+        let own = toml::Value::Integer(0);
+        let mut vals: Vec<&toml::Value> = vec![&own];
+        vals.extend(
+            self.set
+                .iter()
+                .filter(|(k, _)| k.text == "seed")
+                .map(|(_, v)| v),
+        );
+        for p in &self.params {
+            match &p.kind {
+                ParamKind::Axis(levels) => vals.extend(
+                    levels
+                        .iter()
+                        .flat_map(|l| l.sets.iter().filter(|(k, _)| k.text == "seed"))
+                        .map(|(_, v)| v),
+                ),
+                ParamKind::Draw { key, dist } if key.text == "seed" => match dist {
+                    Dist::Choice(c) => vals.extend(c.iter()),
+                    _ => return ValueType::Float,
+                },
+                ParamKind::Draw { .. } => {}
+            }
+        }
+        ValueType::of(vals)
     }
 
     /// The full `sweep.csv` header.
