@@ -1221,7 +1221,10 @@ fn emitted_slurm_and_kubernetes_files_run_every_shard_then_the_merge() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!(mem >= 64 + 1, "{mem} MiB");
+    assert!(
+        mem > 64,
+        "{mem} MiB: the 64 MiB margin and the measured part"
+    );
     let merge = std::fs::read_to_string(slurm.join("merge.sbatch")).unwrap();
     assert!(merge.contains("for i in $(seq 0 3)"), "{merge}");
     assert!(merge.contains("sweep-merge"), "{merge}");
