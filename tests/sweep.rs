@@ -1319,6 +1319,30 @@ fn emitted_slurm_and_kubernetes_files_run_every_shard_then_the_merge() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert_eq!(outputs(&slurm.join("merged")), outputs(&whole));
+    assert!(shards.contains("# typed: 8 cases in 4 shards"), "{shards}");
+
+    // the merge reads both tables of every shard: a shard whose sweep.parquet is not its
+    // sweep.csv (here: shard 1's table in shard 0), or that has none, is refused
+    let (s0, s1) = (slurm.join("shard-0-of-4"), slurm.join("shard-1-of-4"));
+    std::fs::copy(s1.join("sweep.parquet"), s0.join("sweep.parquet")).unwrap();
+    let o = Command::new("bash")
+        .arg(slurm.join("merge.sbatch"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("do not hold the same rows (first difference at row 0)"),
+        "{stderr}"
+    );
+    std::fs::remove_file(s0.join("sweep.parquet")).unwrap();
+    let o = Command::new("bash")
+        .arg(slurm.join("merge.sbatch"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("shard-0-of-4/sweep.parquet"), "{stderr}");
 
     // a count that is not 1 to the number of cases is refused
     let o = run_cli(&[

@@ -328,7 +328,7 @@ pub fn emit_slurm(plan: &JobPlan) -> Result<Vec<PathBuf>, SweepError> {
          set -euo pipefail\n\
          exec {bin} sweep {sweep} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --threads {threads} --out \"{dir}\"\n",
         name = plan.name,
-        cases = r.cases_per_shard * n,
+        cases = r.total_cases,
         note = r.note(),
         last = n - 1,
         cpus = r.cpus,
