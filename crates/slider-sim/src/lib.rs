@@ -3,6 +3,7 @@
 //! ([`session`]: observers, streaming log, partial runs kept); the front ends' short
 //! calls ([`run`]).
 
+#![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 pub mod run;

@@ -12,20 +12,26 @@ use slider_core::scenario::Scenario;
 
 /// A finished run.
 pub struct RunResult {
+    /// Every row of the run, in order.
     pub rows: Vec<LogRow>,
+    /// Its metrics (as written to `metrics.json`).
     pub metrics: Metrics,
 }
 
 /// Why a run did not complete.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// The pipeline could not be built or the run directory not written.
     #[error("{0}")]
     Session(#[from] SessionError),
     /// The run stopped early after `rows` rows (kept in the run directory, if any).
     #[error("{stop} (after {rows} of {total} ticks)")]
     Stopped {
+        /// Why.
         stop: Box<Stop>,
+        /// Rows produced.
         rows: usize,
+        /// Rows in the whole run.
         total: usize,
     },
 }

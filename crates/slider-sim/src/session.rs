@@ -25,7 +25,7 @@ use slider_core::metrics::Metrics;
 use slider_core::scenario::Scenario;
 
 use crate::run::metrics_of;
-use crate::sim::{Sim, SimError};
+use crate::sim::{Pipeline, Sim, SimError};
 
 /// The log is flushed to disk at least this often (wall time) while a run streams.
 pub const FLUSH_EVERY: Duration = LOG_FLUSH_INTERVAL;
@@ -33,10 +33,15 @@ pub const FLUSH_EVERY: Duration = LOG_FLUSH_INTERVAL;
 /// Something done by hand to a live run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ManualKind {
+    /// Payload `k` (scenario order) attached.
     Attach(usize),
+    /// Payload `k` detached.
     Detach(usize),
+    /// An impulse applied at a point.
     Push {
+        /// World frame (N s).
         impulse_n_s: [f64; 2],
+        /// Where it acts, world frame (m).
         point_in_world_m: [f64; 2],
     },
 }
@@ -46,7 +51,9 @@ pub enum ManualKind {
 pub struct ManualInput {
     /// Index of the first tick that felt it; `t_s = tick * control period`.
     pub tick: usize,
+    /// Its time (s).
     pub t_s: f64,
+    /// What was done.
     pub kind: ManualKind,
 }
 
@@ -76,10 +83,12 @@ pub fn inputs_csv(inputs: &[ManualInput], payload_names: &[&str]) -> String {
 pub struct ObserverError {
     /// Which observer (`render`, `progress`, ...).
     pub observer: String,
+    /// What went wrong.
     pub message: String,
 }
 
 impl ObserverError {
+    /// An error of `observer` saying `message`.
     pub fn new(observer: impl Into<String>, message: impl ToString) -> Self {
         Self {
             observer: observer.into(),
@@ -91,12 +100,15 @@ impl ObserverError {
 /// How far a run is: rows so far and rows in the whole run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Progress {
+    /// Rows so far (this one included).
     pub done: usize,
+    /// Rows in the whole run.
     pub total: usize,
 }
 
 /// Watches a run row by row; an error stops the run (the rows so far are kept).
 pub trait Observer {
+    /// Called after each row is produced (and written, with a run directory).
     fn on_row(&mut self, row: &LogRow, progress: Progress) -> Result<(), ObserverError>;
 }
 
@@ -112,6 +124,7 @@ impl<F: FnMut(&LogRow, Progress) -> Result<(), ObserverError>> Observer for F {
 pub struct Interrupt(Arc<AtomicUsize>);
 
 impl Interrupt {
+    /// No stop requested yet.
     pub fn new() -> Self {
         Self::default()
     }
@@ -148,14 +161,26 @@ pub fn signal_name(signal: i32) -> String {
 /// Why a run stopped before its scenario's end.
 #[derive(Debug, thiserror::Error)]
 pub enum Stop {
+    /// SIGINT or SIGTERM ([`Interrupt`]).
     #[error("interrupted by {}", signal_name(*signal))]
-    Interrupted { signal: i32 },
+    Interrupted {
+        /// The signal number.
+        signal: i32,
+    },
+    /// A stage refused to go on (a non-finite value, say).
     #[error("{0}")]
     Stage(#[from] SimError),
+    /// An observer's error.
     #[error("{0}")]
     Observer(ObserverError),
+    /// A panic in the pipeline or an observer, caught.
     #[error("panic in the pipeline at tick {tick}: {message}")]
-    Panic { tick: usize, message: String },
+    Panic {
+        /// 0-based control tick.
+        tick: usize,
+        /// The panic's message.
+        message: String,
+    },
     /// A live run ended by its front end (the viewer's window closed, say).
     #[error("{0}")]
     Ended(String),
@@ -164,14 +189,21 @@ pub enum Stop {
 /// Why a session could not write its run directory.
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
+    /// The pipeline could not be built, or a user's controller failed at a tick
+    /// ([`SimError::Controller`], after which the session goes on with the same tick).
     #[error("{0}")]
     Sim(#[from] SimError),
+    /// Writing `log.csv` failed.
     #[error("{0}")]
     Log(#[from] LogError),
+    /// Creating, writing or removing a file of the run directory failed.
     #[error("cannot {what} {path}: {reason}")]
     Io {
+        /// `create`, `write`, `remove stale`.
         what: &'static str,
+        /// The file or directory.
         path: PathBuf,
+        /// The system's message.
         reason: String,
     },
 }
@@ -192,6 +224,7 @@ struct RunDirOut {
 
 /// How a session ended.
 pub struct RunOutcome {
+    /// Every row produced, in order.
     pub rows: Vec<LogRow>,
     /// Metrics of the rows there are (`complete` says whether the run reached its end).
     pub metrics: Metrics,
@@ -216,16 +249,25 @@ pub struct RunSession<'a> {
 impl<'a> RunSession<'a> {
     /// A session in memory (no files).
     pub fn new(scenario: &Scenario) -> Result<Self, SessionError> {
-        Ok(Self {
+        Ok(Self::from_pipeline(
+            scenario,
+            Pipeline::build(scenario).map_err(SimError::from)?,
+        ))
+    }
+
+    /// A session in memory on stages already built (with a user's controller or
+    /// allocator: [`Pipeline::with_controller`], [`Pipeline::with_allocator`]).
+    pub fn from_pipeline(scenario: &Scenario, pipeline: Pipeline) -> Self {
+        Self {
             scenario: scenario.clone(),
-            sim: Sim::new(scenario)?,
+            sim: Sim::with(scenario, pipeline),
             rows: Vec::new(),
             inputs: Vec::new(),
             stop: None,
             out: None,
             observers: Vec::new(),
             interrupt: None,
-        })
+        }
     }
 
     /// A session writing the run directory `dir`: the pipeline is built first (a bad
@@ -233,7 +275,17 @@ impl<'a> RunSession<'a> {
     /// are written before the first tick; a stale `metrics.json` or `inputs.csv` of an
     /// earlier run in `dir` is removed.
     pub fn to_dir(scenario: &Scenario, dir: &Path) -> Result<Self, SessionError> {
-        let mut s = Self::new(scenario)?;
+        let pipeline = Pipeline::build(scenario).map_err(SimError::from)?;
+        Self::to_dir_from(scenario, pipeline, dir)
+    }
+
+    /// [`RunSession::to_dir`] on stages already built.
+    pub fn to_dir_from(
+        scenario: &Scenario,
+        pipeline: Pipeline,
+        dir: &Path,
+    ) -> Result<Self, SessionError> {
+        let mut s = Self::from_pipeline(scenario, pipeline);
         std::fs::create_dir_all(dir).map_err(|e| io_error("create", dir, e))?;
         let scen = dir.join("scenario.toml");
         std::fs::write(&scen, scenario.resolved_toml()).map_err(|e| io_error("write", &scen, e))?;
@@ -262,10 +314,12 @@ impl<'a> RunSession<'a> {
         self
     }
 
+    /// The scenario run.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }
 
+    /// The pipeline (state, limits, payloads now).
     pub fn sim(&self) -> &Sim {
         &self.sim
     }
@@ -276,10 +330,12 @@ impl<'a> RunSession<'a> {
         &mut self.sim
     }
 
+    /// The rows so far.
     pub fn rows(&self) -> &[LogRow] {
         &self.rows
     }
 
+    /// The manual inputs recorded so far.
     pub fn inputs(&self) -> &[ManualInput] {
         &self.inputs
     }
@@ -307,8 +363,10 @@ impl<'a> RunSession<'a> {
     }
 
     /// One control tick; `Ok(false)` once the run has ended (reached its end or stopped;
-    /// see [`RunSession::stopped`]). An error is an I/O failure writing the log, after
-    /// which the run is stopped too.
+    /// see [`RunSession::stopped`]). An error is either an I/O failure writing the log,
+    /// after which the run is stopped too, or a user's controller that failed
+    /// ([`SimError::Controller`] in [`SessionError::Sim`]): then no row was produced, the
+    /// run is not stopped and the next call retries the same tick.
     pub fn step(&mut self) -> Result<bool, SessionError> {
         if self.ended() {
             return Ok(false);
@@ -320,6 +378,7 @@ impl<'a> RunSession<'a> {
         let tick = self.rows.len();
         let row = match catch_unwind(AssertUnwindSafe(|| self.sim.tick())) {
             Ok(Ok(row)) => row,
+            Ok(Err(e @ SimError::Controller { .. })) => return Err(e.into()),
             Ok(Err(e)) => {
                 self.stop = Some(Stop::Stage(e));
                 return Ok(false);
@@ -373,6 +432,7 @@ impl<'a> RunSession<'a> {
     /// is complete.
     pub fn metrics(&self) -> Metrics {
         let mut m = metrics_of(&self.scenario, &self.rows);
+        m.controller = self.sim.controller_name().to_string();
         m.controller_invalid_inputs = Some(self.sim.controller_invalid_inputs());
         m.complete = self.sim.done() && self.stop.is_none();
         m.stop_reason = match (&self.stop, m.complete) {
@@ -411,6 +471,35 @@ impl<'a> RunSession<'a> {
             }
         } else {
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
+            std::fs::write(&ipath, inputs_csv(&self.inputs, &names))
+                .map_err(|e| io_error("write", &ipath, e))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the run as it is now to the run directory `dir`, the files a session
+    /// created with [`RunSession::to_dir`] writes (`scenario.toml`, `log.csv`,
+    /// `metrics.json`, `inputs.csv` when there are manual inputs; a stale `inputs.csv`
+    /// is removed), byte for byte: for a front end that runs in memory and saves at the
+    /// end (the Python package).
+    pub fn write_dir(&self, dir: &Path) -> Result<(), SessionError> {
+        std::fs::create_dir_all(dir).map_err(|e| io_error("create", dir, e))?;
+        let scen = dir.join("scenario.toml");
+        std::fs::write(&scen, self.scenario.resolved_toml())
+            .map_err(|e| io_error("write", &scen, e))?;
+        slider_core::log::write_log(&dir.join("log.csv"), &self.rows)?;
+        let mpath = dir.join("metrics.json");
+        std::fs::write(&mpath, self.metrics().to_json())
+            .map_err(|e| io_error("write", &mpath, e))?;
+        let ipath = dir.join("inputs.csv");
+        if self.inputs.is_empty() {
+            if ipath.exists() {
+                std::fs::remove_file(&ipath).map_err(|e| io_error("remove stale", &ipath, e))?;
+            }
+        } else {
+            let names: Vec<&str> = (self.scenario.file.payloads.iter())
+                .map(|p| p.name.as_str())
+                .collect();
             std::fs::write(&ipath, inputs_csv(&self.inputs, &names))
                 .map_err(|e| io_error("write", &ipath, e))?;
         }

@@ -17,14 +17,16 @@
 //! the same bytes. The loop stops with [`SimError::NonFinite`] (keeping the rows so far)
 //! if any value of a row is not finite, so no NaN or infinity reaches a log.
 
-use slider_core::actuation::allocation::{AllocError, Allocator};
+use slider_core::actuation::allocation::{AllocError, Allocator, ThrustAllocator};
 use slider_core::actuation::pwm::Pwm;
 use slider_core::actuation::thrusters::Actuators;
 use slider_core::config::ConfigError;
 use slider_core::control::asmc::Asmc;
 use slider_core::control::blf::Blf;
 use slider_core::control::pd::Pd;
-use slider_core::control::{Controller, ControllerKind, tracking_error, wrench_world_to_body};
+use slider_core::control::{
+    Controller, ControllerError, ControllerKind, tracking_error, wrench_world_to_body,
+};
 use slider_core::disturbance::Disturbances;
 use slider_core::log::LogRow;
 use slider_core::mocap::MotionCapture;
@@ -54,7 +56,7 @@ pub struct Sim {
     as_built: slider_core::platform::Platform,
     plant: Plant,
     controller: Box<dyn Controller>,
-    allocator: Allocator,
+    allocator: Box<dyn ThrustAllocator>,
     pwm: Pwm,
     /// `[measurement]`, `[actuators]`, `[disturbances]`: `None` when the table is absent.
     mocap: Option<MotionCapture>,
@@ -67,17 +69,25 @@ pub struct Sim {
     tick: usize,
     n_ticks: usize,
     steps_per_tick: usize,
+    /// The next tick's events applied and its state measured ([`Sim::observe`], or a
+    /// tick whose controller failed, [`SimError::Controller`]): the next [`Sim::tick`]
+    /// goes on from here.
+    pending: Option<(PlantState, Measurement, String)>,
 }
 
 /// Why a run stopped early.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// A logged value was NaN or infinite; the run stops there.
     #[error(
         "non-finite value in column `{column}` at t = {t_s} s (tick {tick}); the run was stopped there"
     )]
     NonFinite {
+        /// 0-based control tick.
         tick: usize,
+        /// Its time (s).
         t_s: f64,
+        /// The log column ([`slider_core::log::COLUMNS`]).
         column: &'static str,
     },
     /// The scenario's stages could not be built ([`Pipeline::build`]).
@@ -87,9 +97,22 @@ pub enum SimError {
     /// valve model only gives limits in `[0, T_max]`).
     #[error("at tick {tick}: {source}")]
     Limits {
+        /// 0-based control tick.
         tick: usize,
+        /// The allocator's refusal.
         #[source]
         source: AllocError,
+    },
+    /// A user's controller failed ([`Controller::try_update`]): nothing of the tick
+    /// downstream of the controller ran, so the next [`Sim::tick`] retries the same tick
+    /// (same measurement), and the run goes on as if it had not failed.
+    #[error("at tick {tick}: {source}")]
+    Controller {
+        /// 0-based control tick.
+        tick: usize,
+        /// The controller's error.
+        #[source]
+        source: ControllerError,
     },
 }
 
@@ -110,14 +133,20 @@ pub struct Pipeline {
     /// The platform the plant and the delivered wrench use: the scenario's, changed by the
     /// `[actuators]` geometry errors ([`Actuators::as_built`]); allocation keeps the nominal.
     pub as_built: Platform,
+    /// The rapier body with its payloads.
     pub plant: Plant,
-    /// The scenario's `controller`.
+    /// The scenario's `controller`, or a user's ([`Pipeline::with_controller`]).
     pub controller: Box<dyn Controller>,
-    pub allocator: Allocator,
+    /// The scenario's `[allocation]` QP ([`Allocator`]), or a user's
+    /// ([`Pipeline::with_allocator`]).
+    pub allocator: Box<dyn ThrustAllocator>,
+    /// The PWM modulator of `[pwm]`.
     pub pwm: Pwm,
-    /// `[measurement]`, `[actuators]`, `[disturbances]`: `None` when the table is absent.
+    /// `[measurement]`: the motion capture; `None` when the table is absent.
     pub mocap: Option<MotionCapture>,
+    /// `[actuators]`: the valve model; `None` when the table is absent.
     pub actuators: Option<Actuators>,
+    /// `[disturbances]`; `None` when the table is absent.
     pub disturbances: Option<Disturbances>,
     /// The payload events in physics steps, in the order they act.
     events: Vec<StepEvent>,
@@ -174,13 +203,29 @@ impl Pipeline {
             as_built,
             plant,
             controller,
-            allocator,
+            allocator: Box::new(allocator),
             pwm,
             mocap,
             actuators,
             disturbances,
             events,
         })
+    }
+}
+
+impl Pipeline {
+    /// The same pipeline with `controller` in place of the scenario's: its wrench goes
+    /// through the same rotation, allocation, PWM, plant, log and metrics. The log's
+    /// columns are the same; `gain1..6` hold what it reports in `gains`.
+    pub fn with_controller(mut self, controller: Box<dyn Controller>) -> Self {
+        self.controller = controller;
+        self
+    }
+
+    /// The same pipeline with `allocator` in place of the scenario's `[allocation]` QP.
+    pub fn with_allocator(mut self, allocator: Box<dyn ThrustAllocator>) -> Self {
+        self.allocator = allocator;
+        self
     }
 }
 
@@ -261,20 +306,32 @@ impl Sim {
             disturbances,
             events,
             next_event: 0,
+            pending: None,
             tick: 0,
             n_ticks: scenario.n_ticks(),
             steps_per_tick: scenario.steps_per_tick(),
         }
     }
 
+    /// The scenario this run follows.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }
+    /// Control ticks in the whole run (`duration_s / control_period_s`).
     pub fn n_ticks(&self) -> usize {
         self.n_ticks
     }
+    /// Control ticks done so far (the index of the next one).
+    pub fn ticks_done(&self) -> usize {
+        self.tick
+    }
+    /// Every tick of the run is done.
     pub fn done(&self) -> bool {
         self.tick >= self.n_ticks
+    }
+    /// [`Controller::name`] of the controller in use.
+    pub fn controller_name(&self) -> &'static str {
+        self.controller.name()
     }
     /// The true state now.
     pub fn plant_state(&self) -> PlantState {
@@ -320,28 +377,72 @@ impl Sim {
         self.controller.invalid_input_count()
     }
 
+    /// The controller's input at the next tick, without running it: the tick's payload
+    /// events are applied and the state measured now (once: the next [`Sim::tick`] uses
+    /// this measurement, so observing changes nothing of the run). For front ends that
+    /// decide outside the pipeline (a Gymnasium agent). After the last tick it measures
+    /// the final state (with the reference and bounds at the end time).
+    pub fn observe(&mut self) -> ControlInput {
+        let (_, measurement, _) = self.measured();
+        let f = &self.scenario.file;
+        let t_s = self.tick as f64 * f.timing.control_period_s;
+        let reference = f.reference.at(t_s);
+        ControlInput {
+            t_s,
+            dt_s: f.timing.control_period_s,
+            measurement,
+            reference,
+            error: tracking_error(&measurement, &reference),
+            bounds: f.bounds.at(t_s),
+        }
+    }
+
+    /// The next tick's events applied and its state measured, once.
+    fn measured(&mut self) -> (PlantState, Measurement, String) {
+        if let Some(p) = &self.pending {
+            return p.clone();
+        }
+        let p = self.measure_now();
+        self.pending = Some(p.clone());
+        p
+    }
+
+    /// Applies the events due at the next tick's first step and measures the state.
+    fn measure_now(&mut self) -> (PlantState, Measurement, String) {
+        let first_step = (self.tick * self.steps_per_tick) as u64;
+        {
+            {
+                // Events due at this tick's first step happen before it is measured.
+                self.apply_events(first_step);
+                let payloads = self.attached_names();
+                // measure: the motion-capture model, or the true body-origin state now
+                let state = self.plant.state();
+                let measurement = match self.mocap.as_mut() {
+                    Some(m) => m.update(&state),
+                    None => Measurement {
+                        t_s: state.t_s,
+                        pose_in_world: state.pose_in_world,
+                        vel_in_world: state.vel_in_world,
+                    },
+                };
+                (state, measurement, payloads)
+            }
+        }
+    }
+
     /// One control tick and the physics steps of its period; returns its log row.
     pub fn tick(&mut self) -> Result<LogRow, SimError> {
         let k = self.tick;
-        // Events due at this tick's first step happen before it is measured.
         let first_step = (k * self.steps_per_tick) as u64;
-        self.apply_events(first_step);
-        let payloads = self.attached_names();
+        let (state, measurement, payloads) = match self.pending.take() {
+            Some(p) => p,
+            None => self.measure_now(),
+        };
         let f = &self.scenario.file;
         let tc = f.timing.control_period_s;
         let dt = f.timing.physics_dt_s;
         let t_s = k as f64 * tc;
 
-        // measure: the motion-capture model, or the true body-origin state now
-        let state = self.plant.state();
-        let measurement = match self.mocap.as_mut() {
-            Some(m) => m.update(&state),
-            None => Measurement {
-                t_s: state.t_s,
-                pose_in_world: state.pose_in_world,
-                vel_in_world: state.vel_in_world,
-            },
-        };
         // reference, bounds, error
         let reference = f.reference.at(t_s);
         let bounds = f.bounds.at(t_s);
@@ -355,7 +456,13 @@ impl Sim {
             error,
             bounds,
         };
-        let out = self.controller.update(&input);
+        let out = match self.controller.try_update(&input) {
+            Ok(out) => out,
+            Err(source) => {
+                self.pending = Some((state, measurement, payloads));
+                return Err(SimError::Controller { tick: k, source });
+            }
+        };
         // rotate the world-frame wrench to the body frame (Eq. 2), at the measured heading
         let wrench_in_body = wrench_world_to_body(measurement.pose_in_world.z, &out.tau_in_world);
         // allocate (with the limits of the faults allocation knows of now)

@@ -1477,6 +1477,35 @@ impl FastSolver {
 // The allocator the pipeline uses
 // ---------------------------------------------------------------------------------------
 
+/// The allocation stage of the pipeline, pluggable: turns the body-frame wrench the
+/// controller asked for into eight thrusts. [`Allocator`] (the configured QP) is the one
+/// every scenario uses; a user's type implementing this trait runs in the same pipeline
+/// instead (see `slider_sim::sim::Pipeline::with_allocator`).
+pub trait ThrustAllocator: Send {
+    /// One tick: `wrench_in_body` `[f_x N, f_y N, tau_z N m]` in the **body frame** to a
+    /// [`ThrustCmd`]: a thrust per thruster in `[lo_l, hi_l]` of the limits in use (N),
+    /// the body wrench they give, whether the demand was beyond reach (`saturated`, fed
+    /// back to the controller) and the solver failures met. Must not fail.
+    fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd;
+    /// New per-thruster limits `(lo_l, hi_l)` (N) for every later tick (a fault the
+    /// allocation is told of); an error leaves the limits unchanged.
+    fn set_thrust_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError>;
+    /// The limits before any fault, `[(0, T_max); 8]` for the shipped allocator.
+    fn nominal_thrust_limits(&self) -> [(f64, f64); N];
+}
+
+impl ThrustAllocator for Allocator {
+    fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
+        Allocator::allocate(self, wrench_in_body)
+    }
+    fn set_thrust_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError> {
+        Allocator::set_thrust_limits(self, limits)
+    }
+    fn nominal_thrust_limits(&self) -> [(f64, f64); N] {
+        Allocator::nominal_thrust_limits(self)
+    }
+}
+
 /// The allocation stage: the configured solver, with clarabel always at hand.
 pub struct Allocator {
     /// `None` with `SolverChoice::Clarabel` (or a layout the fast path cannot take).

@@ -17,7 +17,27 @@ pub mod pd;
 
 use crate::msg::{ControlInput, ControlOutput, Measurement, Reference, TrackingError, Vec3};
 
-/// A force-and-moment law. `update` is called once per control tick, in time order.
+/// A force-and-moment law: the control stage of the pipeline, pluggable (a user's type
+/// implementing this trait runs in the same pipeline, logs and metrics as the three
+/// built-in laws; see `slider_sim::sim::Pipeline::with_controller`).
+///
+/// Called once per control tick, in time order, with a [`ControlInput`]:
+///
+/// - `t_s` (s since the start of the run) and `dt_s` (the control period, s);
+/// - `measurement`: the measured pose `[x m, y m, theta rad]` and velocity
+///   `[vx m/s, vy m/s, omega rad/s]` of the body origin, **world frame** (the motion
+///   capture's output when the scenario has `[measurement]`, else the true state);
+/// - `reference`: the desired pose, velocity and acceleration, world frame;
+/// - `error`: `e = q - q_des` `[m, m, rad]` (heading wrapped to (-pi, pi]) and
+///   `ed = dq - dq_des` `[m/s, m/s, rad/s]`, world frame;
+/// - `bounds`: the prescribed bounds of Eq. (6) now, `b` `[m, m, rad]` on `|e|` and `bd`
+///   `[m/s, m/s, rad/s]` on `|ed|`, with their time derivatives.
+///
+/// It returns a [`crate::msg::ControlOutput`]: `tau_in_world`, the wrench
+/// `[f_x N, f_y N, tau_z N m]` in the **world frame** (the loop rotates it into the body
+/// frame at the measured heading, Eq. 2, and allocates it to the eight thrusters), the
+/// adaptive gains to log (`None` where there are fewer) and which errors were at or beyond
+/// their bound (`barrier_clamped`, logged; [`blf::bound_violations`] computes it).
 pub trait Controller: Send {
     /// Short name used on the command line and in logs (`blf`, `asmc`, `pd`).
     fn name(&self) -> &'static str;
@@ -26,6 +46,12 @@ pub trait Controller: Send {
     /// One control tick: the command for the next control period, and one step of the
     /// adaptive laws.
     fn update(&mut self, input: &ControlInput) -> ControlOutput;
+    /// [`Controller::update`] for laws that can fail (one written in another language,
+    /// say): an error stops the tick before anything downstream of the controller ran,
+    /// so the pipeline can retry the same tick. The built-in laws never fail.
+    fn try_update(&mut self, input: &ControlInput) -> Result<ControlOutput, ControllerError> {
+        Ok(self.update(input))
+    }
     /// After allocation: whether the command of this tick was beyond what the thrusters
     /// can give (the allocator saturated). Controllers that do not use it ignore it; the
     /// BLF's saturation remedy ([`blf::Remedy`]) uses it on the next tick.
@@ -33,6 +59,16 @@ pub trait Controller: Send {
     /// Ticks since the last reset whose input was not usable (a bug upstream: non-finite
     /// error, bad bounds or period); each got a zero wrench and left the gains untouched.
     fn invalid_input_count(&self) -> u64;
+}
+
+/// A controller that could not give a command for a tick ([`Controller::try_update`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("controller `{controller}`: {message}")]
+pub struct ControllerError {
+    /// [`Controller::name`].
+    pub controller: String,
+    /// What went wrong, naming the value.
+    pub message: String,
 }
 
 /// `sat(s, eps)` of the paper's notation: `s/||s||` when `||s|| >= eps`, else `s/eps`.
@@ -70,7 +106,9 @@ pub fn wrench_world_to_body(theta_rad: f64, tau_in_world: &Vec3) -> Vec3 {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
+    /// The paper's barrier Lyapunov function controller ([`blf`]).
     Blf,
+    /// The adaptive sliding-mode baseline ([`asmc`]).
     Asmc,
     /// The fixed-gain PD baseline ([`pd`]).
     Pd,
@@ -84,6 +122,7 @@ impl ControllerKind {
         ControllerKind::Pd,
     ];
 
+    /// The name in scenarios, logs and on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::Blf => "blf",
