@@ -126,6 +126,8 @@ pub enum AllocPath {
     Clarabel,
     /// Every solver failed: all thrusters off.
     FallbackAllOff,
+    /// A user's allocator (`ThrustAllocator`), not the shipped QP.
+    User,
 }
 
 /// Output of thrust allocation, Eqs. (17)-(19).

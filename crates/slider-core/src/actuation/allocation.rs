@@ -237,6 +237,8 @@ impl AllocStats {
             AllocPath::ActiveSet => self.active_set += 1,
             AllocPath::Clarabel => self.clarabel += 1,
             AllocPath::FallbackAllOff => self.fallback_all_off += 1,
+            // the shipped allocator never answers this way
+            AllocPath::User => {}
         }
         self.solver_failures += u64::from(cmd.solver_failures);
     }
