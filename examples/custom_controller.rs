@@ -9,8 +9,8 @@
 
 use std::path::PathBuf;
 
-use slider_twin::control::blf::bound_violations;
 use slider_twin::control::Controller;
+use slider_twin::control::blf::bound_violations;
 use slider_twin::msg::{ControlInput, ControlOutput, N_GAINS, Vec3};
 use slider_twin::scenario::Scenario;
 use slider_twin::session::RunSession;

@@ -44,7 +44,15 @@ fn main() -> anyhow::Result<()> {
     } else {
         (VideoFormat::PngSequence, out.join("frames"))
     };
-    let n = render_frames(&replay, &mut offscreen, format, &target, fps, &times, |_, _| {})?;
+    let n = render_frames(
+        &replay,
+        &mut offscreen,
+        format,
+        &target,
+        fps,
+        &times,
+        |_, _| {},
+    )?;
     println!(
         "{n} frames ({}) on {} -> {}",
         if mp4 { "MP4" } else { "PNG" },
