@@ -6,9 +6,9 @@
 //! - [`Twin`]: one run on the same [`RunSession`] as the binary, with a built-in
 //!   controller, a Python callable ([`PyController`]) or a commanded wrench or duties;
 //!   rows, metrics and the run directory as the binary writes them;
-//! - [`Env`] (`VecEnv`): N twins stepped in one call, the GIL released, on a rayon pool:
+//! - [`VecEnv`]: N twins stepped in one call, the GIL released, on a rayon pool:
 //!   the core of the Gymnasium environments (observation, reward, termination here);
-//! - [`sweep`]: a sweep file run on all cores, its table returned.
+//! - `_sweep_csv`: a sweep file run on all cores, its table returned.
 //!
 //! Errors: a bad scenario or key raises `ScenarioError` (a `ValueError`) naming the key
 //! and the value; a wrong array shape or a non-finite number raises `ValueError` naming
