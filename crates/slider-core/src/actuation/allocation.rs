@@ -237,6 +237,8 @@ impl AllocStats {
             AllocPath::ActiveSet => self.active_set += 1,
             AllocPath::Clarabel => self.clarabel += 1,
             AllocPath::FallbackAllOff => self.fallback_all_off += 1,
+            // the shipped allocator never answers this way
+            AllocPath::User => {}
         }
         self.solver_failures += u64::from(cmd.solver_failures);
     }
@@ -1476,6 +1478,35 @@ impl FastSolver {
 // ---------------------------------------------------------------------------------------
 // The allocator the pipeline uses
 // ---------------------------------------------------------------------------------------
+
+/// The allocation stage of the pipeline, pluggable: turns the body-frame wrench the
+/// controller asked for into eight thrusts. [`Allocator`] (the configured QP) is the one
+/// every scenario uses; a user's type implementing this trait runs in the same pipeline
+/// instead (see `slider_sim::sim::Pipeline::with_allocator`).
+pub trait ThrustAllocator: Send {
+    /// One tick: `wrench_in_body` `[f_x N, f_y N, tau_z N m]` in the **body frame** to a
+    /// [`ThrustCmd`]: a thrust per thruster in `[lo_l, hi_l]` of the limits in use (N),
+    /// the body wrench they give, whether the demand was beyond reach (`saturated`, fed
+    /// back to the controller) and the solver failures met. Must not fail.
+    fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd;
+    /// New per-thruster limits `(lo_l, hi_l)` (N) for every later tick (a fault the
+    /// allocation is told of); an error leaves the limits unchanged.
+    fn set_thrust_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError>;
+    /// The limits before any fault, `[(0, T_max); 8]` for the shipped allocator.
+    fn nominal_thrust_limits(&self) -> [(f64, f64); N];
+}
+
+impl ThrustAllocator for Allocator {
+    fn allocate(&mut self, wrench_in_body: &Vec3) -> ThrustCmd {
+        Allocator::allocate(self, wrench_in_body)
+    }
+    fn set_thrust_limits(&mut self, limits: &[(f64, f64); N]) -> Result<(), AllocError> {
+        Allocator::set_thrust_limits(self, limits)
+    }
+    fn nominal_thrust_limits(&self) -> [(f64, f64); N] {
+        Allocator::nominal_thrust_limits(self)
+    }
+}
 
 /// The allocation stage: the configured solver, with clarabel always at hand.
 pub struct Allocator {
