@@ -25,7 +25,7 @@ fn manifests() -> BTreeMap<String, Vec<String>> {
 #[test]
 fn heavy_dependencies_stay_in_their_layer() {
     let m = manifests();
-    assert_eq!(m.len(), 10, "{:?}", m.keys());
+    assert_eq!(m.len(), 11, "{:?}", m.keys());
     let users = |dep: &str| -> Vec<&str> {
         m.iter()
             .filter(|(_, d)| d.iter().any(|x| x == dep))
@@ -42,6 +42,11 @@ fn heavy_dependencies_stay_in_their_layer() {
     assert_eq!(users("egui"), ["slider-render"]);
     assert_eq!(users("egui-wgpu"), ["slider-render"]);
     assert!(users("egui-winit").iter().all(|c| *c == "slider-viewer"));
+    // Python bindings only in the extension crate, Parquet only in the sweeps.
+    assert_eq!(users("pyo3"), ["slider-py"]);
+    assert_eq!(users("numpy"), ["slider-py"]);
+    assert_eq!(users("parquet"), ["slider-sweep"]);
+    assert_eq!(users("arrow-array"), ["slider-sweep"]);
 }
 
 #[test]
@@ -58,6 +63,7 @@ fn each_crate_uses_only_the_layers_below_it() {
         ("slider-report", 4),
         ("slider-record", 1),
         ("slider-ident", 3),
+        ("slider-py", 4),
     ]
     .into();
     for (name, deps) in manifests() {
@@ -86,4 +92,9 @@ fn each_crate_uses_only_the_layers_below_it() {
         ["slider-core", "slider-doc", "slider-plant", "slider-sim"]
     );
     assert!(m["slider-core"].iter().all(|d| !d.starts_with("slider-")));
+    // The Python package is a front end over the loop and the sweeps: no renderer or window.
+    assert_eq!(
+        ours("slider-py"),
+        ["slider-core", "slider-plant", "slider-sim", "slider-sweep"]
+    );
 }

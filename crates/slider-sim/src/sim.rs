@@ -410,24 +410,20 @@ impl Sim {
     /// Applies the events due at the next tick's first step and measures the state.
     fn measure_now(&mut self) -> (PlantState, Measurement, String) {
         let first_step = (self.tick * self.steps_per_tick) as u64;
-        {
-            {
-                // Events due at this tick's first step happen before it is measured.
-                self.apply_events(first_step);
-                let payloads = self.attached_names();
-                // measure: the motion-capture model, or the true body-origin state now
-                let state = self.plant.state();
-                let measurement = match self.mocap.as_mut() {
-                    Some(m) => m.update(&state),
-                    None => Measurement {
-                        t_s: state.t_s,
-                        pose_in_world: state.pose_in_world,
-                        vel_in_world: state.vel_in_world,
-                    },
-                };
-                (state, measurement, payloads)
-            }
-        }
+        // Events due at this tick's first step happen before it is measured.
+        self.apply_events(first_step);
+        let payloads = self.attached_names();
+        // measure: the motion-capture model, or the true body-origin state now
+        let state = self.plant.state();
+        let measurement = match self.mocap.as_mut() {
+            Some(m) => m.update(&state),
+            None => Measurement {
+                t_s: state.t_s,
+                pose_in_world: state.pose_in_world,
+                vel_in_world: state.vel_in_world,
+            },
+        };
+        (state, measurement, payloads)
     }
 
     /// One control tick and the physics steps of its period; returns its log row.
