@@ -172,14 +172,7 @@ fn identify_and_compare_real_from_the_command_line() {
 fn a_terminated_compare_real_keeps_what_it_made_and_exits_143() {
     let tmp = tempfile::tempdir().unwrap();
     let rec = tmp.path().join("rec");
-    let truth = common::Truth {
-        mass_scale: 1.0,
-        thrust_factors: [1.0; 8],
-        latency_s: 0.0,
-        torque_bias_nm: 0.0,
-        noise_std: [0.0; 3],
-        seed: 1,
-    };
+    let truth = common::Truth::nominal([0.0; 3], 1);
     // long enough that the closed loop is still running when its rows reach the disk
     common::make_recording(&rec, 1800.0, &truth);
     let cmp = tmp.path().join("cmp");
@@ -337,14 +330,7 @@ fn import_a_vicon_csv_with_the_readme_map() {
 fn export_then_import_from_the_command_line() {
     let tmp = tempfile::tempdir().unwrap();
     let rec = tmp.path().join("rec");
-    let truth = common::Truth {
-        mass_scale: 1.0,
-        thrust_factors: [1.0; 8],
-        latency_s: 0.0,
-        torque_bias_nm: 0.0,
-        noise_std: [0.0005, 0.0005, 0.001],
-        seed: 2,
-    };
+    let truth = common::Truth::nominal([0.0005, 0.0005, 0.001], 2);
     common::make_recording(&rec, 20.0, &truth);
     let bag = tmp.path().join("rec.mcap");
     let o = twin()

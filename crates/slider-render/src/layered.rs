@@ -631,6 +631,30 @@ fn quad(rect: [u32; 4], origin_px: [u32; 2], whole_px: [u32; 2]) -> [[f32; 4]; 6
     [a, b, c, a, c, d]
 }
 
+/// A render pass over what `target` holds (loaded, stored), for the composite shader.
+fn load_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    label: &'static str,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: target,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Load,
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
 /// Lays a whole texture into a target of another format at a pixel origin, with the
 /// composite shader (one texel per pixel, no filtering): a window surface in `Bgra8Unorm`
 /// showing an `Rgba8Unorm` frame, where `copy_texture_to_texture` cannot go and a
@@ -693,22 +717,7 @@ impl Blit {
                 resource: wgpu::BindingResource::TextureView(src),
             }],
         });
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("slider blit"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let mut pass = load_pass(encoder, target, "slider blit");
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
         pass.set_vertex_buffer(0, self.vertices.slice(..bytes));
@@ -816,22 +825,7 @@ impl Composite {
             &mut self.vertices,
             bytemuck::cast_slice(&quad),
         );
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("slider composite"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let mut pass = load_pass(encoder, target, "slider composite");
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.parts[k].bind_group, &[]);
         pass.set_vertex_buffer(0, self.vertices.slice(..bytes));

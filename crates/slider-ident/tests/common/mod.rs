@@ -61,6 +61,20 @@ pub struct Truth {
     pub seed: u64,
 }
 
+impl Truth {
+    /// The nominal Slider (nothing perturbed) measured with `noise_std`, seeded.
+    pub fn nominal(noise_std: [f64; 3], seed: u64) -> Self {
+        Self {
+            mass_scale: 1.0,
+            thrust_factors: [1.0; N_THRUSTERS],
+            latency_s: 0.0,
+            torque_bias_nm: 0.0,
+            noise_std,
+            seed,
+        }
+    }
+}
+
 pub fn truth_table(nominal: &toml::Table, truth: &Truth) -> toml::Table {
     let s = scenario_of(nominal);
     let mut t: toml::Table = toml::from_str(&s.resolved_toml()).unwrap();
