@@ -48,7 +48,8 @@ def vec_scaling(n=64, steps=20, rounds=7):
         vec = SliderVecEnv(s, n, threads=threads)
         a = np.zeros((n, 3))
 
-        def loop():
+        # the twins and actions bound now: a closure would see the last loop's
+        def loop(vec=vec, a=a):
             vec.reset()
             t0 = time.perf_counter()
             for _ in range(steps):
