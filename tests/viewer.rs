@@ -717,8 +717,7 @@ fn within_golden_tolerance(a: &image::RgbaImage, b: &image::RgbaImage) -> Result
 
 #[test]
 fn scopes_window_shows_the_offscreen_frame_and_a_click_on_a_scope_seeks() {
-    use slider_twin::render::offscreen::create_gpu;
-    use slider_twin::render::panels::{FrameLayout, PanelRenderer};
+    use slider_twin::render::panels::FrameLayout;
     use slider_twin::render::scopes::{ScopeKind, t_of_x};
     use slider_twin::viewer::scopes_ui::BAR_PX;
 
@@ -764,19 +763,7 @@ fn scopes_window_shows_the_offscreen_frame_and_a_click_on_a_scope_seeks() {
     );
 
     // The off-screen frame of the same layout, size and time.
-    // SAFETY: every test of this binary holds DISPLAY_LOCK (see above).
-    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
-    let gpu = create_gpu(&GpuRequest::from_env().unwrap()).unwrap();
-    let opts = RenderOptions {
-        width: fw,
-        height: fh,
-        samples: if gpu.msaa4 { 4 } else { 1 },
-        ..RenderOptions::default()
-    };
-    let mut p = PanelRenderer::new(&gpu, &opts, &[&replay]).unwrap();
-    let mut buf = Vec::new();
-    p.render_rgba(&gpu, &[&replay], t_click, &mut buf).unwrap();
-    let reference = image::RgbaImage::from_raw(fw, fh, buf).unwrap();
+    let reference = offscreen_panel_frame(&[&replay], t_click, fw, fh);
     if let Err(e) = within_golden_tolerance(&img, &reference) {
         panic!("the viewer's frame against the off-screen frame: {e}");
     }
@@ -834,8 +821,6 @@ fn scopes_window_frame_rate_at_1280x720() {
 
 #[test]
 fn runs_overlaid_in_the_window_are_the_offscreen_overlay() {
-    use slider_twin::render::offscreen::create_gpu;
-    use slider_twin::render::panels::PanelRenderer;
     use slider_twin::viewer::scopes_ui::BAR_PX;
 
     let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
@@ -869,29 +854,13 @@ fn runs_overlaid_in_the_window_are_the_offscreen_overlay() {
     let (fw, fh) = (1280, 720 - BAR_PX as u32);
     assert_eq!(img.dimensions(), (fw, fh));
 
-    // SAFETY: every test of this binary holds DISPLAY_LOCK (see above).
-    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
-    let gpu = create_gpu(&GpuRequest::from_env().unwrap()).unwrap();
-    let opts = RenderOptions {
-        width: fw,
-        height: fh,
-        samples: if gpu.msaa4 { 4 } else { 1 },
-        ..RenderOptions::default()
-    };
     let (rb, rp) = (Replay::load(&blf).unwrap(), Replay::load(&pd).unwrap());
-    let mut both = PanelRenderer::new(&gpu, &opts, &[&rb, &rp]).unwrap();
-    let mut buf = Vec::new();
-    both.render_rgba(&gpu, &[&rb, &rp], *t_shot, &mut buf)
-        .unwrap();
-    let reference = image::RgbaImage::from_raw(fw, fh, buf).unwrap();
+    let reference = offscreen_panel_frame(&[&rb, &rp], *t_shot, fw, fh);
     if let Err(e) = within_golden_tolerance(&img, &reference) {
         panic!("the window's overlay against the off-screen overlay: {e}");
     }
     // and the overlay is there: the frame of the BLF run alone differs from it
-    let mut one = PanelRenderer::new(&gpu, &opts, &[&rb]).unwrap();
-    let mut alone = Vec::new();
-    one.render_rgba(&gpu, &[&rb], *t_shot, &mut alone).unwrap();
-    let alone = image::RgbaImage::from_raw(fw, fh, alone).unwrap();
+    let alone = offscreen_panel_frame(&[&rb], *t_shot, fw, fh);
     assert!(
         within_golden_tolerance(&img, &alone).is_err(),
         "the window with --runs shows the run alone"
@@ -922,4 +891,24 @@ fn runs_are_refused_in_the_scene_layout_and_a_missing_one_is_named() {
     let (code, err) = view(&[r, "--runs", missing.to_str().unwrap()]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains(missing.to_str().unwrap()), "{err}");
+}
+
+/// The off-screen `scene+scopes` frame of `replays` at `t_s` (`fw x fh`, 4x MSAA where
+/// the adapter can, as the window's panel frame). Call with DISPLAY_LOCK held.
+fn offscreen_panel_frame(replays: &[&Replay], t_s: f64, fw: u32, fh: u32) -> image::RgbaImage {
+    use slider_twin::render::offscreen::create_gpu;
+    use slider_twin::render::panels::PanelRenderer;
+    // SAFETY: every test of this binary holds DISPLAY_LOCK (see above).
+    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
+    let gpu = create_gpu(&GpuRequest::from_env().unwrap()).unwrap();
+    let opts = RenderOptions {
+        width: fw,
+        height: fh,
+        samples: if gpu.msaa4 { 4 } else { 1 },
+        ..RenderOptions::default()
+    };
+    let mut p = PanelRenderer::new(&gpu, &opts, replays).unwrap();
+    let mut buf = Vec::new();
+    p.render_rgba(&gpu, replays, t_s, &mut buf).unwrap();
+    image::RgbaImage::from_raw(fw, fh, buf).unwrap()
 }
