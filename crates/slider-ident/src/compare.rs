@@ -441,23 +441,22 @@ pub fn compare_real(
         .iter()
         .map(|r| r.mass_kg.unwrap_or(base.platform.mass_kg))
         .collect();
-    let thr_cl: Vec<[f64; 8]> = rec.t_s[..n_cl]
+    // the closed-loop row holding at each recording time
+    let held_cl: Vec<usize> = rec.t_s[..n_cl]
         .iter()
         .map(|t| {
-            let j = tw
-                .partition_point(|x| *x <= *t)
+            tw.partition_point(|x| *x <= *t)
                 .saturating_sub(1)
-                .min(run.rows.len() - 1);
-            run.rows[j].delivered.thrust_n
+                .min(run.rows.len() - 1)
         })
         .collect();
-    let des_cl: Vec<[f64; 3]> = rec.t_s[..n_cl]
+    let thr_cl: Vec<[f64; 8]> = held_cl
         .iter()
-        .map(|t| {
-            let j = tw
-                .partition_point(|x| *x <= *t)
-                .saturating_sub(1)
-                .min(run.rows.len() - 1);
+        .map(|&j| run.rows[j].delivered.thrust_n)
+        .collect();
+    let des_cl: Vec<[f64; 3]> = held_cl
+        .iter()
+        .map(|&j| {
             let d = run.rows[j].reference.pose_in_world;
             [d.x, d.y, d.z]
         })
