@@ -631,8 +631,9 @@ fn quad(rect: [u32; 4], origin_px: [u32; 2], whole_px: [u32; 2]) -> [[f32; 4]; 6
     [a, b, c, a, c, d]
 }
 
-/// A render pass over what `target` holds (loaded, stored), for the composite shader.
-fn load_pass<'e>(
+/// A render pass over what `target` holds (loaded, stored): the composite shader's, the
+/// blit's and the panels' egui passes.
+pub(crate) fn load_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     target: &wgpu::TextureView,
     label: &'static str,

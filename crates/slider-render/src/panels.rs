@@ -212,24 +212,8 @@ fn egui_pass(
     };
     let _callbacks = renderer.update_buffers(&gpu.device, &gpu.queue, encoder, &prims, &screen);
     {
-        let mut pass = encoder
-            .begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("slider panels egui"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            })
-            .forget_lifetime();
+        let mut pass =
+            super::layered::load_pass(encoder, view, "slider panels egui").forget_lifetime();
         renderer.render(&mut pass, &prims, &screen);
     }
     for id in &textures_delta.free {
