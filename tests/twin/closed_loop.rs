@@ -169,6 +169,7 @@ fn a_written_log_reads_back_to_the_same_numbers() {
         assert_eq!(num("meas_t_s"), row.measurement.t_s);
         for l in 0..8 {
             assert_eq!(num(&format!("thr{}", l + 1)), row.delivered.thrust_n[l]);
+            assert_eq!(num(&format!("cmd_thr{}", l + 1)), row.cmd.thrust_n[l]);
         }
         for j in 0..6 {
             let c = cell(&format!("gain{}", j + 1));
@@ -196,7 +197,7 @@ fn a_written_log_reads_back_to_the_same_numbers() {
         assert_eq!(cell("barrier_clamped"), clamped);
     }
     // No column the test does not know of: a new column must be added here.
-    assert_eq!(header.len(), 60, "{header:?}");
+    assert_eq!(header.len(), 68, "{header:?}");
 
     let back = slider_twin::log::read_csv(text, "mem").unwrap().records;
     assert_eq!(back.len(), r.rows.len());

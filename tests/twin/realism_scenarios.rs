@@ -128,7 +128,15 @@ fn the_log_has_the_measured_columns_after_the_existing_ones() {
             "meas_theta_rad",
             "meas_vx_mps",
             "meas_vy_mps",
-            "meas_omega_radps"
+            "meas_omega_radps",
+            "cmd_thr1",
+            "cmd_thr2",
+            "cmd_thr3",
+            "cmd_thr4",
+            "cmd_thr5",
+            "cmd_thr6",
+            "cmd_thr7",
+            "cmd_thr8"
         ]
     );
     let s = load("[measurement]\nlatency_s = 0.3\nnoise_std = [0.01, 0.01, 0.01]\n").unwrap();

@@ -78,6 +78,20 @@ pub const COLUMNS: &[&str] = &[
     "meas_vx_mps",
     "meas_vy_mps",
     "meas_omega_radps",
+    "cmd_thr1",
+    "cmd_thr2",
+    "cmd_thr3",
+    "cmd_thr4",
+    "cmd_thr5",
+    "cmd_thr6",
+    "cmd_thr7",
+    "cmd_thr8",
+];
+
+/// The allocator's continuous thrusts per thruster (N, before PWM): the last columns,
+/// added after the first exported logs, so a reader takes them as optional.
+pub const CMD_THRUST_COLUMNS: [&str; N_THRUSTERS] = [
+    "cmd_thr1", "cmd_thr2", "cmd_thr3", "cmd_thr4", "cmd_thr5", "cmd_thr6", "cmd_thr7", "cmd_thr8",
 ];
 
 /// One control tick.
@@ -178,6 +192,9 @@ impl LogRow {
         {
             v.push((n, *x));
         }
+        for l in 0..N_THRUSTERS {
+            v.push((CMD_THRUST_COLUMNS[l], self.cmd.thrust_n[l]));
+        }
         v
     }
 
@@ -212,6 +229,7 @@ impl LogRow {
             add(v.as_slice());
         }
         add(&self.delivered.thrust_n);
+        add(&self.cmd.thrust_n);
         add(&[self.measurement.t_s]);
         for g in self.control.gains.iter().flatten() {
             add(&[*g]);
@@ -271,6 +289,7 @@ impl LogRow {
         r.push(f(m.t_s));
         r.extend(m.pose_in_world.iter().map(|x| f(*x)));
         r.extend(m.vel_in_world.iter().map(|x| f(*x)));
+        r.extend(self.cmd.thrust_n.iter().map(|x| f(*x)));
         debug_assert_eq!(r.len(), COLUMNS.len());
         r
     }
@@ -531,6 +550,9 @@ impl LogRow {
                 num(out, *x);
             }
         }
+        for x in &self.cmd.thrust_n {
+            num(out, *x);
+        }
         // the last cell ends the line, not a field
         let last = out.len() - 1;
         out[last] = b'\n';
@@ -664,7 +686,9 @@ impl LogWriter {
 
 /// One row of a log read back: the documented columns, by name, so that any CSV with
 /// these columns (a recorded real experiment converted to it, say) replays the same way.
-/// Extra columns are ignored; `gain*`, `mass_kg` and `payloads` may be empty or absent.
+/// Extra columns are ignored; `gain*`, `mass_kg` and `payloads` may be empty or absent;
+/// `cmd_thr*` may be absent (logs written before they were added) and are range-checked,
+/// not kept, when present.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRecord {
     pub t_s: f64,
@@ -925,6 +949,8 @@ fn read_rows(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> {
     let gain_cols: Vec<Option<usize>> = (1..=N_GAINS).map(|j| col(&format!("gain{j}"))).collect();
     let mass_col = col("mass_kg");
     let payload_col = col("payloads");
+    // optional (older logs have none), checked when present
+    let cmd_thr: Vec<usize> = CMD_THRUST_COLUMNS.iter().filter_map(|c| col(c)).collect();
 
     let mut out = Vec::new();
     let mut previous: Option<f64> = None;
@@ -989,6 +1015,9 @@ fn read_rows(text: &str, path: &str) -> Result<Vec<LogRecord>, LogReadError> {
         let mut thrust_n = [0.0; N_THRUSTERS];
         for l in 0..N_THRUSTERS {
             thrust_n[l] = ranged(thr[l], (0.0, MAX_LOG_THRUST_N, "N"))?;
+        }
+        for i in &cmd_thr {
+            ranged(*i, (0.0, MAX_LOG_THRUST_N, "N"))?;
         }
         let pose = three(pose, POSE)?;
         let vel = three(vel, VEL)?;
@@ -1081,6 +1110,14 @@ mod tests {
                 column: "thr3".into()
             }
         );
+        // a log from before the allocator's thrusts were logged reads the same
+        let n_old = COLUMNS.len() - CMD_THRUST_COLUMNS.len();
+        assert_eq!(&COLUMNS[n_old..], CMD_THRUST_COLUMNS);
+        let old: String = text
+            .lines()
+            .map(|l| l.split(',').take(n_old).collect::<Vec<_>>().join(",") + "\n")
+            .collect();
+        assert_eq!(read_csv(&old, "t.csv").unwrap().records, rows);
         let nan = format!("{header}\n{}\n", good_row("NaN"));
         let err = read_csv(&nan, "t.csv").unwrap_err().to_string();
         assert!(
@@ -1269,6 +1306,8 @@ mod reader_tests {
             ("tz_body_nm", "1e400", "a finite number"),
             ("thr1", "-0.1", "within [0, 1000] N"),
             ("thr8", "1000.5", "within [0, 1000] N"),
+            ("cmd_thr1", "-0.1", "within [0, 1000] N"),
+            ("cmd_thr8", "nan", "a finite number"),
             ("mass_kg", "1000.5", "within [0.000001, 1000] kg"),
             ("mass_kg", "0", "kg"),
         ];
@@ -1351,10 +1390,11 @@ mod writer_tests {
         v
     }
 
-    /// A row from its 55 numbers in column order (`gain*` taken from `gains`), the
+    /// A row from 63 numbers in column order (`gain*` taken from `gains`; 0..50 the
+    /// columns up to `meas_omega_radps`, 50..55 unused, 55..63 `cmd_thr1..8`), the
     /// payload text and the flags.
     fn row_of(
-        x: &[f64; 55],
+        x: &[f64; 63],
         gains: [Option<f64>; N_GAINS],
         payloads: &str,
         saturated: bool,
@@ -1401,7 +1441,7 @@ mod writer_tests {
                 barrier_clamped,
             },
             cmd: ThrustCmd {
-                thrust_n: [x[50]; N_THRUSTERS],
+                thrust_n: std::array::from_fn(|l| x[55 + l]),
                 wrench_achieved_in_body: v3(40),
                 saturated,
                 path: AllocPath::ActiveSet,
@@ -1417,7 +1457,7 @@ mod writer_tests {
 
     #[test]
     fn a_row_written_out_by_hand() {
-        let mut x = [0.0; 55];
+        let mut x = [0.0; 63];
         for (i, v) in x.iter_mut().enumerate() {
             *v = i as f64 + 0.5;
         }
@@ -1442,7 +1482,7 @@ mod writer_tests {
             7.5,8.5,9.5,10.5,11.5,12.5,13.5,14.5,15.5,16.5,17.5,18.5,19.5,20.5,21.5,22.5,\
             23.5,24.5,25.5,26.5,27.5,28.5,29.5,30.5,31.5,32.5,33.5,34.5,35.5,\
             3,,0.25,,,0.001,5.2,box+disk,37.5,38.5,39.5,40.5,41.5,42.5,1,3,100101,\
-            43.5,44.5,45.5,46.5,47.5,48.5,49.5\n";
+            43.5,44.5,45.5,46.5,47.5,48.5,49.5,55.5,56.5,57.5,58.5,59.5,60.5,61.5,62.5\n";
         let mut line = Vec::new();
         row.push_csv_line(&mut line);
         assert_eq!(String::from_utf8(line).unwrap(), expected);
@@ -1456,7 +1496,7 @@ mod writer_tests {
 
     #[test]
     fn payload_names_needing_quotes_are_quoted_like_the_csv_crate() {
-        let x = [0.5; 55];
+        let x = [0.5; 63];
         for name in ["a,b", "say \"hi\"", "cr\rlf\n", "none", "", "plain+x"] {
             let row = row_of(&x, [None; N_GAINS], name, false, 0, [false; 6]);
             assert_eq!(
@@ -1542,7 +1582,7 @@ mod writer_tests {
 
     #[test]
     fn first_non_finite_names_each_column() {
-        let x = [0.5; 55];
+        let x = [0.5; 63];
         let gains = [Some(1.0); N_GAINS];
         let good = row_of(&x, gains, "box", false, 0, [false; 6]);
         assert_eq!(good.first_non_finite(), None);
@@ -1586,6 +1626,7 @@ mod writer_tests {
         slots.push(&mut r.measurement.t_s);
         slots.extend(r.measurement.pose_in_world.iter_mut());
         slots.extend(r.measurement.vel_in_world.iter_mut());
+        slots.extend(r.cmd.thrust_n.iter_mut());
         *slots[k] = v;
     }
 
@@ -1655,7 +1696,7 @@ mod writer_tests {
 
     fn any_row() -> impl Strategy<Value = LogRow> {
         (
-            proptest::collection::vec(any_f64(), 55),
+            proptest::collection::vec(any_f64(), 63),
             proptest::array::uniform6(proptest::option::of(any_f64())),
             "[a-z+, \"\r\n]{0,12}",
             any::<bool>(),
@@ -1663,7 +1704,7 @@ mod writer_tests {
             proptest::array::uniform6(any::<bool>()),
         )
             .prop_map(|(x, gains, p, sat, fails, clamped)| {
-                let mut a = [0.0; 55];
+                let mut a = [0.0; 63];
                 a.copy_from_slice(&x);
                 row_of(&a, gains, &p, sat, fails, clamped)
             })
@@ -1691,10 +1732,10 @@ mod writer_tests {
     fn finite_rows(n: usize) -> Vec<LogRow> {
         (0..n)
             .map(|k| {
-                let mut x = [0.0; 55];
+                let mut x = [0.0; 63];
                 for (i, v) in x.iter_mut().enumerate() {
                     // in every column's range, thrusts and bounds not negative
-                    *v = ((k * 55 + i) % 97) as f64 * 0.013;
+                    *v = ((k * 63 + i) % 97) as f64 * 0.013;
                 }
                 x[0] = k as f64 * 0.01;
                 x[36] = 4.5;

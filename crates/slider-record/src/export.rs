@@ -5,14 +5,14 @@
 //!
 //! Inputs: `log.csv` (checked by `read_log`, then read column by column). Output: the
 //! file, the same bytes for the same log (no compression, no wall clock). Limits: the
-//! valves are derived (`thr > 0`); the allocator's own thrusts are not in a log, so no
-//! `/slider/thrust_cmd` is written.
+//! valves are derived (`thr > 0`); `/slider/thrust_cmd` comes from the `cmd_thr*` columns
+//! and is left out for a log written before they were added.
 
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write};
 use std::path::Path;
 
-use slider_core::log::{LogReadError, read_log};
+use slider_core::log::{CMD_THRUST_COLUMNS, LogReadError, read_log};
 
 use crate::cdr::Cdr;
 use crate::ros::{
@@ -70,7 +70,13 @@ fn read_rows(log: &Path) -> Result<Vec<Row>, ExportError> {
         })?
         .clone();
     let mut idx = BTreeMap::new();
+    let has = |c: &str| headers.iter().any(|h| h.trim() == c);
+    // the allocator's thrusts: all eight or none (a log from before they were logged)
+    let cmd_thrusts = CMD_THRUST_COLUMNS.iter().any(|c| has(c));
     for c in slider_core::log::COLUMNS {
+        if !cmd_thrusts && CMD_THRUST_COLUMNS.contains(c) {
+            continue;
+        }
         let i = headers.iter().position(|h| h.trim() == *c).ok_or_else(|| {
             ExportError::MissingColumn {
                 path: shown.clone(),
@@ -89,7 +95,7 @@ fn read_rows(log: &Path) -> Result<Vec<Row>, ExportError> {
             break;
         }
         let mut num = BTreeMap::new();
-        for c in slider_core::log::COLUMNS {
+        for c in idx.keys() {
             if matches!(*c, "payloads" | "barrier_clamped") {
                 continue;
             }
@@ -190,13 +196,15 @@ fn wrench(stamp: Time, frame: &str, w: [f64; 3]) -> Vec<u8> {
     .to_cdr()
 }
 
-/// The topics [`export_mcap`] writes, in channel order, with their types.
+/// The topics [`export_mcap`] writes, in channel order, with their types
+/// ([`topic::THRUST_CMD`] only for a log with the `cmd_thr*` columns).
 pub const EXPORTED: &[(&str, &str)] = &[
     (topic::TRUE_POSE, ty::POSE_STAMPED),
     (topic::TRUE_ODOM, ty::ODOMETRY),
     (topic::POSE, ty::POSE_STAMPED),
     (topic::ODOM, ty::ODOMETRY),
     (topic::REFERENCE, ty::POSE_STAMPED),
+    (topic::THRUST_CMD, ty::FLOAT64_ARRAY),
     (topic::THRUST, ty::FLOAT64_ARRAY),
     (topic::VALVES, ty::UINT8_ARRAY),
     (topic::WRENCH_CMD, ty::WRENCH_STAMPED),
@@ -223,7 +231,13 @@ pub fn export_mcap_bytes(log: &Path) -> Result<Vec<u8>, ExportError> {
         .map_err(mcap_err)?;
     let mut channels = BTreeMap::new();
     let mut schemas = BTreeMap::new();
+    let cmd_thrusts = rows
+        .first()
+        .is_some_and(|r| r.num.contains_key(CMD_THRUST_COLUMNS[0]));
     for (name, type_name) in EXPORTED {
+        if *name == topic::THRUST_CMD && !cmd_thrusts {
+            continue;
+        }
         let sid = match schemas.get(type_name) {
             Some(s) => *s,
             None => {
@@ -296,6 +310,12 @@ pub fn export_mcap_bytes(log: &Path) -> Result<Vec<u8>, ExportError> {
                 .to_cdr(),
             ),
             (topic::THRUST, f64_array("thruster", thr.clone())),
+        ];
+        if cmd_thrusts {
+            let cmd: Vec<f64> = CMD_THRUST_COLUMNS.iter().map(|c| n(c)).collect();
+            msgs.push((topic::THRUST_CMD, f64_array("thruster", cmd)));
+        }
+        msgs.extend([
             (
                 topic::VALVES,
                 UInt8MultiArray {
@@ -374,7 +394,7 @@ pub fn export_mcap_bytes(log: &Path) -> Result<Vec<u8>, ExportError> {
                 }
                 .to_cdr(),
             ),
-        ];
+        ]);
         let now: Vec<String> = if r.payloads.is_empty() || r.payloads == "none" {
             Vec::new()
         } else {

@@ -70,7 +70,8 @@ fn row(k: usize) -> LogRow {
             ],
         },
         cmd: ThrustCmd {
-            thrust_n: [0.0; N_THRUSTERS],
+            // every thruster and tick different, inside [0, 0.7] N
+            thrust_n: std::array::from_fn(|l| 0.01 * (l + 1) as f64 + 0.001 * kf),
             wrench_achieved_in_body: Vec3::new(0.3, -0.1 * kf, 0.01),
             saturated: k.is_multiple_of(4),
             path: AllocPath::ActiveSet,
@@ -183,4 +184,45 @@ fn export_then_import_gives_back_the_log() {
     assert_eq!(report["rows"], 40);
     assert_eq!(report["sources"]["true"], "/slider/true_odom");
     assert_eq!(report["sources"]["measured"], "/slider/odom");
+}
+
+/// A log written before the allocator's thrusts were logged (no `cmd_thr*` columns)
+/// still exports: every topic but `/slider/thrust_cmd`, whose channel is left out, and
+/// the other messages are the same bytes as the full log's.
+#[test]
+fn a_log_without_allocator_thrusts_exports_without_thrust_cmd() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: Vec<LogRow> = (0..12).map(row).collect();
+    let full = dir.path().join("full");
+    let old = dir.path().join("old");
+    std::fs::create_dir_all(&full).unwrap();
+    std::fs::create_dir_all(&old).unwrap();
+    write_log(&full.join("log.csv"), &rows).unwrap();
+    let n_old = COLUMNS.len() - slider_core::log::CMD_THRUST_COLUMNS.len();
+    let text = std::fs::read_to_string(full.join("log.csv")).unwrap();
+    let cut: String = text
+        .lines()
+        .map(|l| l.split(',').take(n_old).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    std::fs::write(old.join("log.csv"), cut).unwrap();
+    let read = |run: &std::path::Path| {
+        let bag = run.join("x.mcap");
+        export_mcap(run, &bag).unwrap();
+        let bytes = std::fs::read(&bag).unwrap();
+        let mut topics: Vec<(String, Vec<u8>)> = Vec::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            topics.push((m.channel.topic.clone(), m.data.to_vec()));
+        }
+        topics
+    };
+    let (a, b) = (read(&full), read(&old));
+    let cmd: Vec<&(String, Vec<u8>)> = a.iter().filter(|m| m.0 == "/slider/thrust_cmd").collect();
+    assert_eq!(cmd.len(), 12);
+    assert!(b.iter().all(|m| m.0 != "/slider/thrust_cmd"));
+    let rest: Vec<&(String, Vec<u8>)> = a.iter().filter(|m| m.0 != "/slider/thrust_cmd").collect();
+    assert_eq!(rest.len(), b.len());
+    for (x, y) in rest.iter().zip(&b) {
+        assert_eq!(*x, y);
+    }
 }
