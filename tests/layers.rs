@@ -25,7 +25,13 @@ fn manifests() -> BTreeMap<String, Vec<String>> {
 #[test]
 fn heavy_dependencies_stay_in_their_layer() {
     let m = manifests();
-    assert_eq!(m.len(), 11, "{:?}", m.keys());
+    assert_eq!(m.len(), 12, "{:?}", m.keys());
+    // The feature-unification crate has no code and no crate of ours below it.
+    assert!(
+        m["workspace-hack"]
+            .iter()
+            .all(|d| !d.starts_with("slider-"))
+    );
     let users = |dep: &str| -> Vec<&str> {
         m.iter()
             .filter(|(_, d)| d.iter().any(|x| x == dep))
@@ -96,5 +102,67 @@ fn each_crate_uses_only_the_layers_below_it() {
     assert_eq!(
         ours("slider-py"),
         ["slider-core", "slider-plant", "slider-sim", "slider-sweep"]
+    );
+}
+
+/// `cargo tree -e features` of one build: each package (`name vX.Y.Z`) with the feature
+/// sets it is compiled with (one per target and host use).
+fn features_of(args: &[&str]) -> BTreeMap<String, std::collections::BTreeSet<String>> {
+    let out = std::process::Command::new(env!("CARGO"))
+        .args([
+            "tree",
+            "--locked",
+            "--offline",
+            "--prefix",
+            "none",
+            "-f",
+            "{p} [{f}]",
+        ])
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "cargo tree {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut m: BTreeMap<String, std::collections::BTreeSet<String>> = BTreeMap::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let line = line.trim_end_matches(" (*)");
+        let (Some(open), true) = (line.rfind(" ["), line.ends_with(']')) else {
+            continue;
+        };
+        let mut words = line[..open].split_whitespace();
+        let key = format!("{} {}", words.next().unwrap(), words.next().unwrap_or(""));
+        m.entry(key)
+            .or_default()
+            .insert(line[open + 2..line.len() - 1].to_string());
+    }
+    m
+}
+
+#[test]
+fn the_test_build_and_the_python_build_enable_the_same_features() {
+    // `cargo test` builds the default members with their dev-dependencies; maturin builds
+    // crates/slider-py alone. A dependency both use must be compiled with the same
+    // features in both, or `pip install ./python` compiles it (and all above it: rapier,
+    // nalgebra, our crates) a second time. crates/workspace-hack asks for the union.
+    let tests = features_of(&["-e", "normal,build,dev"]);
+    let python = features_of(&["-p", "slider-py", "-e", "normal,build"]);
+    let differ: Vec<String> = python
+        .iter()
+        .filter_map(|(k, f)| {
+            // a package used both for the target and by build scripts or proc macros has
+            // two feature sets; `cargo tree` does not say which is which, so each of the
+            // Python build's sets must be one of the test build's
+            let t = tests.get(k)?;
+            (!f.is_subset(t)).then(|| format!("{k}: tests {t:?}, python {f:?}"))
+        })
+        .collect();
+    assert!(
+        differ.is_empty(),
+        "add these features to crates/workspace-hack/Cargo.toml:\n{}",
+        differ.join("\n")
     );
 }
