@@ -19,6 +19,8 @@ pub struct ConfigError {
 }
 
 impl ConfigError {
+    /// An error naming `key`, its refused `value` (as `Display` writes it) and the `rule`
+    /// it breaks.
     pub fn new(key: impl Into<String>, value: impl Display, rule: impl Into<String>) -> Self {
         Self {
             key: key.into(),
@@ -60,6 +62,7 @@ pub mod check {
         format!("{v:?}")
     }
 
+    /// `v` finite (not NaN, not infinite).
     pub fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() {
             Ok(())
@@ -68,6 +71,7 @@ pub mod check {
         }
     }
 
+    /// `v` finite and greater than zero.
     pub fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() && v > 0.0 {
             Ok(())
@@ -80,6 +84,7 @@ pub mod check {
         }
     }
 
+    /// `v` finite and at least zero.
     pub fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
         if v.is_finite() && v >= 0.0 {
             Ok(())

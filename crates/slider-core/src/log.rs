@@ -83,9 +83,11 @@ pub const COLUMNS: &[&str] = &[
 /// One control tick.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRow {
+    /// Time of the tick's start (s).
     pub t_s: f64,
     /// True state at the start of the tick.
     pub state: PlantState,
+    /// The desired trajectory at `t_s`.
     pub reference: Reference,
     /// What the controller was told (the motion capture's sample; the true state at the
     /// tick without a measurement model).
@@ -94,6 +96,7 @@ pub struct LogRow {
     pub error: TrackingError,
     /// Bounds at this tick.
     pub bounds: BoundsNow,
+    /// The controller's world wrench, its gains and which errors reached their bounds.
     pub control: ControlOutput,
     /// Allocation result (its wrench is the body-frame command before PWM).
     pub cmd: ThrustCmd,
@@ -279,16 +282,25 @@ impl LogRow {
 /// Errors writing a log.
 #[derive(Debug, thiserror::Error)]
 pub enum LogError {
+    /// Creating or writing the file failed.
     #[error("cannot write {path}: {reason}")]
-    Write { path: String, reason: String },
+    Write {
+        /// The log file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
     /// A row holding NaN or an infinity was offered to a [`LogWriter`] (the log holds
     /// finite numbers only; the run loop refuses such a tick before it is logged).
     #[error("{path}: row {row} (t_s = {t_s}) has a non-finite `{column}`; not written")]
     NonFinite {
+        /// The log file.
         path: String,
         /// 0-based index of the row among the rows written so far.
         row: u64,
+        /// The row's time (s).
         t_s: f64,
+        /// The first column holding a non-finite number.
         column: &'static str,
     },
 }
@@ -667,6 +679,7 @@ impl LogWriter {
 /// Extra columns are ignored; `gain*`, `mass_kg` and `payloads` may be empty or absent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRecord {
+    /// `t_s`: the tick's time (s).
     pub t_s: f64,
     /// `[x_m, y_m, theta_rad]`
     pub pose: [f64; 3],
@@ -690,6 +703,7 @@ pub struct LogRecord {
     pub thrust_n: [f64; N_THRUSTERS],
     /// `gain1` .. `gain6`, empty cells as `None`
     pub gains: [Option<f64>; N_GAINS],
+    /// `mass_kg`: total mass with payloads (kg), empty cell as `None`.
     pub mass_kg: Option<f64>,
     /// Attached payload names (`none` or empty: no payload).
     pub payloads: Vec<String>,
@@ -698,25 +712,52 @@ pub struct LogRecord {
 /// What is wrong with a log file.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum LogReadError {
+    /// The file cannot be opened or its CSV cannot be read.
     #[error("cannot read log {path}: {reason}")]
-    Read { path: String, reason: String },
+    Read {
+        /// The log file.
+        path: String,
+        /// The I/O or CSV error.
+        reason: String,
+    },
+    /// The header lacks a required column.
     #[error("log {path}: missing column `{column}`")]
-    MissingColumn { path: String, column: String },
+    MissingColumn {
+        /// The log file.
+        path: String,
+        /// The column's name.
+        column: String,
+    },
+    /// A cell is not a number, or is outside the column's range (`MAX_LOG_*` below).
     #[error("log {path}, line {line}: column `{column}` = {value:?} must be {what}")]
     BadValue {
+        /// The log file.
         path: String,
+        /// The line of the file (1-based, the header is line 1).
         line: u64,
+        /// The column's name.
         column: String,
+        /// The cell as written.
         value: String,
+        /// What the cell must be (`a finite number`, `within [-1000, 1000] m`).
         what: String,
     },
+    /// The file has a header and no row.
     #[error("log {path}: no rows")]
-    Empty { path: String },
+    Empty {
+        /// The log file.
+        path: String,
+    },
+    /// A row's `t_s` is not later than the previous row's.
     #[error("log {path}, line {line}: t_s = {t_s} is not after the previous row's {previous}")]
     TimeOrder {
+        /// The log file.
         path: String,
+        /// The line of the file (1-based, the header is line 1).
         line: u64,
+        /// The row's time (s).
         t_s: f64,
+        /// The previous row's time (s).
         previous: f64,
     },
 }
@@ -755,6 +796,7 @@ const ANY_FINITE: f64 = f64::MAX;
 /// A log read back.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRead {
+    /// The rows, in file order.
     pub records: Vec<LogRecord>,
     /// What was tolerated (a truncated last line); callers show these (the library
     /// prints nothing).
@@ -771,9 +813,13 @@ pub enum LogWarning {
         "log {path}, line {line}: the last line is truncated ({fields} of {expected} fields{detail}), probably by a run stopped mid-write; dropped it"
     )]
     TruncatedLastLine {
+        /// The log file.
         path: String,
+        /// The dropped line (1-based, the header is line 1).
         line: u64,
+        /// Fields the line holds.
         fields: usize,
+        /// Fields of the header.
         expected: usize,
         /// `, last field "..." is not a number` when that is what gave it away.
         detail: String,

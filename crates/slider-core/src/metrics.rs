@@ -13,15 +13,22 @@ use crate::log::LogRow;
 /// One number per state, in the paper's order: x, y, theta and their rates.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct PerState {
+    /// x position (m as an error, RMS or peak).
     pub x: f64,
+    /// y position (m as an error, RMS or peak).
     pub y: f64,
+    /// Heading (rad as an error, RMS or peak).
     pub theta: f64,
+    /// x velocity (m/s as an error, RMS or peak).
     pub vx: f64,
+    /// y velocity (m/s as an error, RMS or peak).
     pub vy: f64,
+    /// Heading rate (rad/s as an error, RMS or peak).
     pub omega: f64,
 }
 
 impl PerState {
+    /// From `[x, y, theta, vx, vy, omega]`.
     pub fn from_array(a: [f64; 6]) -> Self {
         PerState {
             x: a[0],
@@ -32,6 +39,7 @@ impl PerState {
             omega: a[5],
         }
     }
+    /// As `[x, y, theta, vx, vy, omega]`.
     pub fn to_array(&self) -> [f64; 6] {
         [self.x, self.y, self.theta, self.vx, self.vy, self.omega]
     }
@@ -40,7 +48,9 @@ impl PerState {
 /// Violation count of one state.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct StateViolations {
+    /// Ticks with `|e| >= b` for this state.
     pub ticks: usize,
+    /// Those ticks over all ticks of the run (0 for an empty run).
     pub time_fraction: f64,
 }
 
@@ -49,12 +59,19 @@ pub struct StateViolations {
 pub struct Violations {
     /// Ticks where any of the six errors was at or beyond its bound.
     pub ticks: usize,
+    /// Those ticks over all ticks of the run (0 for an empty run).
     pub time_fraction: f64,
+    /// Position error x against `b_x` (m).
     pub x: StateViolations,
+    /// Position error y against `b_y` (m).
     pub y: StateViolations,
+    /// Heading error against `b_theta` (rad).
     pub theta: StateViolations,
+    /// Rate error x against `bd_x` (m/s).
     pub vx: StateViolations,
+    /// Rate error y against `bd_y` (m/s).
     pub vy: StateViolations,
+    /// Heading rate error against `bd_theta` (rad/s).
     pub omega: StateViolations,
 }
 
@@ -71,24 +88,39 @@ pub struct AllocationStats {
 /// bound `rho_ss` until the end (None: never settled).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct SettleTimes {
+    /// Settle time of the x error (s).
     pub x: Option<f64>,
+    /// Settle time of the y error (s).
     pub y: Option<f64>,
+    /// Settle time of the heading error (s).
     pub theta: Option<f64>,
 }
 
 /// Everything `metrics.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Metrics {
+    /// The scenario's name.
     pub scenario: String,
+    /// The controller's name (`blf`, `asmc`, `pd`, or a user controller's `name()`).
     pub controller: String,
+    /// Time covered: `ticks` control periods (s).
     pub duration_s: f64,
+    /// Control ticks (log rows) the metrics cover.
     pub ticks: usize,
+    /// Peaks are taken from this time on (s), `metrics.peak_after_s`.
     pub peak_after_s: f64,
+    /// RMS of each error over all ticks (m, m, rad, m/s, m/s, rad/s).
     pub rms: PerState,
+    /// Largest absolute error from `peak_after_s` on (same units).
     pub peak: PerState,
+    /// Delta-V spent: the sum over ticks of the delivered thrusts times the control period
+    /// over the total mass (m/s).
     pub delta_v_mps: f64,
+    /// Ticks with an error at or beyond its bound.
     pub violations: Violations,
+    /// Saturated commands and solver failures.
     pub allocation: AllocationStats,
+    /// When each position and heading error settled inside `rho_ss` (s).
     pub settle_time_s: SettleTimes,
     /// Largest value each adaptive gain reached (None where the controller has fewer).
     pub gains_max: Vec<Option<f64>>,

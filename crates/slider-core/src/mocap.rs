@@ -299,8 +299,11 @@ pub struct MotionCapture {
 /// Counters since `new` or `reset`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct MocapStats {
+    /// Samples taken (one per capture period), dropped ones included.
     pub captured: u64,
+    /// Samples lost (never delivered).
     pub dropped: u64,
+    /// Samples delivered and used as the latest measurement.
     pub accepted: u64,
     /// Delivered after a newer sample had been accepted (discarded).
     pub stale: u64,

@@ -59,6 +59,7 @@ pub struct Measurement {
 /// Desired trajectory at one instant (Assumption 2: smooth and bounded).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reference {
+    /// Time (s) of the instant.
     pub t_s: f64,
     /// `q_des`: `[x m, y m, theta rad]`.
     pub pose_in_world: Vec3,
@@ -97,9 +98,13 @@ pub struct ControlInput {
     pub t_s: f64,
     /// Control period (s): the step used to integrate adaptive laws.
     pub dt_s: f64,
+    /// The state the controller sees (world frame).
     pub measurement: Measurement,
+    /// The desired pose, velocity and acceleration at `t_s` (world frame).
     pub reference: Reference,
+    /// Tracking errors of the measurement against the reference (world frame).
     pub error: TrackingError,
+    /// The bounds of Eq. (6) at `t_s` and their time derivatives.
     pub bounds: BoundsNow,
 }
 

@@ -25,7 +25,9 @@ const fn row(a: [f64; 6]) -> PerState {
 pub struct HoldingRow {
     /// The load as the paper names it.
     pub load: &'static str,
+    /// RMS errors over the whole run (m, m, rad, m/s, m/s, rad/s).
     pub rms: PerState,
+    /// Peak absolute errors after 15 s (same units).
     pub peak_after_15s: PerState,
 }
 
@@ -51,8 +53,11 @@ pub const TABLE2: [HoldingRow; 3] = [
 /// One controller of Table 3 (tracking with payload changes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingRow {
+    /// The controller, as the scenario files name it (`blf`, `asmc`).
     pub controller: &'static str,
+    /// RMS errors (m, m, rad, m/s, m/s, rad/s).
     pub rms: PerState,
+    /// Peak absolute errors after 15 s (same units).
     pub peak_after_15s: PerState,
 }
 
@@ -100,6 +105,7 @@ pub struct Criterion {
     pub measured: String,
     /// The threshold, in words, with the constant of this module it comes from.
     pub threshold: String,
+    /// Whether the measured value meets the threshold.
     pub pass: bool,
 }
 

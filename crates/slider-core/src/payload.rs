@@ -31,9 +31,12 @@ impl PayloadShape {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadSpec {
+    /// Its name (letters, digits, `-`, `_`, `.`), as the payload events and the log's
+    /// `payloads` column refer to it.
     pub name: String,
     /// Mass (kg), > 0.
     pub mass_kg: f64,
+    /// Its outline, for its collider, its own inertia and the renderer.
     pub shape: PayloadShape,
     /// Where its centre sits in the body frame (m).
     pub position_in_body_m: [f64; 2],

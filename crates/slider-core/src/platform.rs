@@ -36,6 +36,7 @@ pub struct ThrusterSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Platform {
+    /// The platform's name, for reports.
     pub name: String,
     /// Unloaded mass (kg).
     pub mass_kg: f64,
@@ -52,13 +53,30 @@ pub struct Platform {
 /// What is wrong with a platform description.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum PlatformError {
+    /// The platform file cannot be read.
     #[error("cannot read platform file {path}: {reason}")]
-    Read { path: String, reason: String },
+    Read {
+        /// The platform file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// The platform file is not valid TOML or does not fit the schema.
     #[error("platform file {path}: {reason}")]
-    Parse { path: String, reason: String },
+    Parse {
+        /// The platform file.
+        path: String,
+        /// The TOML parser's message (an unknown, missing or mistyped key).
+        reason: String,
+    },
     /// A refused value; the key is the platform file's own (`mass_kg`, `thrusters[2].direction_deg`).
     #[error("platform file {path}: {error}")]
-    Invalid { path: String, error: ConfigError },
+    Invalid {
+        /// The platform file.
+        path: String,
+        /// The key, the value and the rule.
+        error: ConfigError,
+    },
 }
 
 impl Platform {

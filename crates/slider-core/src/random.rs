@@ -57,6 +57,7 @@ pub struct StdNormal {
 }
 
 impl StdNormal {
+    /// A generator with no spare draw.
     pub fn new() -> Self {
         Self { spare: None }
     }

@@ -13,13 +13,17 @@ use crate::scenario::{Scenario, ScenarioError};
 /// What a replay of a run needs to know besides its rows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunInfo {
+    /// The scenario's platform (geometry, mass, thrusters), what the Slider is drawn from.
     pub platform: Platform,
+    /// The scenario's payloads, in file order (the log's `payload` state indexes them).
     pub payloads: Vec<PayloadSpec>,
     /// Steady-state position bound `rho_ss` of x (m).
     pub rho_ss_m: f64,
     /// `BLF`, `ASMC`, `PD`.
     pub controller_name: String,
+    /// The scenario's `name`.
     pub scenario_name: String,
+    /// Control period of the run (s), the time between log rows.
     pub control_period_s: f64,
 }
 
@@ -53,7 +57,9 @@ impl Scenario {
 /// A run directory read back.
 #[derive(Debug, Clone)]
 pub struct RunDir {
+    /// What the run's `scenario.toml` says a replay needs.
     pub info: RunInfo,
+    /// The rows of `log.csv`, in file order.
     pub records: Vec<LogRecord>,
     /// What the log reader tolerated (a truncated last line), for the caller to show.
     pub warnings: Vec<LogWarning>,
@@ -62,10 +68,13 @@ pub struct RunDir {
 /// Why a run directory cannot be read.
 #[derive(Debug, thiserror::Error)]
 pub enum RunDirError {
+    /// `log.csv` could not be read or parsed.
     #[error("{0}")]
     Log(#[from] LogReadError),
+    /// `scenario.toml` could not be loaded or is refused.
     #[error("{0}")]
     Scenario(#[from] ScenarioError),
+    /// The directory `dir` has no file `what` (`log.csv` or `scenario.toml`).
     #[error(
         "{dir}: no {what} (a run directory holds log.csv and scenario.toml, as `slider-twin run` writes them)"
     )]

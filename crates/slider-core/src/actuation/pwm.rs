@@ -64,6 +64,7 @@ pub struct PwmConfig {
     pub period_s: f64,
     /// Minimum on-time `Delta t_c` of the relays (s), `0 <= min_on_time_s <= period_s`.
     pub min_on_time_s: f64,
+    /// What happens to a pulse shorter than `min_on_time_s` (`drop`, `stretch`, `nearest`).
     pub min_on_policy: MinOnPolicy,
 }
 

@@ -118,6 +118,7 @@ pub struct FaultSpec {
     pub thruster: i64,
     /// Start (s).
     pub at_s: f64,
+    /// What the valve does from `at_s` (`stuck-closed`, `stuck-open`, `degraded`).
     pub kind: FaultKind,
     /// Remaining thrust fraction, in [0, 1]; `degraded` only (required there).
     #[serde(default)]

@@ -135,6 +135,7 @@ impl Asmc {
     pub fn gains(&self) -> [f64; 3] {
         self.k
     }
+    /// The validated configuration it was built with.
     pub fn config(&self) -> &AsmcConfig {
         &self.cfg
     }

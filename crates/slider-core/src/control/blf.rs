@@ -384,6 +384,7 @@ impl Blf {
     pub fn gains(&self) -> [f64; N_GAINS] {
         self.k
     }
+    /// The validated configuration it was built with.
     pub fn config(&self) -> &BlfConfig {
         &self.cfg
     }

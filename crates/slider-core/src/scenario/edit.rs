@@ -7,10 +7,20 @@
 pub enum KeyPathError {
     /// The path is not `key(.key | [index])*`.
     #[error("key path `{path}`: {problem}")]
-    Syntax { path: String, problem: &'static str },
+    Syntax {
+        /// The path as given.
+        path: String,
+        /// What is wrong with it.
+        problem: &'static str,
+    },
     /// The path cannot be set in this table.
     #[error("cannot set `{path}`: {problem}")]
-    Set { path: String, problem: SetProblem },
+    Set {
+        /// The path as given.
+        path: String,
+        /// Where walking it failed.
+        problem: SetProblem,
+    },
 }
 
 impl From<KeyPathError> for String {
@@ -23,16 +33,28 @@ impl From<KeyPathError> for String {
 /// `` `payloads[1]` `` or "the scenario".
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum SetProblem {
+    /// A key is asked of `at`, which is not a table.
     #[error("{at} is not a table")]
-    NotATable { at: String },
+    NotATable {
+        /// The part of the path walked so far.
+        at: String,
+    },
+    /// An index is asked of `at`, which is not an array.
     #[error("{at} is not an array")]
-    NotAnArray { at: String },
+    NotAnArray {
+        /// The part of the path walked so far.
+        at: String,
+    },
+    /// `index` lies beyond `len`, the length of the array `at`, by more than one.
     #[error(
         "index [{index}] is beyond the {len} element(s) of {at} (an index may append one element, not leave a gap)"
     )]
     IndexGap {
+        /// The array, as the path names it.
         at: String,
+        /// The index asked (from 0).
         index: usize,
+        /// The array's length.
         len: usize,
     },
 }
@@ -40,7 +62,9 @@ pub enum SetProblem {
 /// One step of a key path: a table key or an array index.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Seg {
+    /// A table key.
     Key(String),
+    /// An array index (from 0).
     Index(usize),
 }
 
@@ -49,6 +73,7 @@ pub enum Seg {
 pub struct KeyPath {
     /// As written.
     pub text: String,
+    /// Its steps, in order.
     pub segs: Vec<Seg>,
 }
 

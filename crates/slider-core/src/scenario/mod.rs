@@ -77,6 +77,8 @@ impl<'de> Deserialize<'de> for PlatformSource {
 /// Longest run accepted: 10^6 control ticks and 10^9 physics steps (memory for the log
 /// rows is about 1 KB a tick).
 pub const MAX_TICKS: usize = 1_000_000;
+/// Most physics steps a run may take (`duration_s / timing.physics_dt_s`), with
+/// [`MAX_TICKS`]; an `f64` because it is compared with the unrounded quotient.
 pub const MAX_PHYSICS_STEPS: f64 = 1e9;
 
 /// A name used in file paths and in the log's `payloads` column: letters, digits, `-`,
@@ -148,28 +150,47 @@ pub const MAX_ARRIVAL_SPEED_MPS: f64 = 1.0;
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioFile {
+    /// The scenario's name: a plain name (letters, digits, `-`, `_`, `.`) that names its
+    /// output directory.
     pub name: String,
+    /// Free text shown in reports; empty when absent.
     #[serde(default)]
     pub description: String,
+    /// Length of the run (s), a whole number of control periods.
     pub duration_s: f64,
+    /// Seed of every random stream of the run ([`crate::random`]).
     pub seed: u64,
+    /// The controller that runs (`"blf"`, `"asmc"` or `"pd"`).
     pub controller: ControllerKind,
+    /// `platform`: a platform file's path (relative to the scenario file) or an inline
+    /// table.
     pub platform: PlatformSource,
+    /// `[initial]`: the body origin's pose and velocity at t = 0 (world frame).
     pub initial: InitialState,
+    /// `[reference]`: the desired trajectory.
     pub reference: ReferenceSpec,
+    /// `[bounds]`: the time-varying error bounds of Eq. (6).
     pub bounds: BoundsConfig,
+    /// `[blf]`: the BLF controller's gains.
     pub blf: BlfConfig,
+    /// `[asmc]`: the adaptive sliding-mode controller's gains.
     pub asmc: AsmcConfig,
     /// `[pd]`: the PD baseline's design; absent: [`PdConfig::default`].
     #[serde(default)]
     pub pd: PdConfig,
+    /// `[allocation]`: the thrust allocator's weights and limits.
     pub allocation: AllocationConfig,
+    /// `[timing]`: the physics step and the control period.
     pub timing: TimingConfig,
+    /// `[pwm]`: the modulator's period, minimum on-time and its policy.
     pub pwm: PwmConfig,
+    /// `[metrics]`: when peak errors are taken; absent: after 15 s.
     #[serde(default)]
     pub metrics: MetricsConfig,
+    /// `[[payloads]]`: the payloads that events can attach; none when absent.
     #[serde(default)]
     pub payloads: Vec<PayloadSpec>,
+    /// `[[events]]`: when each payload is attached and detached; none when absent.
     #[serde(default)]
     pub events: Vec<PayloadEvent>,
     /// `[measurement]`: the motion-capture model ([`crate::mocap`]); absent: the
@@ -189,7 +210,9 @@ pub struct ScenarioFile {
 /// own keys when they are built, see the module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The file as parsed (edit it to change the scenario in code).
     pub file: ScenarioFile,
+    /// The platform in use: the inline table or the file `file.platform` names, validated.
     pub platform: Platform,
     /// Where it was read from (for messages), if from a file.
     pub source: Option<PathBuf>,
@@ -200,17 +223,37 @@ pub struct Scenario {
 /// What is wrong with a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
+    /// The scenario file at `path` cannot be read; `reason` is the I/O error.
     #[error("cannot read scenario {path}: {reason}")]
-    Read { path: String, reason: String },
+    Read {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// The text of `path` is not valid TOML or does not fit the schema (an unknown, missing
+    /// or mistyped key); `reason` names the key.
     #[error("scenario {path}: {reason}")]
-    Parse { path: String, reason: String },
+    Parse {
+        /// The file (`<text>` for text not read from a file).
+        path: String,
+        /// The TOML parser's message.
+        reason: String,
+    },
     /// A refused value: ``scenario PATH: `key` = value must be rule``.
     #[error("scenario {path}: {error}")]
-    Invalid { path: String, error: ConfigError },
+    Invalid {
+        /// The file (`<text>` for text not read from a file).
+        path: String,
+        /// The key, the value and the rule.
+        error: ConfigError,
+    },
     /// The platform file cannot be read, parsed, or has a refused value.
     #[error("scenario {path}: {source}")]
     Platform {
+        /// The scenario file.
         path: String,
+        /// What is wrong with the platform.
         #[source]
         source: PlatformError,
     },
@@ -218,7 +261,9 @@ pub enum ScenarioError {
     /// refused allocation value is [`ScenarioError::Invalid`].
     #[error("scenario {path}: {source}")]
     Allocation {
+        /// The scenario file.
         path: String,
+        /// The allocator's error.
         #[source]
         source: AllocError,
     },

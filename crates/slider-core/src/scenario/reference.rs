@@ -18,16 +18,24 @@ use crate::msg::{Reference, Vec3};
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum HeadingSpec {
     /// A fixed heading (rad).
-    Constant { theta_rad: f64 },
+    Constant {
+        /// The heading (rad).
+        theta_rad: f64,
+    },
     /// Face along the direction of travel, plus an offset (rad).
-    Tangent { offset_rad: f64 },
+    Tangent {
+        /// Added to the direction of travel (rad).
+        offset_rad: f64,
+    },
 }
 
 /// Sense of travel on a circle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Direction {
+    /// Counter-clockwise, seen from above (+Z up).
     Ccw,
+    /// Clockwise.
     Cw,
 }
 
@@ -36,27 +44,42 @@ pub enum Direction {
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ReferenceSpec {
     /// Position holding: a constant pose `[x m, y m, theta rad]`.
-    Hold { pose: [f64; 3] },
+    Hold {
+        /// `[x m, y m, theta rad]`, world frame.
+        pose: [f64; 3],
+    },
     /// A circle: centre (m), radius (m), period of one lap (s), angle on the circle at
     /// t = 0 (rad, from +X), sense of travel, heading law.
     Circle {
+        /// Centre `[x, y]` (m, world frame).
         center_m: [f64; 2],
+        /// Radius (m), in (0, 100].
         radius_m: f64,
+        /// Time of one lap (s).
         period_s: f64,
+        /// Angle on the circle at t = 0 (rad, from +X).
         phase_rad: f64,
+        /// Sense of travel.
         direction: Direction,
+        /// How the desired heading moves.
         heading: HeadingSpec,
     },
     /// Timed waypoints `[t s, x m, y m, theta rad]`, strictly increasing in time, the first
     /// at t = 0; the pose is held after the last one.
-    Waypoints { points: Vec<[f64; 4]> },
+    Waypoints {
+        /// `[t s, x m, y m, theta rad]`, increasing in time, the first at t = 0.
+        points: Vec<[f64; 4]>,
+    },
     /// A recorded reference: samples `[t s, x m, y m, theta rad]` (heading unwrapped),
     /// strictly increasing in time from t >= 0, joined by monotone cubic Hermite segments
     /// (Fritsch-Carlson slopes, as SciPy's `PchipInterpolator`) with zero slope at the
     /// first and last sample; the first pose is held before it and the last after it, so
     /// the velocity is continuous everywhere. `slider-twin import` writes this kind from
     /// a recording's `/slider/reference`.
-    Recorded { points: Vec<[f64; 4]> },
+    Recorded {
+        /// `[t s, x m, y m, theta rad]`, increasing in time from t >= 0.
+        points: Vec<[f64; 4]>,
+    },
 }
 
 impl ReferenceSpec {
