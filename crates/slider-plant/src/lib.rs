@@ -106,6 +106,8 @@
 //!   impulse.
 //! - Non-finite pushes are ignored, so no NaN ever enters the world.
 
+#![warn(missing_docs)]
+
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
@@ -124,13 +126,17 @@ use slider_core::platform::Platform;
 /// (see the module doc) at a cost in time; one is enough at the Slider's rates.
 pub const SOLVER_SUBSTEPS: usize = 1;
 
+/// Why the plant refused an operation.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum PlantError {
     /// A payload operation that does not apply (see [`Plant::try_attach`]).
     #[error("plant: payload {index} ({name}) {what}")]
     Payload {
+        /// The payload's index in the scenario's `[[payloads]]`.
         index: usize,
+        /// Its name (empty when the index does not exist).
         name: String,
+        /// What does not apply (`does not exist (2 payloads)`, `is already attached`).
         what: String,
     },
 }
