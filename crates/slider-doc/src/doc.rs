@@ -17,7 +17,9 @@ pub enum DocError {
     /// A figure's PNG, to be embedded in the HTML, cannot be read.
     #[error("cannot read figure {}: {source}", path.display())]
     ReadFigure {
+        /// The PNG file.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
 }
@@ -64,20 +66,29 @@ pub enum Block {
     Text(String),
     /// A table; a named one is also written as `tables/<name>.csv`.
     Table {
+        /// The CSV file's stem under `tables/`, if the table is named.
         name: Option<String>,
+        /// Column titles.
         header: Vec<String>,
+        /// Body rows, cells as Markdown text.
         rows: Vec<Vec<String>>,
     },
     /// A figure: the PNG (and SVG) paths relative to the report's directory.
     Figure {
+        /// Caption, Markdown text.
         caption: String,
+        /// The PNG, linked in Markdown and embedded in HTML.
         png: PathBuf,
+        /// The SVG, linked next to the PNG when there is one.
         svg: Option<PathBuf>,
     },
     /// A block of literal text, collapsible in HTML.
     Code {
+        /// The one line shown before the text (the `<summary>` of the HTML `<details>`).
         summary: String,
+        /// The language of the Markdown code fence (`toml`, `text`).
         lang: String,
+        /// The literal text.
         text: String,
     },
 }
@@ -85,17 +96,22 @@ pub enum Block {
 /// A report.
 #[derive(Debug, Clone, Default)]
 pub struct Doc {
+    /// The title, the level-1 heading of the page.
     pub title: String,
+    /// The blocks, in order.
     pub blocks: Vec<Block>,
 }
 
 impl Doc {
+    /// Appends a heading of `level` (1 to 4).
     pub fn h(&mut self, level: u8, text: impl Into<String>) {
         self.blocks.push(Block::Heading(level, text.into()));
     }
+    /// Appends a paragraph of Markdown text.
     pub fn p(&mut self, text: impl Into<String>) {
         self.blocks.push(Block::Text(text.into()));
     }
+    /// Appends a table.
     pub fn table(&mut self, header: Vec<String>, rows: Vec<Vec<String>>) {
         self.blocks.push(Block::Table {
             name: None,
@@ -103,6 +119,7 @@ impl Doc {
             rows,
         });
     }
+    /// Appends a table named `name` (written also as `tables/<name>.csv` by the report).
     pub fn named_table(&mut self, name: &str, header: Vec<String>, rows: Vec<Vec<String>>) {
         self.blocks.push(Block::Table {
             name: Some(name.to_string()),
@@ -110,6 +127,7 @@ impl Doc {
             rows,
         });
     }
+    /// Appends a figure; paths relative to the document's directory.
     pub fn figure(&mut self, caption: impl Into<String>, png: PathBuf, svg: Option<PathBuf>) {
         self.blocks.push(Block::Figure {
             caption: caption.into(),
@@ -117,6 +135,7 @@ impl Doc {
             svg,
         });
     }
+    /// Appends a block of literal text, collapsible in HTML.
     pub fn code(&mut self, summary: impl Into<String>, lang: &str, text: impl Into<String>) {
         self.blocks.push(Block::Code {
             summary: summary.into(),

@@ -11,5 +11,7 @@
 //! Inputs are the caller's numbers and text; nothing here knows the twin. Figures refuse
 //! non-finite coordinates ([`plot::PlotError::NonFinite`]) instead of drawing them.
 
+#![warn(missing_docs)]
+
 pub mod doc;
 pub mod plot;

@@ -44,7 +44,9 @@ fn register_font() {
 /// An RGB colour.
 pub type Rgb = (u8, u8, u8);
 
+/// Black (0, 0, 0): references and reference lines in the figures.
 pub const BLACK_RGB: Rgb = (0, 0, 0);
+/// Mid grey (110, 110, 110): secondary lines (event markers, steady-state bounds).
 pub const GREY_RGB: Rgb = (110, 110, 110);
 
 /// Why a figure was not drawn or written.
@@ -53,28 +55,41 @@ pub enum PlotError {
     /// A coordinate, range or tick is NaN or infinite.
     #[error("figure `{figure}`, panel `{panel}`: {what} = {value} is not finite")]
     NonFinite {
+        /// The figure's title.
         figure: String,
+        /// The panel's title.
         panel: String,
+        /// Which number (`x range start`, `item 2, line point 5 y`).
         what: String,
+        /// The number.
         value: f64,
     },
     /// plotters refused to draw (the backend's error).
     #[error("figure {stem} ({format}): {source}")]
     Draw {
+        /// The figure's file stem.
         stem: String,
+        /// `svg` or `png`.
         format: &'static str,
+        /// The backend's error.
         #[source]
         source: DrawFailure,
     },
+    /// The SVG or PNG file cannot be written.
     #[error("cannot write {}: {source}", path.display())]
     Write {
+        /// The file.
         path: PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// The PNG encoder failed.
     #[error("cannot write {}: {source}", path.display())]
     Png {
+        /// The file.
         path: PathBuf,
+        /// The encoder's error.
         #[source]
         source: png::EncodingError,
     },
@@ -88,63 +103,100 @@ pub type DrawFailure = Box<dyn std::error::Error + Send + Sync>;
 pub enum Item {
     /// A polyline; `dashed` draws dashes of 12 px with gaps of 8 px.
     Line {
+        /// The vertices, in drawing order.
         points: Vec<(f64, f64)>,
+        /// Stroke colour.
         colour: Rgb,
+        /// Stroke width (px).
         width: u32,
+        /// Dashed instead of solid.
         dashed: bool,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// A filled band between `upper` and `lower` (same abscissae), drawn as one polygon:
     /// the upper points left to right, then the lower points right to left.
     Band {
+        /// Upper edge, left to right.
         upper: Vec<(f64, f64)>,
+        /// Lower edge, at the same abscissae.
         lower: Vec<(f64, f64)>,
+        /// Fill colour.
         colour: Rgb,
+        /// Fill opacity, 0 (clear) to 1 (opaque).
         opacity: f64,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// Hollow circles of radius 6 px at each point.
     Markers {
+        /// Where the circles are centred.
         points: Vec<(f64, f64)>,
+        /// Stroke colour.
         colour: Rgb,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// Crosses (x marks) of half-width 6 px at each point.
     Crosses {
+        /// Where the crosses are centred.
         points: Vec<(f64, f64)>,
+        /// Stroke colour.
         colour: Rgb,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// A vertical dashed line over the whole panel at `x`, with an optional text at its top.
     VLine {
+        /// Abscissa (data units).
         x: f64,
+        /// Stroke colour.
         colour: Rgb,
+        /// Text written at the line's top.
         text: Option<String>,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// An axis-aligned rectangle between two corners, filled and/or outlined (1 px).
     Rect {
+        /// One corner (data units).
         from: (f64, f64),
+        /// The opposite corner (data units).
         to: (f64, f64),
+        /// Fill colour; `None`: not filled.
         fill: Option<Rgb>,
+        /// Outline colour; `None`: no outline.
         stroke: Option<Rgb>,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// Filled dots of radius 5 px, each in its own colour, outlined in `stroke`.
     Dots {
+        /// Each dot's centre and fill colour.
         points: Vec<((f64, f64), Rgb)>,
+        /// Outline colour of every dot.
         stroke: Rgb,
+        /// Legend text; `None`: not in the legend.
         label: Option<String>,
     },
     /// Text centred on a point.
     Text {
+        /// Where the text is centred (data units).
         at: (f64, f64),
+        /// The text.
         text: String,
+        /// Text colour.
         colour: Rgb,
+        /// Font size (px).
         size_px: u32,
     },
     /// A legend entry only (a filled swatch), nothing in the axes: a colour scale's stops.
-    Key { colour: Rgb, label: String },
+    Key {
+        /// Swatch colour.
+        colour: Rgb,
+        /// Legend text.
+        label: String,
+    },
 }
 
 impl Item {
@@ -185,13 +237,19 @@ impl Item {
 /// One set of axes.
 #[derive(Debug, Clone, Default)]
 pub struct Panel {
+    /// Title above the axes.
     pub title: String,
+    /// The x axis' description, with its unit (`t (s)`).
     pub x_label: String,
+    /// The y axis' description, with its unit.
     pub y_label: String,
+    /// Shown x range `(min, max)`, data units.
     pub x_range: (f64, f64),
+    /// Shown y range `(min, max)`, data units (log10 on a log axis).
     pub y_range: (f64, f64),
     /// Data are log10 values; tick labels show `1e<k>`.
     pub y_log: bool,
+    /// What is drawn, in drawing order.
     pub items: Vec<Item>,
     /// Draw a legend row of the labelled items above the axes.
     pub legend: bool,
@@ -265,10 +323,15 @@ impl Figure {
 /// A figure: a title over a grid of panels, `cols` panels per row.
 #[derive(Debug, Clone)]
 pub struct Figure {
+    /// Title over the whole figure (also names it in errors).
     pub title: String,
+    /// Image width (px).
     pub width: u32,
+    /// Image height (px).
     pub height: u32,
+    /// Panels per row.
     pub cols: usize,
+    /// The panels, row by row.
     pub panels: Vec<Panel>,
 }
 
@@ -276,11 +339,17 @@ pub struct Figure {
 /// `(x_range.0, y_range.0)` and of `(x_range.1, y_range.1)`; in between it is linear.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct PanelAxes {
+    /// The panel's title.
     pub title: String,
+    /// The x range as drawn (after any equal-aspect widening), data units.
     pub x_range: [f64; 2],
+    /// The y range as drawn, data units (log10 on a log axis).
     pub y_range: [f64; 2],
+    /// The y axis is log10.
     pub y_log: bool,
+    /// Pixel `[column, row]` of `(x_range[0], y_range[0])`.
     pub pixel_at_min: [i32; 2],
+    /// Pixel `[column, row]` of `(x_range[1], y_range[1])`.
     pub pixel_at_max: [i32; 2],
 }
 
