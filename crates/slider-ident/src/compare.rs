@@ -50,7 +50,9 @@ pub type Track = Vec<[f64; 6]>;
 /// RMS and max of real minus twin per state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ResidualStats {
+    /// RMS per state of [`STATES`] (their units).
     pub rms: [f64; 6],
+    /// Largest absolute difference per state.
     pub max: [f64; 6],
 }
 
@@ -58,7 +60,9 @@ pub struct ResidualStats {
 /// reference, heading wrapped).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMetrics {
+    /// RMS tracking error `[x m, y m, theta rad]`.
     pub rms_e: [f64; 3],
+    /// Largest absolute tracking error `[x m, y m, theta rad]`.
     pub peak_e: [f64; 3],
     /// Sum of thrust impulses over the mass (m/s).
     pub delta_v_mps: f64,
@@ -67,15 +71,23 @@ pub struct RunMetrics {
 /// What `compare-real` found.
 #[derive(Debug, Clone)]
 pub struct Comparison {
+    /// The recording's measured trajectory.
     pub real: Track,
+    /// The twin with its controller on the recording's reference.
     pub closed_loop: Track,
+    /// The twin replaying the recording's commands.
     pub open_loop: Track,
+    /// Real minus closed loop.
     pub closed_stats: ResidualStats,
+    /// Real minus open loop.
     pub open_stats: ResidualStats,
+    /// Error metrics of the real run, the closed loop and the open loop, in that order.
     pub metrics: [RunMetrics; 3],
     /// Largest distance between the logged reference and the scenario's (m).
     pub reference_mismatch_m: f64,
+    /// The closed loop's run directory (`twin_closed_loop`).
     pub closed_dir: PathBuf,
+    /// The open loop's run directory (`twin_open_loop`).
     pub open_dir: PathBuf,
     /// The closed-loop twin's controller (`blf`, `asmc`, `pd`).
     pub closed_loop_controller: String,
@@ -86,11 +98,13 @@ pub struct Comparison {
 /// A closed-loop twin that did not reach the recording's end.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoopStop {
+    /// Why it stopped.
     pub reason: String,
     /// The signal that stopped it (SIGINT, SIGTERM), if one did.
     pub signal: Option<i32>,
     /// Ticks it ran, of the ticks the recording's length needs.
     pub ticks: usize,
+    /// Ticks the recording's length needs.
     pub total_ticks: usize,
     /// Recording rows up to its last tick (the closed-loop statistics cover these).
     pub rows_compared: usize,

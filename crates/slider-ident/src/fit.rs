@@ -52,6 +52,7 @@ const STATE_SCALE: [f64; 6] = [1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2];
 /// What to fit and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
+    /// The parameters to fit, in the documented order ([`crate::parse_list`]).
     pub params: Vec<Param>,
     /// Window length (s), at least two rows and within [0.5, 30] s.
     pub window_s: f64,
@@ -61,8 +62,11 @@ pub struct Options {
 /// recording (an estimate: the optimiser decides how many it needs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Progress {
+    /// What is being computed: `identifiability`, `fit` or `standard errors`.
     pub stage: &'static str,
+    /// Simulations done so far.
     pub done: usize,
+    /// Simulations the fit is expected to need.
     pub total: usize,
 }
 
@@ -78,35 +82,51 @@ pub struct NullDirection {
 /// One fitted parameter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
+    /// The parameter.
     pub param: Param,
+    /// Its value in the recording's scenario (its unit: the parameter's name's suffix).
     pub nominal: f64,
+    /// The fitted value (same unit).
     pub value: f64,
+    /// Its standard error from the Gauss-Newton covariance at the fit (same unit).
     pub std_error: f64,
 }
 
 /// The result of [`identify`].
 #[derive(Debug, Clone)]
 pub struct Identification {
+    /// The parameters asked for.
     pub asked: Vec<Param>,
+    /// The fitted ones (asked and identifiable).
     pub estimates: Vec<Estimate>,
     /// Asked but not identifiable, held at the nominal value.
     pub unidentifiable: Vec<(Param, f64)>,
+    /// The directions the recording cannot see, at the nominal point.
     pub null_directions: Vec<NullDirection>,
     /// Singular values of the normalised reduced Jacobian at the nominal point (asked
     /// parameters, documented order), relative to the largest.
     pub singular_values: Vec<f64>,
     /// Correlation matrix of the fitted parameters (order of `estimates`).
     pub correlation: Vec<Vec<f64>>,
+    /// Every parameter's nominal value.
     pub nominal: Values,
+    /// The values after the fit (nominal where not fitted).
     pub fitted: Values,
+    /// The shooting windows, rows `[k0, k1)`.
     pub windows: Vec<(usize, usize)>,
+    /// Window length asked (s).
     pub window_s: f64,
     /// Per row, measured minus replayed `[x m, y m, theta rad]` at the start and at the end.
     pub residual_before: Vec<[f64; 3]>,
+    /// The same after the fit.
     pub residual_after: Vec<[f64; 3]>,
+    /// RMS of `residual_before` per component (m, m, rad).
     pub rms_before: [f64; 3],
+    /// RMS of `residual_after` per component (m, m, rad).
     pub rms_after: [f64; 3],
+    /// Levenberg-Marquardt's termination status.
     pub termination: String,
+    /// Residual evaluations the optimiser made.
     pub evaluations: usize,
 }
 

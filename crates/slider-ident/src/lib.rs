@@ -13,6 +13,8 @@
 //!
 //! The library prints nothing; the command line shows [`fit::Progress`] as a bar.
 
+#![warn(missing_docs)]
+
 pub mod compare;
 pub mod fit;
 pub mod output;
@@ -27,36 +29,52 @@ pub use recording::Recording;
 /// Why identification or a comparison could not be done.
 #[derive(Debug, thiserror::Error)]
 pub enum IdentError {
+    /// The directory `dir` has no file `what` (`log.csv` or `scenario.toml`).
     #[error(
         "{dir}: no {what} (a run directory holds log.csv and scenario.toml, as `slider-twin import` or `run` write them)"
     )]
     Missing { dir: String, what: &'static str },
+    /// The recording's `scenario.toml` is refused.
     #[error(transparent)]
     Scenario(#[from] slider_core::scenario::ScenarioError),
+    /// The recording's `log.csv` cannot be read.
     #[error(transparent)]
     Log(#[from] slider_core::log::LogReadError),
+    /// A `--params` name is not a parameter or group, or the list names none.
     #[error("unknown parameter `{name}`; known: {known}")]
     UnknownParam { name: String, known: String },
+    /// The recording has too few rows for the fit (at least 10, and enough for the unknowns).
     #[error("the recording has {rows} rows; this needs at least {need}")]
     TooShort { rows: usize, need: usize },
+    /// A row's `payloads` names a payload the scenario does not declare.
     #[error("log row {row}: payload `{name}` is not one of the scenario's payloads")]
     UnknownPayload { name: String, row: usize },
+    /// The replay model cannot be built for these values (a plant, disturbance or scenario
+    /// TOML error).
     #[error("replay model: {what}")]
     Model { what: String },
+    /// An option is out of its range (`--window`); the message says which and why.
     #[error("{what}")]
     BadOption { what: String },
+    /// Levenberg-Marquardt ended on a usage issue; its termination status.
     #[error("the optimiser stopped: {what}")]
     Optimiser { what: String },
+    /// An output file cannot be written.
     #[error("cannot write {path}: {source}")]
     Write {
+        /// The file.
         path: String,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A residual figure cannot be drawn or written.
     #[error(transparent)]
     Plot(#[from] slider_doc::plot::PlotError),
+    /// The fitted scenario file is refused by the loader or a stage.
     #[error("the fitted scenario does not run: {0}")]
     Fitted(slider_core::scenario::ScenarioError),
+    /// A twin run of the comparison could not be built or written.
     #[error(transparent)]
     Run(#[from] slider_sim::run::RunError),
 }

@@ -25,19 +25,31 @@ use crate::IdentError;
 /// One identifiable parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Param {
+    /// `mass_kg`: unloaded total mass of the platform (kg).
     MassKg,
+    /// `izz_kgm2`: unloaded inertia about the body origin (kg m^2).
     IzzKgm2,
+    /// `com_x_m`: unloaded centre of mass, body x (m).
     ComXM,
+    /// `com_y_m`: unloaded centre of mass, body y (m).
     ComYM,
     /// Thruster index 0..8 (T1..T8).
     ThrustFactor(usize),
+    /// `open_delay_s`: valve opening delay (s).
     OpenDelayS,
+    /// `close_delay_s`: valve closing delay (s).
     CloseDelayS,
+    /// `latency_s`: how late pose stamps are against the commands (s).
     LatencyS,
+    /// `force_bias_x_n`: constant body-frame force at the body origin, x (N).
     ForceBiasXN,
+    /// `force_bias_y_n`: constant body-frame force at the body origin, y (N).
     ForceBiasYN,
+    /// `torque_bias_nm`: constant torque (N m).
     TorqueBiasNm,
+    /// `tilt_x_rad`: table tilt `alpha_x` (rad): in-plane gravity `m g sin alpha_x` along world x.
     TiltXRad,
+    /// `tilt_y_rad`: table tilt `alpha_y` (rad): in-plane gravity `m g sin alpha_y` along world y.
     TiltYRad,
 }
 
@@ -180,15 +192,25 @@ fn known_names() -> String {
 /// being fitted).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Values {
+    /// Unloaded total mass (kg).
     pub mass_kg: f64,
+    /// Unloaded inertia about the body origin (kg m^2).
     pub izz_kgm2: f64,
+    /// Unloaded centre of mass in the body frame (m).
     pub com_m: [f64; 2],
+    /// Delivered over nominal thrust, T1 to T8.
     pub thrust_factors: [f64; N_THRUSTERS],
+    /// Valve opening delay (s).
     pub open_delay_s: f64,
+    /// Valve closing delay (s).
     pub close_delay_s: f64,
+    /// Pose stamp latency against the commands (s).
     pub latency_s: f64,
+    /// Constant body-frame force at the body origin (N).
     pub force_bias_in_body_n: [f64; 2],
+    /// Constant torque (N m).
     pub torque_bias_nm: f64,
+    /// Table tilt `[alpha_x, alpha_y]` (rad), as `disturbances.tilt_rad`.
     pub tilt_rad: [f64; 2],
     /// Whether the centre-of-mass ballast is modelled (the offset is fitted or nonzero).
     pub with_com: bool,
@@ -235,6 +257,7 @@ impl Values {
         v
     }
 
+    /// The value of `p`.
     pub fn get(&self, p: Param) -> f64 {
         match p {
             Param::MassKg => self.mass_kg,
@@ -253,6 +276,7 @@ impl Values {
         }
     }
 
+    /// Sets `p` to `v` (unchecked; the fit clamps into [`Param::range`] first).
     pub fn set(&mut self, p: Param, v: f64) {
         match p {
             Param::MassKg => self.mass_kg = v,

@@ -27,9 +27,13 @@ pub const COM_BALLAST: &str = "com_ballast";
 /// A recording, row by row.
 #[derive(Debug, Clone)]
 pub struct Recording {
+    /// The run directory it was read from.
     pub dir: PathBuf,
+    /// Its `scenario.toml`.
     pub scenario: Scenario,
+    /// Its `log.csv` rows.
     pub records: Vec<LogRecord>,
+    /// Row times (s).
     pub t_s: Vec<f64>,
     /// Measured pose `[x m, y m, theta rad]` (heading continuous).
     pub pose: Vec<[f64; 3]>,
@@ -123,10 +127,12 @@ impl Recording {
         })
     }
 
+    /// Rows (at least 10 for a loaded recording).
     pub fn len(&self) -> usize {
         self.t_s.len()
     }
 
+    /// No rows.
     pub fn is_empty(&self) -> bool {
         self.t_s.is_empty()
     }

@@ -142,7 +142,9 @@ pub fn disturbance_config(s: &Scenario, v: &Values) -> Option<DisturbanceConfig>
 
 /// What a replay of one parameter set needs, built once and shared by its windows.
 pub struct Replay<'a> {
+    /// The recording replayed.
     pub rec: &'a Recording,
+    /// The parameter values of this replay.
     pub values: Values,
     platform: Platform,
     payloads: Vec<PayloadSpec>,
@@ -151,6 +153,8 @@ pub struct Replay<'a> {
 }
 
 impl<'a> Replay<'a> {
+    /// The mass model, platform and disturbances of `values` for `rec`, with the commanded
+    /// pulses `cmd`; fails when the values make no valid platform ([`IdentError::Model`]).
     pub fn new(rec: &'a Recording, cmd: &Pulses, values: &Values) -> Result<Self, IdentError> {
         let (platform, payloads) = mass_model(&rec.scenario, values)?;
         platform.validate().map_err(|e| IdentError::Model {
