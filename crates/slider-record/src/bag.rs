@@ -24,6 +24,7 @@ pub struct BagMessage {
 /// A topic of the bag.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BagTopic {
+    /// The topic's name (`/slider/pose`).
     pub name: String,
     /// `geometry_msgs/msg/PoseStamped`, ...
     pub type_name: String,
@@ -34,17 +35,22 @@ pub struct BagTopic {
 /// Where a file cut short stopped.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BagCut {
+    /// The file that was cut short.
     pub file: String,
     /// Messages read before the cut.
     pub messages_read: usize,
+    /// The reader's error at the cut.
     pub reason: String,
 }
 
 /// A recording read.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Bag {
+    /// Every topic, in the order first seen.
     pub topics: Vec<BagTopic>,
+    /// Every message, in file order.
     pub messages: Vec<BagMessage>,
+    /// Files that ended early, one entry each.
     pub cuts: Vec<BagCut>,
 }
 
@@ -70,20 +76,51 @@ impl Bag {
 /// Why a recording cannot be read.
 #[derive(Debug, thiserror::Error)]
 pub enum BagError {
+    /// A file or directory cannot be read.
     #[error("cannot read {path}: {reason}")]
-    Read { path: String, reason: String },
+    Read {
+        /// The file or directory.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// A `.mcap` file is not MCAP: its stream cannot be opened, or it fails before the
+    /// first message without the MCAP magic (a cut after the magic is a [`BagCut`]).
     #[error("{path}: not an MCAP file: {reason}")]
-    Mcap { path: String, reason: String },
+    Mcap {
+        /// The file.
+        path: String,
+        /// The MCAP reader's error.
+        reason: String,
+    },
+    /// A `.db3` file is not a rosbag2 SQLite database.
     #[error("{path}: not a rosbag2 SQLite file: {reason}")]
-    Sqlite { path: String, reason: String },
+    Sqlite {
+        /// The file.
+        path: String,
+        /// SQLite's error.
+        reason: String,
+    },
+    /// A directory holds neither `metadata.yaml` nor `.mcap`/`.db3` files.
     #[error("{path}: a bag directory must hold metadata.yaml or .mcap/.db3 files; found neither")]
-    EmptyDir { path: String },
+    EmptyDir {
+        /// The directory.
+        path: String,
+    },
+    /// The path is neither `.mcap`, `.db3`, a directory, `.csv` nor `.tsv`.
     #[error("{path}: unknown recording kind (expected .mcap, .db3, a bag directory, .csv or .tsv)")]
-    UnknownKind { path: String },
+    UnknownKind {
+        /// The path given.
+        path: String,
+    },
+    /// An MCAP message names a channel no record declared.
     #[error("{path}: message {index} on channel {channel} that was never declared")]
     UnknownChannel {
+        /// The file.
         path: String,
+        /// The message's index in the file (from 0).
         index: usize,
+        /// The channel id.
         channel: u16,
     },
 }

@@ -12,16 +12,46 @@
 /// What is wrong with the bytes of one message.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum CdrError {
+    /// The message is shorter than the encapsulation header.
     #[error("{len} bytes are too short for the 4-byte CDR encapsulation header")]
-    NoHeader { len: usize },
+    NoHeader {
+        /// The message's length (bytes).
+        len: usize,
+    },
+    /// The encapsulation is not plain CDR.
     #[error("encapsulation {kind:#06x} is not plain CDR (0x0000 big- or 0x0001 little-endian)")]
-    Encapsulation { kind: u16 },
+    Encapsulation {
+        /// The header's first two bytes, big-endian.
+        kind: u16,
+    },
+    /// The body ends before a field does.
     #[error("truncated: {need} more byte(s) needed at body offset {at}, {left} left")]
-    Truncated { at: usize, need: usize, left: usize },
+    Truncated {
+        /// Offset in the body (bytes after the header).
+        at: usize,
+        /// Bytes needed there, padding included.
+        need: usize,
+        /// Bytes left.
+        left: usize,
+    },
+    /// A string is not NUL-terminated UTF-8.
     #[error("string at body offset {at}: {problem}")]
-    BadString { at: usize, problem: &'static str },
+    BadString {
+        /// Offset of the string's length in the body.
+        at: usize,
+        /// `no terminating NUL` or `not UTF-8`.
+        problem: &'static str,
+    },
+    /// A sequence's count cannot fit in the bytes that are left.
     #[error("sequence at body offset {at}: {count} elements cannot fit in the {left} bytes left")]
-    SequenceTooLong { at: usize, count: u32, left: usize },
+    SequenceTooLong {
+        /// Offset in the body after the count.
+        at: usize,
+        /// The element count read.
+        count: u32,
+        /// Bytes left.
+        left: usize,
+    },
 }
 
 /// Writes the body of a little-endian CDR message after its encapsulation header.
@@ -45,21 +75,26 @@ impl CdrWriter {
         }
     }
 
+    /// A `uint8`/`bool`/`char` byte (no alignment).
     pub fn u8(&mut self, v: u8) {
         self.buf.push(v);
     }
+    /// A `uint32`, aligned to 4.
     pub fn u32(&mut self, v: u32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// An `int32`, aligned to 4.
     pub fn i32(&mut self, v: i32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// A `float32`, aligned to 4.
     pub fn f32(&mut self, v: f32) {
         self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
+    /// A `float64`, aligned to 8.
     pub fn f64(&mut self, v: f64) {
         self.align(8);
         self.buf.extend_from_slice(&v.to_le_bytes());
@@ -74,10 +109,12 @@ impl CdrWriter {
     pub fn count(&mut self, n: usize) {
         self.u32(n as u32);
     }
+    /// A `uint8[]` sequence: its count, then the bytes.
     pub fn bytes(&mut self, b: &[u8]) {
         self.count(b.len());
         self.buf.extend_from_slice(b);
     }
+    /// The whole message, header included.
     pub fn finish(self) -> Vec<u8> {
         self.buf
     }
@@ -139,21 +176,28 @@ impl<'a> CdrReader<'a> {
         Ok(a)
     }
 
+    /// A byte; fails when the body has ended.
     pub fn u8(&mut self) -> Result<u8, CdrError> {
         Ok(self.take(1, 1)?[0])
     }
+    /// A `uint32`, after its alignment padding; fails when truncated.
     pub fn u32(&mut self) -> Result<u32, CdrError> {
         self.arr::<4>().map(u32::from_le_bytes)
     }
+    /// An `int32`, after its alignment padding; fails when truncated.
     pub fn i32(&mut self) -> Result<i32, CdrError> {
         self.arr::<4>().map(i32::from_le_bytes)
     }
+    /// A `float32`, after its alignment padding; fails when truncated.
     pub fn f32(&mut self) -> Result<f32, CdrError> {
         self.arr::<4>().map(f32::from_le_bytes)
     }
+    /// A `float64`, after its alignment padding; fails when truncated.
     pub fn f64(&mut self) -> Result<f64, CdrError> {
         self.arr::<8>().map(f64::from_le_bytes)
     }
+    /// A string (length 0 without a NUL is accepted as empty); fails when truncated,
+    /// without its NUL or not UTF-8.
     pub fn string(&mut self) -> Result<String, CdrError> {
         let len = self.u32()? as usize;
         let at = self.pos;
@@ -194,6 +238,7 @@ impl<'a> CdrReader<'a> {
         }
         Ok(count as usize)
     }
+    /// A `uint8[]` sequence; fails when its count exceeds the bytes left.
     pub fn bytes(&mut self) -> Result<Vec<u8>, CdrError> {
         let n = self.count(1)?;
         Ok(self.take(n, 1)?.to_vec())
@@ -202,7 +247,9 @@ impl<'a> CdrReader<'a> {
 
 /// A message type with a CDR form.
 pub trait Cdr: Sized {
+    /// Appends the message's fields to `w`.
     fn write(&self, w: &mut CdrWriter);
+    /// Reads the message's fields from `r`; fails on truncated or malformed bytes.
     fn read(r: &mut CdrReader) -> Result<Self, CdrError>;
 
     /// The whole serialized message, header included.

@@ -24,23 +24,48 @@ use crate::ros::{
 /// Why a run cannot be exported.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
+    /// The run's `log.csv` cannot be read.
     #[error(transparent)]
     Log(#[from] LogReadError),
+    /// The log lacks a documented column.
     #[error("log {path}: missing column `{column}` (export needs every documented column)")]
-    MissingColumn { path: String, column: String },
+    MissingColumn {
+        /// The log file.
+        path: String,
+        /// The column's name.
+        column: String,
+    },
+    /// A numeric cell does not parse.
     #[error("log {path}, line {line}: `{column}` = {value:?} is not a number")]
     BadCell {
+        /// The log file.
         path: String,
+        /// The line of the file (1-based, the header is line 1).
         line: u64,
+        /// The column's name.
         column: String,
+        /// The cell as written.
         value: String,
     },
+    /// A time (`t_s` or `meas_t_s`) is not finite or beyond a ROS `Time`'s `int32` seconds.
     #[error("log {path}: `t_s` = {t_s} s cannot be a ROS time")]
-    Time { path: String, t_s: f64 },
+    Time {
+        /// The log file.
+        path: String,
+        /// The time (s).
+        t_s: f64,
+    },
+    /// The MCAP writer failed; its message.
     #[error("MCAP writer: {0}")]
     Mcap(String),
+    /// The MCAP file cannot be written.
     #[error("cannot write {path}: {reason}")]
-    Write { path: String, reason: String },
+    Write {
+        /// The output file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
 }
 
 /// One log row, every column by name (text cells as text).

@@ -37,68 +37,124 @@ use crate::ros::{
 /// Why a recording cannot be imported.
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
+    /// The recording cannot be read as a bag.
     #[error(transparent)]
     Bag(#[from] BagError),
+    /// The map file is refused.
     #[error(transparent)]
     Map(#[from] MapError),
+    /// The base scenario, or the imported scenario built from it, is refused.
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// No topic gives the pose.
     #[error(
         "no pose topic: none of {tried} is in the recording (its topics: {available}); name yours in the map file's [topics] or [tf]"
     )]
-    MissingTopic { tried: String, available: String },
+    MissingTopic {
+        /// The pose topics looked for.
+        tried: String,
+        /// The recording's topics.
+        available: String,
+    },
+    /// A role's topic has a message type that role cannot take.
     #[error("topic {topic}: type {found}, but its role `{role}` takes {expected}")]
     WrongType {
+        /// The topic.
         topic: String,
+        /// The role (`pose`, `thrust_cmd`, ...).
         role: &'static str,
+        /// The topic's type name.
         found: String,
+        /// The type names the role takes.
         expected: String,
     },
+    /// A message's CDR bytes do not decode as its type.
     #[error("topic {topic}, message {index}: cannot decode {type_name}: {source}")]
     Decode {
+        /// The topic.
         topic: String,
+        /// The message's index on its topic (from 0).
         index: usize,
+        /// The type it was decoded as.
         type_name: String,
+        /// What is wrong with the bytes.
         #[source]
         source: CdrError,
     },
+    /// An array message has the wrong number of elements for its role.
     #[error("topic {topic}, message {index}: {len} elements, expected {expected}")]
     ArrayLength {
+        /// The topic.
         topic: String,
+        /// The message's index on its topic (from 0).
         index: usize,
+        /// Elements it has.
         len: usize,
+        /// Elements the role takes (`8`, `8 or 9`, `at most 6`).
         expected: String,
     },
+    /// A decoded number is beyond its physical range (often a wrong length unit).
     #[error("topic {topic}, message {index}: {what} = {value} is out of range ({rule})")]
     OutOfRange {
+        /// The topic.
         topic: String,
+        /// The message's index on its topic (from 0).
         index: usize,
+        /// Which number, with its unit (`vx (m/s)`).
         what: &'static str,
+        /// The number.
         value: f64,
+        /// The range it must be in.
         rule: &'static str,
     },
+    /// A payload event is not `attach NAME`/`detach NAME` or names no payload of the base
+    /// scenario.
     #[error("{source_name}, message {index}: {problem}")]
     Payload {
+        /// The topic or map file it came from.
         source_name: String,
+        /// The message's index (from 0).
         index: usize,
+        /// What is wrong.
         problem: String,
     },
+    /// Every message of the row topic was dropped (the warnings say why).
     #[error("topic {topic}: no usable message (all {total} dropped, see the warnings)")]
-    NoRows { topic: String, total: usize },
+    NoRows {
+        /// The row topic (or CSV file).
+        topic: String,
+        /// Messages it had.
+        total: usize,
+    },
+    /// A CSV recording lacks a column the map names.
     #[error("CSV {path}: missing column `{column}` (header: {header})")]
     MissingColumn {
+        /// The CSV file.
         path: String,
+        /// The column's name.
         column: String,
+        /// The file's header, as read.
         header: String,
     },
+    /// A CSV file cannot be read, or a line does not parse.
     #[error("CSV {path}, line {line}: {reason}")]
     Csv {
+        /// The CSV file.
         path: String,
+        /// The line (1-based; 0 when the file cannot be read at all).
         line: u64,
+        /// What is wrong.
         reason: String,
     },
+    /// A file of the run directory cannot be written.
     #[error("cannot write {path}: {reason}")]
-    Write { path: String, reason: String },
+    Write {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// The written log does not read back.
     #[error("the imported log does not read back (a bug or a value beyond the log's ranges): {0}")]
     ReadBack(slider_core::log::LogReadError),
 }
@@ -113,9 +169,13 @@ pub enum ImportWarning {
         "{source_name}: dropped {count} message(s) ({reason}), the first at index {first_index}"
     )]
     Dropped {
+        /// The topic or CSV file.
         source_name: String,
+        /// Why they were dropped.
         reason: &'static str,
+        /// Messages dropped for this reason.
         count: usize,
+        /// Index of the first one.
         first_index: usize,
     },
     /// Two consecutive rows further apart than `time.max_gap_s`: no rows in between.
@@ -123,32 +183,49 @@ pub enum ImportWarning {
         "{source_name}: gap of {gap_s} s between message {before_index} (t = {from_s} s) and the next row (t = {to_s} s)"
     )]
     Gap {
+        /// The topic or CSV file of the rows.
         source_name: String,
+        /// Index of the message before the gap.
         before_index: usize,
+        /// Log time of the row before the gap (s).
         from_s: f64,
+        /// Log time of the row after it (s).
         to_s: f64,
+        /// The gap (s).
         gap_s: f64,
     },
     /// The file ends mid-record: what came before was imported.
     #[error("{file}: cut short after {messages_read} message(s) ({reason}); imported those")]
     Truncated {
+        /// The file cut short.
         file: String,
+        /// Messages read before the cut.
         messages_read: usize,
+        /// The reader's error at the cut.
         reason: String,
     },
     /// The run is longer than a scenario may be; `scenario.toml` covers its start.
     #[error(
         "the recording lasts {log_s} s; scenario.toml's duration_s is capped at {scenario_s} s (the log holds every row)"
     )]
-    ScenarioCapped { log_s: f64, scenario_s: f64 },
+    ScenarioCapped {
+        /// The recording's length (s).
+        log_s: f64,
+        /// The `duration_s` written (s).
+        scenario_s: f64,
+    },
     /// A base-scenario bound was widened so the recording's first error is inside it.
     #[error(
         "bounds.{key}[{axis}] raised from {from} to {to} so the recording's initial error fits"
     )]
     BoundRaised {
+        /// The bound's key under `[bounds]` (`rho0`, `rho0_d`).
         key: &'static str,
+        /// The axis: 0 x, 1 y, 2 theta.
         axis: usize,
+        /// The base scenario's value (m, m, rad or their rates).
         from: f64,
+        /// The value written (same unit).
         to: f64,
     },
 }
@@ -165,6 +242,7 @@ pub struct Sample<T> {
     pub key: i64,
     /// Index of the message on its topic (0-based) or CSV line (1-based).
     pub index: usize,
+    /// The decoded value.
     pub v: T,
 }
 
@@ -172,7 +250,9 @@ pub struct Sample<T> {
 /// odometry, the world-frame velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseSample {
+    /// `[x m, y m, theta rad]`, world frame.
     pub pose: [f64; 3],
+    /// `[vx m/s, vy m/s, omega rad/s]` in the world frame, from odometry only.
     pub vel: Option<[f64; 3]>,
 }
 
@@ -181,27 +261,42 @@ pub struct PoseSample {
 pub struct Recording {
     /// Shown in messages: topic name or CSV path.
     pub row_source: String,
+    /// The pose series that gives the log's rows.
     pub rows: Vec<Sample<PoseSample>>,
     /// The rows are the true state (`true_pose`/`true_odom`), with a separate measured
     /// series; false: the rows are the measurement and the true state is set to it.
     pub rows_are_true: bool,
+    /// The measured pose when the rows are the true state.
     pub measured: Option<Vec<Sample<PoseSample>>>,
+    /// Desired pose `[x m, y m, theta rad]`.
     pub reference: Option<Vec<Sample<[f64; 3]>>>,
+    /// Commanded thrusts (N), T1 to T8.
     pub thrust_cmd: Option<Vec<Sample<[f64; N_THRUSTERS]>>>,
+    /// Delivered thrusts (N), T1 to T8.
     pub thrust: Option<Vec<Sample<[f64; N_THRUSTERS]>>>,
+    /// Valve states, T1 to T8 (open: true).
     pub valves: Option<Vec<Sample<[bool; N_THRUSTERS]>>>,
+    /// Allocated body wrench `[fx N, fy N, tz N m]`.
     pub wrench_cmd: Option<Vec<Sample<[f64; 3]>>>,
+    /// Controller's world-frame command `[tau_x N, tau_y N, tau_theta N m]`.
     pub tau: Option<Vec<Sample<[f64; 3]>>>,
+    /// Delivered body wrench `[fx N, fy N, tz N m]`.
     pub wrench: Option<Vec<Sample<[f64; 3]>>>,
     /// `(attach, name)`.
     pub payload: Option<(String, Vec<Sample<PayloadCommand>>)>,
+    /// `[b_x, b_y, b_theta, bd_x, bd_y, bd_theta]` (m, m, rad, m/s, m/s, rad/s).
     pub bounds: Option<Vec<Sample<[f64; 6]>>>,
+    /// `[e_x, e_y, e_theta, ed_x, ed_y, ed_theta]` (same units).
     pub errors: Option<Vec<Sample<[f64; 6]>>>,
+    /// Adaptive gains in use, at most six.
     pub gains: Option<Vec<Sample<Vec<f64>>>>,
+    /// `[mass_kg, izz_com_kgm2, com_x_body_m, com_y_body_m]`.
     pub mass: Option<Vec<Sample<[f64; 4]>>>,
+    /// `[alloc_saturated, alloc_failures, barrier_clamped x 6]`.
     pub status: Option<Vec<Sample<[u8; 8]>>>,
     /// Role -> topic (or column) it was read from.
     pub sources: BTreeMap<&'static str, String>,
+    /// What decoding tolerated.
     pub warnings: Vec<ImportWarning>,
 }
 
@@ -748,10 +843,15 @@ pub fn parse_payload_command(s: &str) -> Option<(bool, String)> {
 /// The result of an import, before it is written.
 #[derive(Debug, Clone)]
 pub struct Imported {
+    /// The log rows.
     pub rows: Vec<LogRow>,
+    /// The scenario of the imported run, derived from the base scenario.
     pub scenario: Scenario,
+    /// Its `scenario.toml` text.
     pub scenario_toml: String,
+    /// `metrics.json` of the rows.
     pub metrics_json: String,
+    /// `import.json`.
     pub report: ImportReport,
 }
 
@@ -760,16 +860,21 @@ pub struct Imported {
 /// warning.
 #[derive(Debug, Clone, Serialize)]
 pub struct ImportReport {
+    /// The recording's path, as given.
     pub recording: String,
+    /// `rosbag2 MCAP`, `rosbag2 SQLite`, `rosbag2 directory`, `CSV` or `TSV`.
     pub format: String,
+    /// Log rows written.
     pub rows: usize,
     /// Control period of `scenario.toml` (s): the median row step, in whole physics steps.
     pub row_period_s: f64,
     /// Recording time (ns on its clock) that is `t_s = time.offset_s` in the log.
     pub time_zero_ns: i64,
+    /// Role -> topic (or column) it was read from.
     pub sources: BTreeMap<&'static str, String>,
     /// Column group -> how it was filled (`recorded TOPIC`, `derived: RULE`, `placeholder: VALUE`).
     pub columns: BTreeMap<&'static str, String>,
+    /// Every warning.
     pub warnings: Vec<ImportWarning>,
     /// The warnings as one line each.
     pub warning_text: Vec<String>,

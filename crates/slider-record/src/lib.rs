@@ -4,6 +4,8 @@
 //! runs as MCAP ([`export`]). Depends on slider-core only: the log, the scenario, the
 //! metrics and the platform are slider-core's.
 
+#![warn(missing_docs)]
+
 // Numeric code indexes parallel fixed-size arrays (x, y, theta; eight thrusters).
 #![allow(clippy::needless_range_loop)]
 

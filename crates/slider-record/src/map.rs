@@ -20,11 +20,17 @@ pub struct ImportMap {
     /// Controller named in `scenario.toml` and `metrics.json` (`blf`, `asmc`, `pd`);
     /// default: the base scenario's.
     pub controller: Option<String>,
+    /// `[topics]`: the topic of each role.
     pub topics: Topics,
+    /// `[tf]`: the measured pose from TF.
     pub tf: TfMap,
+    /// `[units]`: length and angle units of the recording.
     pub units: Units,
+    /// `[time]`: time source, offset and gap threshold.
     pub time: TimeMap,
+    /// `[valves]`: the valve array's layout.
     pub valves: ValveMap,
+    /// `[csv]`: columns and layout of a CSV or TSV recording.
     pub csv: CsvMap,
     /// Payload events to use when the recording has none (`/slider/payload`).
     pub payload_events: Vec<MapEvent>,
@@ -34,23 +40,41 @@ pub struct ImportMap {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Topics {
+    /// Topic of the measured pose; default [`topic::POSE`].
     pub pose: String,
+    /// Topic of the measured pose and twist; default [`topic::ODOM`].
     pub odom: String,
+    /// Topic of the twin's true pose; default [`topic::TRUE_POSE`].
     pub true_pose: String,
+    /// Topic of the twin's true pose and twist; default [`topic::TRUE_ODOM`].
     pub true_odom: String,
+    /// Topic of the desired pose; default [`topic::REFERENCE`].
     pub reference: String,
+    /// Topic of the commanded thrusts; default [`topic::THRUST_CMD`].
     pub thrust_cmd: String,
+    /// Topic of the delivered thrusts; default [`topic::THRUST`].
     pub thrust: String,
+    /// Topic of the valve states; default [`topic::VALVES`].
     pub valves: String,
+    /// Topic of the allocated body wrench; default [`topic::WRENCH_CMD`].
     pub wrench_cmd: String,
+    /// Topic of the controller's world-frame command; default [`topic::TAU`].
     pub tau: String,
+    /// Topic of the delivered body wrench; default [`topic::WRENCH`].
     pub wrench: String,
+    /// Topic of the payload events; default [`topic::PAYLOAD`].
     pub payload: String,
+    /// Topic of the error bounds; default [`topic::BOUNDS`].
     pub bounds: String,
+    /// Topic of the tracking errors; default [`topic::ERRORS`].
     pub errors: String,
+    /// Topic of the adaptive gains; default [`topic::GAINS`].
     pub gains: String,
+    /// Topic of the mass properties; default [`topic::MASS`].
     pub mass: String,
+    /// Topic of the allocation and barrier flags; default [`topic::STATUS`].
     pub status: String,
+    /// Topic of the transforms; default [`topic::TF`].
     pub tf: String,
 }
 
@@ -183,11 +207,17 @@ pub struct CsvMap {
     pub time: String,
     /// Frames per second when `time` counts frames.
     pub frame_rate_hz: Option<f64>,
+    /// The x position column (in `units.length`); default `x_m`.
     pub x: String,
+    /// The y position column (in `units.length`); default `y_m`.
     pub y: String,
+    /// The heading column (in `units.angle`); default `theta_rad`.
     pub theta: String,
+    /// The desired x column, if recorded (in `units.length`).
     pub x_des: Option<String>,
+    /// The desired y column, if recorded (in `units.length`).
     pub y_des: Option<String>,
+    /// The desired heading column, if recorded (in `units.angle`).
     pub theta_des: Option<String>,
     /// Eight commanded-thrust columns (N).
     pub thrust_cmd: Option<Vec<String>>,
@@ -233,12 +263,30 @@ pub struct MapEvent {
 /// Why a map file cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum MapError {
+    /// The map file cannot be read.
     #[error("cannot read map file {path}: {reason}")]
-    Read { path: String, reason: String },
+    Read {
+        /// The map file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// The map file is not valid TOML or does not fit the schema.
     #[error("map file {path}: {reason}")]
-    Parse { path: String, reason: String },
+    Parse {
+        /// The map file.
+        path: String,
+        /// The TOML parser's message (an unknown or mistyped key).
+        reason: String,
+    },
+    /// A value is refused.
     #[error("map file {path}: {error}")]
-    Invalid { path: String, error: ConfigError },
+    Invalid {
+        /// The map file.
+        path: String,
+        /// The key, the value and the rule.
+        error: ConfigError,
+    },
 }
 
 impl ImportMap {

@@ -52,22 +52,34 @@ pub mod topic {
 
 /// ROS 2 type names as rosbag2 and MCAP store them.
 pub mod type_name {
+    /// The type name of [`super::PoseStamped`].
     pub const POSE_STAMPED: &str = "geometry_msgs/msg/PoseStamped";
+    /// The type name of [`super::Odometry`].
     pub const ODOMETRY: &str = "nav_msgs/msg/Odometry";
+    /// The type name of [`super::Float64MultiArray`].
     pub const FLOAT64_ARRAY: &str = "std_msgs/msg/Float64MultiArray";
+    /// The type name of [`super::Float32MultiArray`].
     pub const FLOAT32_ARRAY: &str = "std_msgs/msg/Float32MultiArray";
+    /// The type name of [`super::UInt8MultiArray`].
     pub const UINT8_ARRAY: &str = "std_msgs/msg/UInt8MultiArray";
+    /// The type name of [`super::ByteMultiArray`].
     pub const BYTE_ARRAY: &str = "std_msgs/msg/ByteMultiArray";
+    /// The type name of [`super::WrenchStamped`].
     pub const WRENCH_STAMPED: &str = "geometry_msgs/msg/WrenchStamped";
+    /// The type name of [`super::StringMsg`].
     pub const STRING: &str = "std_msgs/msg/String";
+    /// The type name of [`super::TransformStamped`].
     pub const TRANSFORM_STAMPED: &str = "geometry_msgs/msg/TransformStamped";
+    /// The type name of [`super::TfMessage`].
     pub const TF_MESSAGE: &str = "tf2_msgs/msg/TFMessage";
 }
 
 /// `builtin_interfaces/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Time {
+    /// Whole seconds since the clock's epoch.
     pub sec: i32,
+    /// Nanoseconds within the second, below 10^9.
     pub nanosec: u32,
 }
 
@@ -90,15 +102,20 @@ impl Time {
 /// `std_msgs/Header`.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Header {
+    /// When the data was taken.
     pub stamp: Time,
+    /// The frame the data is expressed in (`world`, `body`).
     pub frame_id: String,
 }
 
 /// `geometry_msgs/Point` (also the shape of `Vector3`).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Point {
+    /// x component (m for a point; as a `Vector3`, the unit of the field holding it).
     pub x: f64,
+    /// y component (same unit).
     pub y: f64,
+    /// z component (same unit; 0 for a position on the table).
     pub z: f64,
 }
 /// `geometry_msgs/Vector3`.
@@ -107,9 +124,13 @@ pub type Vector3 = Point;
 /// `geometry_msgs/Quaternion`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Quaternion {
+    /// Vector part, x.
     pub x: f64,
+    /// Vector part, y.
     pub y: f64,
+    /// Vector part, z (`sin(yaw / 2)` for a rotation about Z).
     pub z: f64,
+    /// Scalar part (`cos(yaw / 2)` for a rotation about Z).
     pub w: f64,
 }
 
@@ -135,7 +156,9 @@ impl Quaternion {
 /// `geometry_msgs/Pose`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
+    /// Position of the body origin (m).
     pub position: Point,
+    /// Orientation of the body frame.
     pub orientation: Quaternion,
 }
 
@@ -160,52 +183,69 @@ impl Pose {
 /// `geometry_msgs/PoseStamped`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseStamped {
+    /// Time and frame of the pose.
     pub header: Header,
+    /// The pose.
     pub pose: Pose,
 }
 
 /// `geometry_msgs/PoseWithCovariance`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseWithCovariance {
+    /// The pose.
     pub pose: Pose,
+    /// Row-major 6x6 covariance of (x, y, z, roll, pitch, yaw); 36 values.
     pub covariance: Vec<f64>,
 }
 
 /// `geometry_msgs/Twist`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Twist {
+    /// Linear velocity (m/s).
     pub linear: Vector3,
+    /// Angular velocity (rad/s).
     pub angular: Vector3,
 }
 
 /// `geometry_msgs/TwistWithCovariance`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TwistWithCovariance {
+    /// The twist.
     pub twist: Twist,
+    /// Row-major 6x6 covariance of (vx, vy, vz, wx, wy, wz); 36 values.
     pub covariance: Vec<f64>,
 }
 
 /// `nav_msgs/Odometry`: the twist is in `child_frame_id` (REP 105).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Odometry {
+    /// Time, and the frame of the pose.
     pub header: Header,
+    /// The frame of the twist.
     pub child_frame_id: String,
+    /// Pose in `header.frame_id`.
     pub pose: PoseWithCovariance,
+    /// Twist in `child_frame_id`.
     pub twist: TwistWithCovariance,
 }
 
 /// `std_msgs/MultiArrayDimension`.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct MultiArrayDimension {
+    /// Name of the dimension.
     pub label: String,
+    /// Elements along it.
     pub size: u32,
+    /// Elements spanned by one step of the enclosing dimension (its size for the last).
     pub stride: u32,
 }
 
 /// `std_msgs/MultiArrayLayout`.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct MultiArrayLayout {
+    /// The dimensions, outermost first.
     pub dim: Vec<MultiArrayDimension>,
+    /// Elements before the first (padding) in `data`.
     pub data_offset: u32,
 }
 
@@ -226,20 +266,26 @@ impl MultiArrayLayout {
 /// `std_msgs/Float64MultiArray`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Float64MultiArray {
+    /// The shape of `data`.
     pub layout: MultiArrayLayout,
+    /// The elements.
     pub data: Vec<f64>,
 }
 /// `std_msgs/Float32MultiArray`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Float32MultiArray {
+    /// The shape of `data`.
     pub layout: MultiArrayLayout,
+    /// The elements.
     pub data: Vec<f32>,
 }
 /// `std_msgs/UInt8MultiArray` (also the CDR shape of `ByteMultiArray`, whose `byte` is an
 /// octet).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct UInt8MultiArray {
+    /// The shape of `data`.
     pub layout: MultiArrayLayout,
+    /// The elements.
     pub data: Vec<u8>,
 }
 /// `std_msgs/ByteMultiArray`.
@@ -248,36 +294,47 @@ pub type ByteMultiArray = UInt8MultiArray;
 /// `geometry_msgs/Wrench`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Wrench {
+    /// Force (N).
     pub force: Vector3,
+    /// Torque (N m).
     pub torque: Vector3,
 }
 /// `geometry_msgs/WrenchStamped`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WrenchStamped {
+    /// Time and frame of the wrench.
     pub header: Header,
+    /// The wrench.
     pub wrench: Wrench,
 }
 /// `std_msgs/String`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct StringMsg {
+    /// The text.
     pub data: String,
 }
 /// `geometry_msgs/Transform`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Transform {
+    /// Translation of the child frame in the parent (m).
     pub translation: Vector3,
+    /// Rotation of the child frame relative to the parent.
     pub rotation: Quaternion,
 }
 /// `geometry_msgs/TransformStamped`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TransformStamped {
+    /// Time, and the parent frame.
     pub header: Header,
+    /// The child frame.
     pub child_frame_id: String,
+    /// The child's pose in the parent.
     pub transform: Transform,
 }
 /// `tf2_msgs/TFMessage`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TfMessage {
+    /// The transforms.
     pub transforms: Vec<TransformStamped>,
 }
 
