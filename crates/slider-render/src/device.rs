@@ -48,6 +48,7 @@ pub struct GpuRequest {
     /// Backends to look on; `None` reads `WGPU_BACKEND` (`gl`, `vulkan`, or a comma
     /// list) and takes Vulkan and GL when it is not set.
     pub backends: Option<wgpu::Backends>,
+    /// Which adapters to prefer ([`GpuRequest::from_env`] reads it from `SLIDER_ADAPTER`).
     pub preference: AdapterPreference,
 }
 
@@ -100,10 +101,15 @@ impl GpuRequest {
 /// The adapter that was taken, for logs and reports.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AdapterSummary {
+    /// The adapter's name (`llvmpipe (LLVM 15.0.7, 256 bits)`).
     pub name: String,
+    /// The backend it was found on.
     pub backend: wgpu::Backend,
+    /// Discrete, integrated, virtual GPU, or CPU (software).
     pub device_type: wgpu::DeviceType,
+    /// The driver's name, as the backend reports it (may be empty).
     pub driver: String,
+    /// The driver's version text (may be empty).
     pub driver_info: String,
 }
 
@@ -136,54 +142,77 @@ impl fmt::Display for AdapterSummary {
 /// Why no device could be had, or a texture could not be read back.
 #[derive(Debug, Error)]
 pub enum GpuError {
+    /// `WGPU_BACKEND` names no backend of this build; its value.
     #[error("WGPU_BACKEND={0:?} names no backend this build has (use gl or vulkan)")]
     UnknownBackend(String),
+    /// `SLIDER_ADAPTER` is not `hardware`, `software` or `software-only`; its value.
     #[error("SLIDER_ADAPTER={0:?} is not hardware, software or software-only")]
     UnknownPreference(String),
+    /// No adapter at all on the backends looked at.
     #[error(
         "no graphics adapter on backends {backends:?} ({found}); without a GPU, Mesa's \
          llvmpipe serves GL with nothing installed, and lavapipe serves Vulkan after \
          `apt-get install mesa-vulkan-drivers libvulkan1`"
     )]
     NoAdapter {
+        /// The backends looked at.
         backends: wgpu::Backends,
+        /// What was found instead, as text.
         found: String,
     },
+    /// [`AdapterPreference::SoftwareOnly`] and no software adapter.
     #[error("no software adapter on backends {backends:?}; found: {found}")]
     NoSoftwareAdapter {
+        /// The backends looked at.
         backends: wgpu::Backends,
+        /// The adapters found.
         found: String,
     },
+    /// No adapter can present to the window's surface.
     #[error(
         "no graphics adapter on {backends:?} can present to this window \
          (SLIDER_ADAPTER={preference:?}); found: {found}"
     )]
     NoPresentableAdapter {
+        /// The backends looked at.
         backends: wgpu::Backends,
+        /// The preference in force.
         preference: AdapterPreference,
+        /// The adapters found.
         found: String,
     },
+    /// The chosen adapter refused to give a device.
     #[error("adapter {adapter} refused a device: {source}")]
     RequestDevice {
+        /// The adapter, as text.
         adapter: String,
+        /// wgpu's error.
         source: wgpu::RequestDeviceError,
     },
+    /// A texture to read back does not have 4-byte texels; its format.
     #[error("readback copies textures of 4-byte texels, not {0:?}")]
     ReadbackFormat(wgpu::TextureFormat),
+    /// A texture to read back is larger than the readback buffer.
     #[error(
         "a {}x{} px texture does not fit a readback buffer made for {}x{} px",
         texture_px[0], texture_px[1], readback_px[0], readback_px[1]
     )]
     ReadbackSize {
+        /// The texture's `[width, height]` (px).
         texture_px: [u32; 2],
+        /// The buffer's `[width, height]` (px).
         readback_px: [u32; 2],
     },
+    /// Waiting for the GPU to finish failed.
     #[error("waiting for the GPU failed: {0}")]
     Poll(#[from] wgpu::PollError),
+    /// Mapping the readback buffer failed.
     #[error("mapping the readback buffer failed: {0}")]
     Map(#[from] wgpu::BufferAsyncError),
+    /// wgpu dropped the mapping callback without an answer.
     #[error("mapping the readback buffer failed: wgpu dropped the mapping without an answer")]
     MapLost,
+    /// Reading the mapped range failed.
     #[error("reading the mapped readback buffer failed: {0}")]
     MapRange(#[from] wgpu::MapRangeError),
 }
@@ -191,8 +220,11 @@ pub enum GpuError {
 /// A device and queue, and which adapter they came from.
 #[derive(Debug, Clone)]
 pub struct Gpu {
+    /// The wgpu device made on `adapter`.
     pub device: wgpu::Device,
+    /// The device's submission queue.
     pub queue: wgpu::Queue,
+    /// The adapter taken.
     pub adapter: AdapterSummary,
     /// Every adapter that was found, in the order they were ranked (taken one first).
     pub candidates: Vec<AdapterSummary>,

@@ -50,9 +50,15 @@ pub struct ThrusterGeom {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PayloadShape {
     /// A rectangular box of `[length along its X, width along its Y]` (m).
-    Box { size_m: [f64; 2] },
+    Box {
+        /// `[length along its X, width along its Y]` (m).
+        size_m: [f64; 2],
+    },
     /// A disk of the given radius (m).
-    Disk { radius_m: f64 },
+    Disk {
+        /// Radius (m).
+        radius_m: f64,
+    },
 }
 
 /// One payload that may be mounted on the Slider.
@@ -60,6 +66,7 @@ pub enum PayloadShape {
 pub struct PayloadGeom {
     /// Shown in the legend, e.g. "payload 1 (0.7 kg box)".
     pub name: String,
+    /// Its outline.
     pub shape: PayloadShape,
     /// Centre of the shape in the body frame (m).
     pub pos_in_body_m: [f64; 2],
@@ -138,10 +145,13 @@ pub struct FrameDesc {
 /// nozzles and the scale bar are always drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Layers {
+    /// The trail of past positions, coloured by load phase.
     pub trail: bool,
     /// The bound circle `b(t)` and the dotted steady-state circle `rho_ss`.
     pub bounds: bool,
+    /// A plume behind each thruster that delivers thrust.
     pub plumes: bool,
+    /// The table's grid lines.
     pub grid: bool,
     /// The text block top-left and the legend bottom-right.
     pub hud: bool,
@@ -170,7 +180,9 @@ pub enum Camera {
     Follow { metres_per_px: f64 },
     /// Look at `centre_in_world_m` with `metres_per_px` metres per pixel.
     Fixed {
+        /// World point at the centre of the frame (m).
         centre_in_world_m: [f64; 2],
+        /// Metres per pixel.
         metres_per_px: f64,
     },
 }
@@ -212,8 +224,11 @@ pub struct RenderOptions {
     pub height: u32,
     /// MSAA samples: 1 or 4.
     pub samples: u32,
+    /// Which parts to draw.
     pub layers: Layers,
+    /// Where the camera looks.
     pub camera: Camera,
+    /// Background and table colours.
     pub colours: Colours,
     /// Text scale: a line box of `8 * text_scale` px, an em of `10 * text_scale` px.
     pub text_scale: u32,
@@ -236,30 +251,64 @@ impl Default for RenderOptions {
 /// A value in the renderer's input that cannot be drawn.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum InputError {
+    /// A number is NaN or infinite.
     #[error("{field} is {value}, not a finite number")]
-    NotFinite { field: String, value: f64 },
+    NotFinite {
+        /// The field, with its path (`frame.trail[17].pos_in_world_m[1]`).
+        field: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A number that must be positive (a size, a scale) is zero or negative.
     #[error("{field} is {value}, but must be positive")]
-    NotPositive { field: String, value: f64 },
+    NotPositive {
+        /// The field, with its path.
+        field: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A number that must not be negative (a thrust, a bound) is negative.
     #[error("{field} is {value}, but must not be negative")]
-    Negative { field: String, value: f64 },
+    Negative {
+        /// The field, with its path.
+        field: String,
+        /// Its value.
+        value: f64,
+    },
+    /// `frame.thrust_n` does not have one value per thruster of the scene.
     #[error("{field} has length {got}, but the scene has {expected} thrusters")]
     ThrustCount {
+        /// The field.
         field: String,
+        /// Its length.
         got: usize,
+        /// Thrusters in the scene.
         expected: usize,
     },
+    /// An attached payload index is not a payload of the scene.
     #[error("{field} is {index}, but the scene has only {count} payloads")]
     NoSuchPayload {
+        /// The field.
         field: String,
+        /// The index given.
         index: usize,
+        /// Payloads in the scene.
         count: usize,
     },
+    /// A thruster's force direction is the zero vector.
     #[error("{field} is the zero vector; a thruster needs a force direction")]
-    ZeroDirection { field: String },
+    ZeroDirection {
+        /// The field, with its path.
+        field: String,
+    },
+    /// A render option is out of its range (MSAA samples, frame size, text scale).
     #[error("render option {field} is {value}: {why}")]
     BadOption {
+        /// The option (`samples`, `width x height`, `text_scale`).
         field: &'static str,
+        /// Its value.
         value: String,
+        /// What it must be.
         why: &'static str,
     },
 }
@@ -446,7 +495,9 @@ impl RenderOptions {
 /// pixel (0, 0) is the top-left corner of the top-left pixel.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct View {
+    /// Frame width (px).
     pub width_px: u32,
+    /// Frame height (px).
     pub height_px: u32,
     /// World point at the centre of the frame (m).
     pub centre_in_world_m: [f64; 2],
@@ -525,27 +576,39 @@ pub fn body_to_world(pose_in_world: [f64; 3], p_in_body_m: [f64; 2]) -> [f64; 2]
 /// keep overlay panels clear of them). The default is empty and draws nothing.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Overlay {
+    /// Rectangles, drawn first.
     pub rects: Vec<OverlayRect>,
+    /// Lines, drawn over the rectangles.
     pub lines: Vec<OverlayLine>,
+    /// Text lines, drawn last.
     pub texts: Vec<OverlayText>,
 }
 
 /// An axis-aligned filled rectangle, optionally outlined (1 px).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OverlayRect {
+    /// Top-left corner (px).
     pub min_px: [f32; 2],
+    /// Bottom-right corner (px).
     pub max_px: [f32; 2],
+    /// Fill colour.
     pub fill: Rgba8,
+    /// Outline colour; `None`: no outline.
     pub edge: Option<Rgba8>,
 }
 
 /// A straight line `width_px` wide, with an arrow head at `to_px` when `arrow`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OverlayLine {
+    /// Start (px).
     pub from_px: [f32; 2],
+    /// End (px), where the arrow head goes.
     pub to_px: [f32; 2],
+    /// Width (px), positive.
     pub width_px: f32,
+    /// Colour.
     pub colour: Rgba8,
+    /// Draw an arrow head at `to_px`.
     pub arrow: bool,
 }
 
@@ -553,13 +616,18 @@ pub struct OverlayLine {
 /// scale `scale` (1..=8: a line box of `8 * scale` px, see [`crate::text`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OverlayText {
+    /// Top-left corner of the line box (px).
     pub origin_px: [f32; 2],
+    /// The text (ASCII, Latin-1 and Greek letters; other characters show as `?`).
     pub text: String,
+    /// Text scale, 1 to 8.
     pub scale: u32,
+    /// Colour.
     pub colour: Rgba8,
 }
 
 impl Overlay {
+    /// Nothing to draw.
     pub fn is_empty(&self) -> bool {
         self.rects.is_empty() && self.lines.is_empty() && self.texts.is_empty()
     }

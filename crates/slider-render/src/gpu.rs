@@ -29,17 +29,24 @@ pub const TEXT_WGSL: &str = include_str!("../../../shaders/text.wgsl");
 /// Why a frame could not be drawn.
 #[derive(Debug, Error)]
 pub enum RenderError {
+    /// A number of the scene, the frame or the options cannot be drawn.
     #[error("invalid render input: {0}")]
     Input(#[from] InputError),
+    /// The MSAA sample count is neither 1 nor 4; its value.
     #[error("MSAA sample count {0} is not supported: use 1 or 4")]
     SampleCount(u32),
+    /// The target's sample count differs from the renderer's.
     #[error("the target has {target} samples per pixel but the renderer was made for {renderer}")]
     TargetSamples { target: u32, renderer: u32 },
+    /// A multisampled renderer was given no resolve target; its sample count.
     #[error("a multisampled target needs a resolve target (renderer has {0} samples)")]
     MissingResolve(u32),
+    /// The target's format differs from the renderer's.
     #[error("the target is {target:?} but the renderer was made for {renderer:?}")]
     TargetFormat {
+        /// The target's format.
         target: wgpu::TextureFormat,
+        /// The format the renderer was made for.
         renderer: wgpu::TextureFormat,
     },
 }

@@ -69,6 +69,7 @@ impl TileMask {
         }
     }
 
+    /// Unmarks every tile.
     pub fn clear(&mut self) {
         self.bits.iter_mut().for_each(|b| *b = false);
     }

@@ -23,6 +23,8 @@
 //! Output is deterministic for a given adapter and driver; pictures are compared across
 //! machines with a tolerance (`tests/render/render_golden.rs`), with the backend pinned.
 
+#![warn(missing_docs)]
+
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 

@@ -15,7 +15,9 @@ use std::f32::consts::TAU;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct Vertex {
+    /// Position (px, x right, y down).
     pub pos_px: [f32; 2],
+    /// sRGB colour, straight alpha.
     pub colour: Rgba8,
 }
 
@@ -50,14 +52,18 @@ const MITER_LIMIT: f32 = 4.0;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct TextVertex {
+    /// Position (px, x right, y down).
     pub pos_px: [f32; 2],
+    /// Glyph atlas coordinates, 0 to 1.
     pub uv: [f32; 2],
+    /// sRGB colour, straight alpha.
     pub colour: Rgba8,
 }
 
 /// A growing triangle list of coloured shapes, and the text quads drawn over them.
 #[derive(Debug, Default, Clone)]
 pub struct Mesh {
+    /// Triangles, three vertices each, in drawing order.
     pub vertices: Vec<Vertex>,
     /// Text is drawn after all shapes (it is always the top layer).
     pub text: Vec<TextVertex>,
@@ -69,11 +75,14 @@ pub struct Mesh {
 pub struct Run {
     /// Vertex range.
     pub start: u32,
+    /// One past its last vertex.
     pub end: u32,
+    /// Every triangle of the run has alpha 255 at all corners.
     pub opaque: bool,
 }
 
 impl Mesh {
+    /// Removes every shape and text quad, keeping the allocations.
     pub fn clear(&mut self) {
         self.vertices.clear();
         self.text.clear();
@@ -98,6 +107,7 @@ impl Mesh {
         }
     }
 
+    /// A triangle of one colour.
     pub fn tri(&mut self, a: P, b: P, c: P, colour: Rgba8) {
         self.tri3(a, b, c, [colour; 3]);
     }

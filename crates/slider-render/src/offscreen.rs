@@ -27,10 +27,13 @@ pub enum OffscreenError {
     /// No adapter or device, or the readback failed.
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    /// The adapter cannot render `Rgba8Unorm` with this many samples.
     #[error("adapter {adapter} cannot render Rgba8Unorm with {samples} samples")]
     NoMsaa { adapter: String, samples: u32 },
+    /// The target format is not `Rgba8Unorm` or `Rgba8UnormSrgb`; the format asked.
     #[error("off-screen targets are Rgba8Unorm or Rgba8UnormSrgb, not {0:?}")]
     Format(wgpu::TextureFormat),
+    /// The frame could not be drawn.
     #[error(transparent)]
     Render(#[from] RenderError),
 }
@@ -183,15 +186,19 @@ impl OffscreenTarget {
         })
     }
 
+    /// Target width (px).
     pub fn width(&self) -> u32 {
         self.width
     }
+    /// Target height (px).
     pub fn height(&self) -> u32 {
         self.height
     }
+    /// MSAA samples per pixel, 1 or 4.
     pub fn sample_count(&self) -> u32 {
         self.sample_count
     }
+    /// The target's texture format.
     pub fn format(&self) -> wgpu::TextureFormat {
         self.format
     }
@@ -403,9 +410,13 @@ impl OffscreenTarget {
 
 /// Device, renderer and target together: the usual way to make pictures headless.
 pub struct Offscreen {
+    /// The device, queue and adapter.
     pub gpu: Gpu,
+    /// The renderer, made for the target's format and samples.
     pub renderer: Renderer,
+    /// The target frames are drawn into and read back from.
     pub target: OffscreenTarget,
+    /// How frames are drawn.
     pub options: RenderOptions,
 }
 

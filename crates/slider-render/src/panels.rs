@@ -38,6 +38,7 @@ pub enum Layout {
 }
 
 impl Layout {
+    /// The name the command line takes: `scene` or `scene+scopes`.
     pub fn as_str(self) -> &'static str {
         match self {
             Layout::Scene => "scene",
@@ -65,10 +66,13 @@ impl std::str::FromStr for Layout {
 /// Why a panel frame cannot be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PanelsError {
+    /// The frame is smaller than [`MIN_SIZE_PX`].
     #[error("a scene+scopes frame must be at least {min:?} px, not {got:?}")]
     TooSmall { min: [u32; 2], got: [u32; 2] },
+    /// No run has a log row.
     #[error("nothing to draw: no run has log rows")]
     NoRows,
+    /// No GPU, or drawing or reading back failed.
     #[error(transparent)]
     Offscreen(#[from] OffscreenError),
 }
@@ -76,10 +80,13 @@ pub enum PanelsError {
 /// Where the scene and the scopes go in a frame (px, whole pixels).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameLayout {
+    /// Frame width (px).
     pub width_px: u32,
+    /// Frame height (px).
     pub height_px: u32,
     /// The scene panel: a square, left.
     pub scene: Rect,
+    /// The scope panels, right of the scene.
     pub scopes: ScopesLayout,
 }
 
@@ -294,6 +301,7 @@ pub fn paint_ghosts(
 
 /// Everything the `scene+scopes` frames of one set of runs need on the GPU.
 pub struct PanelRenderer {
+    /// Where the scene and the scopes go.
     pub layout: FrameLayout,
     scene_opts: RenderOptions,
     scene_renderer: Renderer,
@@ -309,6 +317,7 @@ pub struct PanelRenderer {
     readbacks: [Readback; 2],
     in_flight: Option<(usize, PendingReadback)>,
     next: usize,
+    /// The runs' scopes, with their fixed ranges.
     pub scopes: Scopes,
 }
 

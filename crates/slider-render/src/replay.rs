@@ -35,14 +35,19 @@ pub const DEFAULT_TABLE_SIZE_M: [f64; 2] = [4.0, 4.0];
 /// Why a run directory cannot be replayed.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
+    /// The run directory cannot be read.
     #[error("{0}")]
     RunDir(#[from] RunDirError),
+    /// A row names a payload the scenario does not declare.
     #[error(
         "log payload `{name}` at t = {t_s} s is not a payload of the scenario (it declares {known:?})"
     )]
     UnknownPayload {
+        /// The payload named.
         name: String,
+        /// Time of the row (s).
         t_s: f64,
+        /// The scenario's payloads.
         known: Vec<String>,
     },
 }
@@ -50,7 +55,9 @@ pub enum ReplayError {
 /// A run ready to be drawn at any time; rows can also be pushed one by one while a
 /// simulation runs ([`Replay::push`]).
 pub struct Replay {
+    /// What does not change during the run.
     pub scene: SceneStatic,
+    /// The log rows, in time order.
     pub records: Vec<LogRecord>,
     /// Per record: indices of the attached payloads.
     attached: Vec<Vec<usize>>,
@@ -467,12 +474,16 @@ pub enum Output {
 /// Errors of a render job.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderJobError {
+    /// No GPU, or a frame could not be drawn or read back.
     #[error("{0}")]
     Offscreen(#[from] OffscreenError),
+    /// A frame file or video could not be written.
     #[error("{0}")]
     Video(#[from] VideoError),
+    /// The run could not be read.
     #[error("{0}")]
     Replay(#[from] ReplayError),
+    /// The log has no row to draw; the message says which.
     #[error("nothing to render: {0}")]
     Empty(String),
 }

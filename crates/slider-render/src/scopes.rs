@@ -207,8 +207,11 @@ pub fn interval_px(rect: Rect, t0_s: f64, t1_s: f64, (a, b): (f64, f64)) -> (f32
 /// A payload put on or taken off.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PayloadEvent {
+    /// Log time of the first row with the new load (s).
     pub t_s: f64,
+    /// The payload's name.
     pub name: String,
+    /// Put on (true) or taken off.
     pub attached: bool,
     /// Load phase colour index of the payload (1 = first declared).
     pub phase: u8,
@@ -219,12 +222,19 @@ pub struct PayloadEvent {
 pub struct RunTrace {
     /// Legend text.
     pub label: String,
+    /// Colour of the run's curves.
     pub colour: Color32,
+    /// Row times (s).
     pub t_s: Vec<f64>,
+    /// Errors per row, `e_x` (m), `e_y` (m), `e_theta` (rad).
     pub e: [Vec<f64>; 3],
+    /// Rate errors per row (m/s, m/s, rad/s).
     pub ed: [Vec<f64>; 3],
+    /// Error bounds per row (m, m, rad).
     pub b: [Vec<f64>; 3],
+    /// Rate error bounds per row (m/s, m/s, rad/s).
     pub bd: [Vec<f64>; 3],
+    /// Delivered body wrench per row (log `fx_body_n`, `fy_body_n`, `tz_body_nm`: N, N, N m).
     pub wrench: [Vec<f64>; 3],
     /// `gain1..gain6`; `None` where the log has no value (or it is not positive and
     /// finite, so it has no logarithm).
@@ -233,7 +243,9 @@ pub struct RunTrace {
     pub open: [Vec<(f64, f64)>; 8],
     /// Per axis: intervals with `|e| >= b` / `|ed| >= bd`.
     pub out_e: [Vec<(f64, f64)>; 3],
+    /// Likewise for the rate errors.
     pub out_ed: [Vec<(f64, f64)>; 3],
+    /// Payload changes, in time order.
     pub events: Vec<PayloadEvent>,
 }
 
@@ -314,12 +326,17 @@ impl RunTrace {
 /// plot fixed once (so the axes do not jump from frame to frame).
 #[derive(Debug, Clone)]
 pub struct Scopes {
+    /// The runs, run 0 first (its load and HUD are the header's).
     pub runs: Vec<RunTrace>,
+    /// Start of the time axis (s).
     pub t0_s: f64,
+    /// End of the time axis (s).
     pub t1_s: f64,
     /// Half-range of each error / rate error / wrench plot (value units).
     pub e_max: [f64; 3],
+    /// Half-range of each rate error plot (m/s, m/s, rad/s).
     pub ed_max: [f64; 3],
+    /// Half-range of each wrench plot (N, N, N m).
     pub wrench_max: [f64; 3],
     /// Decades of the gain plot, `[log10 low, log10 high]`.
     pub gain_decades: [f64; 2],
@@ -428,10 +445,15 @@ impl Scopes {
 /// What the header says about the frame (run 0 at the cursor).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HudText {
+    /// The scenario's name.
     pub scenario: String,
+    /// The cursor's time, clamped to the log (s).
     pub t_s: f64,
+    /// Attached payloads joined by ` + `, or `none`.
     pub load: String,
+    /// Total mass (kg).
     pub mass_kg: f64,
+    /// Delta-V spent up to `t_s` (m/s).
     pub delta_v_mps: f64,
 }
 

@@ -23,48 +23,77 @@ use thiserror::Error;
 /// Why frames could not be written.
 #[derive(Debug, Error)]
 pub enum VideoError {
+    /// Creating or writing a file failed.
     #[error("{path}: {source}")]
     Io {
+        /// The file or directory.
         path: PathBuf,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// Encoding a PNG or an APNG frame failed.
     #[error("{path}: PNG encoding failed: {source}")]
     Png {
+        /// The file.
         path: PathBuf,
+        /// The encoder's error.
         source: png::EncodingError,
     },
+    /// A frame's byte count is not `width * height * 4`.
     #[error("a frame has {got} bytes, but {width}x{height} RGBA8 needs {expected}")]
     FrameSize {
+        /// Frame width (px).
         width: u32,
+        /// Frame height (px).
         height: u32,
+        /// Bytes an RGBA8 frame of that size has.
         expected: usize,
+        /// Bytes given.
         got: usize,
     },
+    /// An animated PNG got a different number of frames than announced (or zero announced).
     #[error("{path}: {expected} frames were announced but {got} were written")]
     FrameCount {
+        /// The file.
         path: PathBuf,
+        /// Frames announced.
         expected: u32,
+        /// Frames written.
         got: u32,
     },
+    /// The frame rate is not positive and finite; its value.
     #[error("frames per second must be positive and finite, not {0}")]
     BadFps(f64),
+    /// The frame size cannot be written in this format.
     #[error("frame size {width}x{height}: {why}")]
     BadSize {
+        /// Frame width (px).
         width: u32,
+        /// Frame height (px).
         height: u32,
+        /// What is wrong (empty, or odd for H.264).
         why: &'static str,
     },
+    /// The `ffmpeg` program is not on `PATH`.
     #[error(
         "the program {program:?} was not found on PATH; install ffmpeg (Debian: \
          `apt-get install ffmpeg`) or write PNG frames or an animated PNG instead"
     )]
-    FfmpegNotFound { program: String },
+    FfmpegNotFound {
+        /// The program looked for.
+        program: String,
+    },
+    /// A [`BackgroundSink`]'s encoder thread ended before all frames were written.
     #[error("the background encoder stopped before all frames were written")]
     WorkerStopped,
+    /// ffmpeg exited with an error.
     #[error("ffmpeg writing {path} failed ({status}): {stderr}")]
     FfmpegFailed {
+        /// The MP4 file.
         path: PathBuf,
+        /// Its exit status.
         status: String,
+        /// What it printed on stderr.
         stderr: String,
     },
 }
@@ -182,6 +211,7 @@ pub struct BackgroundSink {
 }
 
 impl BackgroundSink {
+    /// Starts `inner` on its own thread, with at most `depth` frames (at least one) waiting.
     pub fn new(mut inner: Box<dyn FrameSink + Send>, depth: usize) -> Self {
         let (tx, rx) = mpsc::sync_channel::<Vec<u8>>(depth.max(1));
         let (back_tx, back_rx) = mpsc::channel();
@@ -299,6 +329,7 @@ impl PngSequence {
         Ok(path)
     }
 
+    /// Frames written so far.
     pub fn frames_written(&self) -> u32 {
         self.written
     }
