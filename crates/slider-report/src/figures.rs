@@ -39,11 +39,14 @@ const PHASE_COLOURS: [Rgb; 6] = [
 
 /// The envelope's colour (±b(t)).
 pub const ENVELOPE_RGB: Rgb = (150, 150, 150);
+/// The envelope's fill opacity (0 clear, 1 opaque).
 pub const ENVELOPE_OPACITY: f64 = 0.35;
 
 /// One controller's run as the figures need it.
 pub struct RunView<'a> {
+    /// The controller that ran.
     pub kind: ControllerKind,
+    /// Its log rows.
     pub records: &'a [LogRecord],
 }
 

@@ -26,6 +26,8 @@
 //! fails, a perturbed scenario that is refused, a figure or the overview that cannot be
 //! drawn appear in the report as a message, not as a failure of the command.
 
+#![warn(missing_docs)]
+
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
@@ -67,8 +69,11 @@ pub enum CalibrationSource {
 /// What to report.
 #[derive(Debug, Clone)]
 pub struct ReportConfig {
+    /// The scenario files to run (names must differ: runs go to `runs/<name>/`).
     pub scenarios: Vec<PathBuf>,
+    /// The output directory.
     pub out: PathBuf,
+    /// Where the calibration sections come from, or none.
     pub calibration: CalibrationSource,
     /// Run the sensitivity table (each calibrated parameter halved and doubled).
     pub sensitivity: bool,
@@ -84,12 +89,16 @@ pub const DEFAULT_SCENARIOS: &str = "assets/scenarios";
 /// Why no report was written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A scenario file is refused.
     #[error(transparent)]
     Scenario(#[from] slider_core::scenario::ScenarioError),
+    /// The calibration file is refused.
     #[error(transparent)]
     Calibration(#[from] calibration::CalibrationError),
+    /// A directory cannot be listed, created or written; the message names it.
     #[error("{0}")]
     Io(String),
+    /// The inputs do not make a report (no scenarios, two with the same name).
     #[error("{0}")]
     Input(String),
 }
@@ -101,10 +110,13 @@ pub enum Missing {
     /// A derived scenario that is refused (a key path, TOML or a stage that does not build).
     #[error(transparent)]
     Derive(Box<DeriveError>),
+    /// A calibrated value cannot be scaled for the sensitivity table.
     #[error(transparent)]
     Scale(#[from] ScaleError),
+    /// The run could not be built or stopped early.
     #[error(transparent)]
     Run(Box<slider_sim::run::RunError>),
+    /// The run panicked; the panic's message.
     #[error("the run panicked: {0}")]
     Panic(String),
     /// The scenario's own text (already loaded once) does not parse as TOML.
@@ -113,36 +125,67 @@ pub enum Missing {
     /// Not run, because the scenario it would run is refused (the row says why).
     #[error("not run: the scenario is refused")]
     NotRun,
+    /// A sensitivity parameter has no value written in the scenario file.
     #[error(
         "`{key}` is not written in {path}, so it has its default there; write it in the scenario to perturb it"
     )]
-    NotWritten { key: String, path: String },
+    NotWritten {
+        /// The parameter's key path.
+        key: String,
+        /// The scenario file.
+        path: String,
+    },
+    /// A figure directory cannot be created.
     #[error("cannot create {path}: {source}")]
     CreateDir {
+        /// The directory.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A file the report reads (the calibration result) cannot be read.
     #[error("cannot read {path}: {source}")]
     Read {
+        /// The file.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A JSON file the report reads does not parse.
     #[error("{path}: {source}")]
     Json {
+        /// The file.
         path: String,
+        /// The parser's error.
         source: serde_json::Error,
     },
+    /// No run of the scenario has a log row, so there is nothing to plot.
     #[error("{scenario}: no run has log rows to plot")]
-    NoRows { scenario: String },
+    NoRows {
+        /// The scenario's name.
+        scenario: String,
+    },
+    /// The scenario has no completed BLF run to draw the overview from.
     #[error("{scenario}: no completed BLF run for the overview")]
-    NoBlfRun { scenario: String },
+    NoBlfRun {
+        /// The scenario's name.
+        scenario: String,
+    },
     /// No GPU adapter or device (the reason, shared by every overview of the report).
     #[error("the renderer's overview is not available: {0}")]
     NoRenderer(String),
+    /// The overview's replay could not be built from the BLF run.
     #[error("overview: {0}")]
     Replay(#[from] slider_render::replay::ReplayError),
+    /// Rendering or writing the overview failed.
     #[error("overview of {scenario}: {reason}")]
-    Overview { scenario: String, reason: String },
+    Overview {
+        /// The scenario's name.
+        scenario: String,
+        /// The renderer's or the writer's error.
+        reason: String,
+    },
+    /// A figure could not be drawn or written.
     #[error("{0}")]
     Figure(#[from] plot::PlotError),
 }
@@ -162,7 +205,9 @@ impl From<slider_sim::run::RunError> for Missing {
 /// What was written.
 #[derive(Debug, Clone)]
 pub struct ReportSummary {
+    /// `report.md`.
     pub markdown: PathBuf,
+    /// `report.html`.
     pub html: PathBuf,
     /// Simulation runs done.
     pub runs: usize,
