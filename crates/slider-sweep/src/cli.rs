@@ -16,10 +16,16 @@ use super::{
 /// `slider-twin sweep SWEEP.toml [--threads N] [--shard I/N] [--out DIR] [--case K]
 /// [--emit-slurm N | --emit-k8s N [--image IMAGE] [--claim PVC]] [--binary PATH]`.
 pub struct SweepCommand {
+    /// The sweep file.
     pub sweep: PathBuf,
+    /// `--threads`: worker threads; default: all cores.
     pub threads: Option<usize>,
+    /// `--shard I/N`: run only that shard's cases.
     pub shard: Option<Shard>,
+    /// `--out`: the output directory; default [`Sweep::default_out_dir`] (a shard: its
+    /// `shard-I-of-N/` under it).
     pub out: Option<PathBuf>,
+    /// `--case K`: run case K alone and print its metrics.
     pub case: Option<usize>,
     /// Write the Slurm job files for this many shards instead of running.
     pub emit_slurm: Option<usize>,

@@ -41,39 +41,65 @@ use super::{Shard, Sweep, SweepError, default_runner, run_case};
 /// A shard from the environment that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnvShardError {
+    /// A shard variable is not a whole number at least zero.
     #[error("`{var}` = {value:?} is not a whole number >= 0")]
-    NotANumber { var: &'static str, value: String },
+    NotANumber {
+        /// The variable.
+        var: &'static str,
+        /// Its value.
+        value: String,
+    },
+    /// A shard index variable is set without any count variable.
     #[error("`{id_var}` is set ({id}) but none of `{count_vars}` gives the shard count")]
     NoCount {
+        /// The index variable.
         id_var: &'static str,
+        /// Its value.
         id: usize,
+        /// The count variables looked for.
         count_vars: &'static str,
     },
+    /// A Slurm array whose count does not match its min..max span (a step or gaps).
     #[error(
         "SLURM_ARRAY_TASK_COUNT = {count} but SLURM_ARRAY_TASK_MIN..MAX = {min}..{max} spans {span} tasks: an array with a step or gaps does not cover every shard (submit --array=0-{last})",
         span = max + 1 - min, last = count.saturating_sub(1)
     )]
     Conflict {
+        /// `SLURM_ARRAY_TASK_COUNT`.
         count: usize,
+        /// `SLURM_ARRAY_TASK_MIN`.
         min: usize,
+        /// `SLURM_ARRAY_TASK_MAX`.
         max: usize,
     },
+    /// The index is not in `0..count`.
     #[error("shard {index} of {count} (from {vars}) must satisfy 0 <= index < count")]
     OutOfRange {
+        /// The shard index (for Slurm, the task id minus the array's minimum).
         index: i64,
+        /// The shard count.
         count: usize,
+        /// The variables they came from.
         vars: &'static str,
     },
+    /// Both a Slurm and a Kubernetes index are set.
     #[error(
         "both a Slurm array task (SLURM_ARRAY_TASK_ID = {slurm}) and a Kubernetes index (JOB_COMPLETION_INDEX = {k8s}) are set: which engine runs this?"
     )]
-    TwoEngines { slurm: String, k8s: String },
+    TwoEngines {
+        /// `SLURM_ARRAY_TASK_ID`.
+        slurm: String,
+        /// `JOB_COMPLETION_INDEX`.
+        k8s: String,
+    },
 }
 
 /// A shard and the engine it came from (`slurm` or `kubernetes`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EnvShard {
+    /// The shard.
     pub shard: Shard,
+    /// `slurm` or `kubernetes`.
     pub engine: &'static str,
 }
 
@@ -196,16 +222,25 @@ fn cpu_seconds() -> Option<f64> {
 /// What a shard asks the engine for, and the pilot measurement it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Resources {
+    /// Worker threads per shard.
     pub threads: usize,
+    /// CPUs per shard: threads times the pilot's cores per case.
     pub cpus: usize,
+    /// Memory per shard (MiB): 1.5 x (resident + threads x peak growth) + 64.
     pub mem_mib: u64,
+    /// Time limit per shard (min): 3 x rounds x the pilot's wall time + 10.
     pub time_min: u64,
+    /// Cases of the largest shard.
     pub cases_per_shard: usize,
     /// Cases of the whole sweep (the merge holds all their rows).
     pub total_cases: usize,
+    /// Wall time of the pilot case (s).
     pub pilot_wall_s: f64,
+    /// CPU time of the pilot case (s).
     pub pilot_cpu_s: f64,
+    /// Resident set before the pilot (KiB).
     pub rss_before_kib: u64,
+    /// Growth of the peak resident set during the pilot (KiB).
     pub peak_growth_kib: u64,
 }
 
@@ -287,8 +322,11 @@ pub struct JobPlan {
     pub sweep_file: PathBuf,
     /// The campaign directory: job files, `shard-I-of-N/`, `merged/`, `logs/` (absolute).
     pub out: PathBuf,
+    /// The sweep's name, which names the jobs.
     pub name: String,
+    /// Number of shards (array tasks).
     pub shards: usize,
+    /// What each shard asks for.
     pub resources: Resources,
 }
 

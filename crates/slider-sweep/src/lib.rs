@@ -141,6 +141,8 @@
 //! run. Every directory also gets `sweep.parquet`, the rows of `sweep.csv` with typed
 //! columns ([`table`]); `sweep-merge` reads both and refuses a directory where they differ.
 
+#![warn(missing_docs)]
+
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
@@ -169,50 +171,97 @@ pub use spec::SweepSpec;
 /// Why a sweep cannot be read, run or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// A file (the sweep file, its base scenario, `sweep.json`, a table) cannot be read.
     #[error("cannot read {path}: {reason}")]
-    Read { path: String, reason: String },
+    Read {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// A file does not parse, or case 0 is not a scenario.
     #[error("sweep {path}: {reason}")]
-    Parse { path: String, reason: String },
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message.
+        reason: String,
+    },
+    /// A sweep file value (or an option) breaks its rule.
     #[error("sweep {path}: `{key}` = {value}: must be {what}")]
     Invalid {
+        /// The sweep file.
         path: String,
+        /// The key.
         key: String,
+        /// Its value as written.
         value: String,
+        /// What it must be.
         what: String,
     },
+    /// An output file or directory cannot be written.
     #[error("cannot write {path}: {reason}")]
-    Write { path: String, reason: String },
+    Write {
+        /// The file or directory.
+        path: String,
+        /// The I/O error.
+        reason: String,
+    },
+    /// Shard directories do not join into one sweep.
     #[error("sweep-merge: {0}")]
     Merge(#[from] MergeError),
+    /// A shard's `sweep.csv` cannot be read back.
     #[error("sweep-merge: {0}")]
     ReadCsv(#[from] report::CsvError),
+    /// `sweep.progress` cannot be read or written.
     #[error("sweep progress: {0}")]
     Progress(progress::ProgressError),
+    /// `sweep.parquet` cannot be written or read.
     #[error("{0}")]
     Table(#[from] table::TableError),
+    /// The shard given by the environment (Slurm, Kubernetes) is not usable.
     #[error("{0}")]
     EnvShard(#[from] engine::EnvShardError),
+    /// Measuring a case for a job script failed.
     #[error("--emit-slurm/--emit-k8s: {0}")]
     Measure(#[from] engine::MeasureError),
+    /// A directory's CSV and Parquet tables disagree.
     #[error("{csv} and {parquet} do not hold the same rows (first difference at row {row})")]
     TablesDiffer {
+        /// The CSV file.
         csv: String,
+        /// The Parquet file.
         parquet: String,
+        /// The first row that differs (from 0).
         row: usize,
     },
+    /// A plot cannot be drawn or written.
     #[error("plot: {0}")]
     Plot(#[from] slider_doc::plot::PlotError),
+    /// The rayon pool cannot be started.
     #[error("cannot start a pool of {threads} threads: {source}")]
     Threads {
+        /// The thread count asked.
         threads: String,
+        /// rayon's error.
         source: rayon::ThreadPoolBuildError,
     },
+    /// `--case` is beyond the sweep's cases.
     #[error("--case {case}: the sweep has {cases} cases (0 to {last})", last = cases.saturating_sub(1))]
-    NoSuchCase { case: usize, cases: usize },
+    NoSuchCase {
+        /// The case asked.
+        case: usize,
+        /// Cases in the sweep.
+        cases: usize,
+    },
+    /// The one case run by `--case` is invalid or failed.
     #[error("case {case} is {status}: {reason}")]
     CaseNotOk {
+        /// The case.
         case: usize,
+        /// Its status (`invalid`, `failed`).
         status: &'static str,
+        /// Why.
         reason: String,
     },
 }
@@ -220,38 +269,60 @@ pub enum SweepError {
 /// Why shard directories do not join into one sweep.
 #[derive(Debug, thiserror::Error)]
 pub enum MergeError {
+    /// No directory to merge.
     #[error("no directories given")]
     NoDirectories,
+    /// A directory holds another sweep (or the same one of another version).
     #[error(
         "{dir} is from another sweep or version (hash {hash}, {cases} cases) than {first_dir} (hash {first_hash}, {first_cases} cases)"
     )]
     OtherSweep {
+        /// The directory.
         dir: String,
+        /// Its sweep hash.
         hash: String,
+        /// Its case count.
         cases: usize,
+        /// The first directory given.
         first_dir: String,
+        /// The first directory's sweep hash.
         first_hash: String,
+        /// The first directory's case count.
         first_cases: usize,
     },
+    /// A directory holds a case number beyond the sweep.
     #[error("{dir}: case {case} is beyond the sweep's {cases} cases")]
     CaseBeyond {
+        /// The directory.
         dir: String,
+        /// The case.
         case: usize,
+        /// Cases in the sweep.
         cases: usize,
     },
+    /// Two directories hold the same case.
     #[error("case {case} is in both {first_dir} and {second_dir}")]
     CaseTwice {
+        /// The case.
         case: usize,
+        /// One directory.
         first_dir: String,
+        /// The other.
         second_dir: String,
     },
+    /// Some cases are in none of the directories.
     #[error(
         "{} of {cases} cases are in none of the directories (cases {}{}): a shard is missing",
         missing.len(),
         missing.iter().take(10).map(|k| k.to_string()).collect::<Vec<_>>().join(", "),
         if missing.len() > 10 { ", ..." } else { "" }
     )]
-    Missing { missing: Vec<usize>, cases: usize },
+    Missing {
+        /// The missing cases.
+        missing: Vec<usize>,
+        /// Cases in the sweep.
+        cases: usize,
+    },
 }
 
 /// Why a case has no metrics: its scenario is not valid, or its run did not finish.
@@ -260,6 +331,7 @@ pub enum CaseError {
     /// A value of the sweep could not be set in the base table.
     #[error(transparent)]
     Set(#[from] KeyPathError),
+    /// The case's table cannot be written as TOML.
     #[error("cannot write the case's TOML: {0}")]
     Toml(#[from] toml::ser::Error),
     /// The case's table is not a valid scenario (it parses, and every stage builds).
@@ -270,7 +342,12 @@ pub enum CaseError {
     Run(Box<RunError>),
     /// The twin panicked (a bug of the twin, caught so the other cases go on).
     #[error("panic{}: {message}", if *building { " while building the case" } else { "" })]
-    Panic { building: bool, message: String },
+    Panic {
+        /// It panicked while building the case, not while running it.
+        building: bool,
+        /// The panic's message.
+        message: String,
+    },
     /// A runner's own reason (for runners other than [`default_runner`]).
     #[error("{0}")]
     Runner(String),
@@ -282,7 +359,9 @@ pub enum CaseError {
 /// `--shard I/N`: the cases with `k % N == I`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Shard {
+    /// `I`, from 0.
     pub index: usize,
+    /// `N`, at least 1.
     pub count: usize,
 }
 
@@ -312,6 +391,7 @@ impl std::str::FromStr for Shard {
 pub struct SweepMeta {
     /// Format of this file (1).
     pub format: u32,
+    /// The sweep's `name`.
     pub name: String,
     /// [`Sweep::hash`] as 16 hex digits.
     pub sweep_hash: String,
@@ -322,7 +402,9 @@ pub struct SweepMeta {
     /// The directories a merged sweep came from.
     #[serde(default)]
     pub merged_from: Vec<String>,
+    /// The sweep file's path, as given.
     pub sweep_file: String,
+    /// The base scenario's path.
     pub base_scenario: String,
     /// The program that ran it.
     pub program: String,
@@ -343,6 +425,7 @@ pub struct RunInfo {
     /// The cases this run ran, when there are at most 1000 of them.
     #[serde(default)]
     pub ran_cases: Option<Vec<usize>>,
+    /// Worker threads used.
     pub threads: usize,
     /// Wall time of this run's cases (s).
     pub seconds: f64,
@@ -355,9 +438,13 @@ pub struct RunInfo {
 /// A loaded sweep: the checked spec and the base scenario's table.
 #[derive(Debug, Clone)]
 pub struct Sweep {
+    /// The checked sweep file.
     pub spec: SweepSpec,
+    /// Where it was read from.
     pub path: PathBuf,
+    /// The base scenario file.
     pub base_path: PathBuf,
+    /// The base scenario's TOML, every case's starting point.
     pub base: toml::Table,
     /// FNV-1a 64 of `slider-twin <version>`, the sweep text, the base scenario text and
     /// the platform file's text when the base names one (each followed by a zero byte).
@@ -378,11 +465,15 @@ impl From<RunError> for CaseError {
 
 /// A case ready to run: its scenario, or why there is none.
 pub struct CaseInput {
+    /// The case number, from 0.
     pub index: usize,
+    /// The scenario `seed` of the case, as its table holds it.
     pub seed: String,
     /// One label per parameter (all of them, in order).
     pub labels: Vec<String>,
+    /// The scenario's `controller`, as written.
     pub controller: String,
+    /// The case's scenario, or why it is not valid.
     pub scenario: Result<Scenario, CaseError>,
 }
 
@@ -466,6 +557,7 @@ impl Sweep {
         Ok(sweep)
     }
 
+    /// Cases in the whole sweep.
     pub fn n_cases(&self) -> usize {
         self.spec.n_cases()
     }

@@ -39,18 +39,26 @@ pub const FILE: &str = "sweep.progress";
 /// Why a progress file cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ProgressError {
+    /// The file belongs to another sweep, version or shard.
     #[error(
         "{path} is the progress of another sweep, version or shard ({found:?}, expected {expected:?}): remove it or write to another --out"
     )]
     Other {
+        /// The progress file.
         path: String,
+        /// Its first line (what it is the progress of).
         found: String,
+        /// The first line this sweep and shard write.
         expected: String,
     },
+    /// Reading, writing or renaming the file failed.
     #[error("cannot {what} {path}: {reason}")]
     Io {
+        /// What was being done (`read`, `write`, `rename`, `open`, `append to`).
         what: &'static str,
+        /// The file.
         path: String,
+        /// The I/O error.
         reason: String,
     },
 }
@@ -93,7 +101,9 @@ pub fn entry(spec: &SweepSpec, row: &CaseRow) -> Vec<u8> {
 /// torn or foreign entries followed them.
 #[derive(Debug, Clone, Default)]
 pub struct Loaded {
+    /// The complete rows, in file order.
     pub rows: Vec<CaseRow>,
+    /// Bytes of torn or foreign entries after them, ignored.
     pub dropped_bytes: usize,
 }
 

@@ -19,6 +19,7 @@ pub enum Status {
 }
 
 impl Status {
+    /// The `status` cell: `ok`, `invalid` or `failed`.
     pub fn as_str(self) -> &'static str {
         match self {
             Status::Ok => "ok",
@@ -27,6 +28,7 @@ impl Status {
         }
     }
 
+    /// The status of a `status` cell; `None` for any other text.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "ok" => Some(Status::Ok),
@@ -41,18 +43,28 @@ impl Status {
 /// meaning; the six-element arrays are x, y, theta, vx, vy, omega).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RowMetrics {
+    /// Control ticks run.
     pub ticks: usize,
+    /// RMS errors over the run (m, m, rad, m/s, m/s, rad/s).
     pub rms: [f64; 6],
+    /// Peak absolute errors after `metrics.peak_after_s` (same units).
     pub peak: [f64; 6],
+    /// Delta-V spent (m/s).
     pub delta_v_mps: f64,
+    /// Ticks with any error at or beyond its bound.
     pub violation_ticks: usize,
+    /// Those ticks over all ticks.
     pub violation_time_fraction: f64,
+    /// Violation ticks of each state.
     pub violation_ticks_per_state: [usize; 6],
+    /// Ticks whose command the thrusters could not give.
     pub saturated_ticks: usize,
+    /// Allocation solver answers other than "solved".
     pub solver_failures: u64,
 }
 
 impl RowMetrics {
+    /// The row's metrics of a run's [`Metrics`].
     pub fn of(m: &Metrics) -> Self {
         let v = &m.violations;
         RowMetrics {
@@ -153,14 +165,18 @@ impl RowMetrics {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("`{column}` = {value:?} is not {want}")]
 pub struct CellError {
+    /// The column.
     pub column: &'static str,
+    /// The cell as written.
     pub value: String,
+    /// What it must be (`a number`, `a count`).
     pub want: &'static str,
 }
 
 /// One row of `sweep.csv`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CaseRow {
+    /// The case number, from 0.
     pub case: usize,
     /// The scenario `seed` the case ran with.
     pub seed: String,
@@ -168,6 +184,7 @@ pub struct CaseRow {
     pub params: Vec<String>,
     /// The scenario's `controller` (as written, also for an invalid case).
     pub controller: String,
+    /// How the case ended.
     pub status: Status,
     /// Why the case is invalid or failed (one line); empty when ok.
     pub reason: String,
@@ -195,6 +212,7 @@ impl CaseRow {
         self.metrics.as_ref().is_some_and(|m| m.violation_ticks > 0)
     }
 
+    /// The metrics of an `ok` row; `None` for any other.
     pub fn ok_metrics(&self) -> Option<&RowMetrics> {
         if self.status == Status::Ok {
             self.metrics.as_ref()
@@ -228,21 +246,34 @@ pub fn csv_text(spec: &SweepSpec, rows: &[CaseRow]) -> String {
 pub enum CsvError {
     /// Not CSV (the reader's message).
     #[error("{shown}: {reason}")]
-    Csv { shown: String, reason: String },
+    Csv {
+        /// The file, as shown in messages.
+        shown: String,
+        /// The CSV reader's message.
+        reason: String,
+    },
+    /// The header is not the sweep's.
     #[error(
         "{shown}: the columns are not those of sweep `{sweep}` (expected {expected} columns starting {start:?})"
     )]
     Columns {
+        /// The file, as shown in messages.
         shown: String,
+        /// The sweep's name.
         sweep: String,
+        /// Columns the sweep's header has.
         expected: usize,
+        /// Its first (up to four) column names.
         start: Vec<String>,
     },
     /// A cell that is not what its column holds.
     #[error("{shown}, line {line}: {what}")]
     Row {
+        /// The file, as shown in messages.
         shown: String,
+        /// The CSV line.
         line: u64,
+        /// What is wrong with the cells.
         what: String,
     },
 }
@@ -337,14 +368,23 @@ pub fn row_from_cells(np: usize, c: &[&str]) -> Result<CaseRow, BadRow> {
 /// Distribution of one metric over a set of runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stats {
+    /// Number of values.
     pub n: usize,
+    /// Their mean.
     pub mean: f64,
+    /// Smallest value.
     pub min: f64,
+    /// 5th percentile ([`percentile`]).
     pub p5: f64,
+    /// 50th percentile.
     pub median: f64,
+    /// 25th percentile.
     pub p25: f64,
+    /// 75th percentile.
     pub p75: f64,
+    /// 95th percentile.
     pub p95: f64,
+    /// Largest value.
     pub max: f64,
 }
 
@@ -379,9 +419,13 @@ pub fn stats(values: &[f64]) -> Option<Stats> {
 
 /// A metric summarised per controller: label, unit, and how to get it from a row.
 pub struct MetricDef {
+    /// Its key (a `sweep.csv` column or a derived name such as `rms_position_m`).
     pub key: &'static str,
+    /// Its name in the tables.
     pub label: &'static str,
+    /// Its unit.
     pub unit: &'static str,
+    /// Its value in a row.
     pub get: fn(&RowMetrics) -> f64,
 }
 

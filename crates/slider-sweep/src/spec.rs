@@ -157,7 +157,9 @@ struct PlotsFile {
 /// One level of a grid axis: its label (the CSV cell) and the keys it sets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Level {
+    /// Its label, the CSV cell.
     pub label: String,
+    /// The keys it sets and their values.
     pub sets: Vec<(KeyPath, toml::Value)>,
 }
 
@@ -165,13 +167,22 @@ pub struct Level {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Dist {
     /// `low + (high - low) u`, `u` uniform in [0, 1).
-    Uniform { low: f64, high: f64 },
+    Uniform {
+        /// Lower end.
+        low: f64,
+        /// Upper end (not reached).
+        high: f64,
+    },
     /// `mean + std z` clamped to `[min, max]`, `z` standard normal (Box-Muller,
     /// [`StdNormal`]).
     Normal {
+        /// Mean.
         mean: f64,
+        /// Standard deviation.
         std: f64,
+        /// Lower clamp.
         min: f64,
+        /// Upper clamp.
         max: f64,
     },
     /// `values[floor(u n)]`, `u` uniform in [0, 1).
@@ -195,6 +206,7 @@ pub struct Param {
     /// Its `sweep.csv` column, `None` when it is the `seed` or `controller` key itself
     /// (those have their own columns, holding what the case ran with).
     pub column: Option<String>,
+    /// How it varies.
     pub kind: ParamKind,
     /// The type of its values, which types its Parquet column.
     pub value_type: ValueType,
@@ -241,15 +253,19 @@ impl ValueType {
 /// A checked sweep file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepSpec {
+    /// `name`: the output directory `captures/sweeps/<name>/`.
     pub name: String,
+    /// `description`, free text.
     pub description: String,
     /// The base scenario, relative to the sweep file.
     pub scenario: String,
+    /// `seed`: the sweep seed, from which case seeds and draws come.
     pub seed: u64,
     /// Cases per grid point.
     pub samples: usize,
     /// `[set]`: fixed values for every case, applied in key order.
     pub set: Vec<(KeyPath, toml::Value)>,
+    /// `[[parameters]]`, in file order.
     pub params: Vec<Param>,
     /// The two parameters (names) of the violation map.
     pub map: Vec<String>,
@@ -264,8 +280,11 @@ pub enum SpecError {
     Parse(String),
     /// A value out of its range, naming the key and the value.
     Invalid {
+        /// The key.
         key: String,
+        /// Its value as written.
         value: String,
+        /// What it must be.
         what: String,
     },
 }

@@ -32,33 +32,58 @@ use super::spec::{SweepSpec, TAIL_COLUMNS, ValueType};
 /// Why a Parquet table cannot be written or read back as rows of a sweep.
 #[derive(Debug, thiserror::Error)]
 pub enum TableError {
+    /// The Parquet file cannot be written or read.
     #[error("{shown}: {reason}")]
-    Parquet { shown: String, reason: String },
+    Parquet {
+        /// The file.
+        shown: String,
+        /// The Parquet or Arrow error.
+        reason: String,
+    },
+    /// The file's columns are not the sweep's.
     #[error("{shown}: the columns are {found:?}, not those of sweep `{sweep}` ({expected:?})")]
     Columns {
+        /// The file.
         shown: String,
+        /// The sweep's name.
         sweep: String,
+        /// The file's column names.
         found: Vec<String>,
+        /// The sweep's column names.
         expected: Vec<String>,
     },
+    /// A column has another Arrow type than the sweep gives it.
     #[error("{shown}: column `{column}` is {found}, not {expected}")]
     ColumnType {
+        /// The file.
         shown: String,
+        /// The column.
         column: String,
+        /// Its type in the file.
         found: String,
+        /// The type it must have.
         expected: &'static str,
     },
+    /// A row's cell does not fit its column's type (writing).
     #[error("case {case}: `{column}` = {value:?} is not {expected} (the column's type)")]
     Cell {
+        /// The case.
         case: usize,
+        /// The column.
         column: String,
+        /// The cell as text.
         value: String,
+        /// The column's type.
         expected: &'static str,
     },
+    /// A row read back fails the checks of a `sweep.csv` row.
     #[error("{shown}, row {row}: {what}")]
     Row {
+        /// The file.
         shown: String,
+        /// The row (from 0).
         row: usize,
+        /// What is wrong with its cells.
         what: String,
     },
 }

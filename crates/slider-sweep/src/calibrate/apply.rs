@@ -20,42 +20,73 @@ pub enum ApplyError {
     /// A value that does not print as a TOML value.
     #[error("cannot write {text}: {source}")]
     Value {
+        /// The value, as text.
         text: String,
+        /// The TOML error.
         #[source]
         source: toml_edit::TomlError,
     },
+    /// A key is under a value that is not a table.
     #[error("`{path}`: `{key}` is under something that is not a table")]
-    NotATable { path: String, key: String },
+    NotATable {
+        /// The key path being written.
+        path: String,
+        /// The key whose parent is not a table.
+        key: String,
+    },
+    /// An index is into a value that is not an array.
     #[error("`{path}`: [{index}] of something that is not an array")]
-    NotAnArray { path: String, index: usize },
+    NotAnArray {
+        /// The key path being written.
+        path: String,
+        /// The index.
+        index: usize,
+    },
+    /// An index is beyond the array's end.
     #[error("`{path}`: index {index} beyond the array's {len} elements")]
     Index {
+        /// The key path being written.
         path: String,
+        /// The index.
         index: usize,
+        /// The array's length.
         len: usize,
     },
+    /// A table value cannot be written as an array element.
     #[error("`{path}`: cannot write a table into an array")]
-    TableInArray { path: String },
+    TableInArray {
+        /// The key path being written.
+        path: String,
+    },
 }
 
 /// Why a scenario file was not updated.
 #[derive(Debug, thiserror::Error)]
 pub enum ApplyFileError {
+    /// The scenario file cannot be read.
     #[error("cannot read {}: {source}", path.display())]
     Read {
+        /// The file.
         path: std::path::PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A value cannot be written into the file's TOML.
     #[error("{}: {source}", path.display())]
     Apply {
+        /// The file.
         path: std::path::PathBuf,
+        /// Why.
         #[source]
         source: Box<ApplyError>,
     },
+    /// The updated file cannot be written.
     #[error("cannot write {}: {source}", path.display())]
     Write {
+        /// The file.
         path: std::path::PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },

@@ -35,33 +35,47 @@ use slider_sim::run::RunError;
 /// why the protocol around such runs stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum DeriveError {
+    /// A scenario file cannot be read.
     #[error("cannot read scenario {path}: {source}")]
     Read {
+        /// The file.
         path: String,
+        /// The I/O error.
         source: std::io::Error,
     },
+    /// A scenario file is not TOML.
     #[error("scenario {path}: {source}")]
     Parse {
+        /// The file.
         path: String,
+        /// The parser's error.
         source: toml::de::Error,
     },
+    /// The derived table cannot be written as TOML.
     #[error("cannot write the scenario: {0}")]
     Write(#[from] toml::ser::Error),
+    /// An override's key cannot be set in the table.
     #[error(transparent)]
     KeyPath(#[from] KeyPathError),
     /// The derived table is not a valid scenario (it parses, and every stage builds).
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    /// The run could not be built or stopped early.
     #[error(transparent)]
     Run(#[from] RunError),
+    /// The run panicked (caught).
     #[error("the run panicked")]
     Panic,
+    /// A value cannot be scaled.
     #[error(transparent)]
     Scale(#[from] ScaleError),
+    /// The tuning search stopped.
     #[error(transparent)]
     Search(#[from] super::search::SearchError),
+    /// The platform fit's grid has no combination to run.
     #[error("platform_fit: no grid combination")]
     NoGridCombination,
+    /// The result cannot be written as JSON.
     #[error("cannot write the result as JSON: {0}")]
     Json(#[from] serde_json::Error),
 }
@@ -69,14 +83,24 @@ pub enum DeriveError {
 /// A value that [`scaled`] cannot scale.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScaleError {
+    /// An integer value scaled is not a whole number.
     #[error("the integer {value} times {factor} is {product}, not a whole number")]
     NotWhole {
+        /// The integer.
         value: i64,
+        /// The factor.
         factor: f64,
+        /// Their product.
         product: f64,
     },
+    /// The value is not a number or an array of numbers.
     #[error("{value} is a {kind}, not a number or an array of numbers")]
-    NotANumber { value: String, kind: &'static str },
+    NotANumber {
+        /// The value as TOML text.
+        value: String,
+        /// Its TOML type.
+        kind: &'static str,
+    },
 }
 use slider_core::scenario::Scenario;
 
@@ -122,8 +146,11 @@ struct DemoText {
 /// One calibrated parameter.
 #[derive(Debug, Clone)]
 pub struct Parameter {
+    /// `key`: the dotted key in the scenario.
     pub key: KeyPath,
+    /// `label`: what the parameter is, for the report.
     pub label: String,
+    /// `reason`: why it has its value (Markdown).
     pub reason: String,
     /// Its value in the calibration scenario file; None when the file does not write
     /// the key (the scenario then uses a default, which the report cannot perturb).
@@ -133,24 +160,36 @@ pub struct Parameter {
 /// One misbehaviour and its remedy: a scenario run with `set`, and with `set` + `remedy`.
 #[derive(Debug, Clone)]
 pub struct Demo {
+    /// `name`: a plain name, the demo's directory.
     pub name: String,
+    /// `title`, for the report.
     pub title: String,
+    /// The demo's scenario file (resolved against the calibration file).
     pub scenario_path: PathBuf,
+    /// Its TOML, as written.
     pub scenario_table: toml::Table,
+    /// `set`: overrides of both runs.
     pub set: Vec<(KeyPath, toml::Value)>,
+    /// `remedy`: the extra overrides of the "remedy on" run.
     pub remedy: Vec<(KeyPath, toml::Value)>,
+    /// `text`: what the demo shows (Markdown).
     pub text: String,
 }
 
 /// A loaded calibration file.
 #[derive(Debug, Clone)]
 pub struct Calibration {
+    /// The calibration file.
     pub path: PathBuf,
+    /// Its `scenario` (resolved against the file).
     pub scenario_path: PathBuf,
     /// The calibration scenario's TOML, as written.
     pub scenario_table: toml::Table,
+    /// That scenario, loaded.
     pub scenario: Scenario,
+    /// `[[parameters]]`, in file order.
     pub parameters: Vec<Parameter>,
+    /// `[[demo]]`, in file order.
     pub demos: Vec<Demo>,
 }
 
@@ -158,7 +197,9 @@ pub struct Calibration {
 #[derive(Debug, thiserror::Error)]
 #[error("calibration {path}: {message}")]
 pub struct CalibrationError {
+    /// The calibration file.
     pub path: String,
+    /// What is wrong, naming the key or the file.
     pub message: String,
 }
 

@@ -46,7 +46,9 @@ use slider_core::scenario::Scenario;
 pub struct ParamSpec {
     /// Dotted keys into the scenario (as in sweeps); all get the same value.
     pub keys: Vec<String>,
+    /// Lower end of the searched range, positive (the key's unit).
     pub lo: f64,
+    /// Upper end of the searched range (the key's unit).
     pub hi: f64,
     /// Value used before the fit has chosen one (platform parameters only).
     #[serde(default)]
@@ -57,7 +59,9 @@ pub struct ParamSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TunedController {
+    /// The controller.
     pub controller: ControllerKind,
+    /// Its free parameters, searched together.
     pub parameters: Vec<ParamSpec>,
 }
 
@@ -69,8 +73,11 @@ pub struct TuningSpec {
     pub training: Vec<String>,
     /// Scenario files the search never runs: the prediction.
     pub evaluation: Vec<String>,
+    /// `[tuning.objective]`: the weights of the tuning cost.
     pub objective: ObjectiveWeights,
+    /// `[tuning.search]`: how the search runs.
     pub search: SearchOptions,
+    /// The controllers tuned, each with its parameters.
     pub controllers: Vec<TunedController>,
     /// Seeds each training scenario runs with (the objective is the mean over scenarios
     /// and seeds); empty: each scenario's own `seed`.
@@ -82,7 +89,9 @@ pub struct TuningSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct GridSpec {
+    /// Dotted key into the scenario.
     pub key: String,
+    /// The values tried.
     pub values: Vec<toml::Value>,
     /// Value used before the fit has chosen one.
     pub start: toml::Value,
@@ -92,6 +101,7 @@ pub struct GridSpec {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitScenario {
+    /// Scenario file (relative to the calibration file).
     pub scenario: String,
     /// The paper's load label, as in [`slider_core::paper::TABLE2`].
     pub table2_row: String,
@@ -101,14 +111,18 @@ pub struct FitScenario {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitSpec {
+    /// The Table 2 rows and their scenarios.
     pub scenarios: Vec<FitScenario>,
     /// Fixed values written before the parameters (for example the tables the parameters
     /// live in).
     #[serde(default)]
     pub set: toml::Table,
+    /// The continuous parameters fitted.
     pub parameters: Vec<ParamSpec>,
+    /// The discrete parameters, an outer grid.
     #[serde(default)]
     pub grid: Vec<GridSpec>,
+    /// How each search runs.
     pub search: SearchOptions,
     /// Seeds each fit scenario runs with (the residual pools every seed's 12 numbers);
     /// empty: each scenario's own `seed`.
@@ -119,7 +133,9 @@ pub struct FitSpec {
 /// The two sections of the calibration file this module reads.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct ProtocolText {
+    /// `[tuning]`.
     pub tuning: TuningSpec,
+    /// `[platform_fit]`.
     pub platform_fit: FitSpec,
 }
 
@@ -127,7 +143,9 @@ pub struct ProtocolText {
 #[derive(Debug, thiserror::Error)]
 #[error("calibration {path}: {message}")]
 pub struct ProtocolError {
+    /// The calibration file.
     pub path: String,
+    /// What is wrong, naming the key or the scenario.
     pub message: String,
 }
 
@@ -169,7 +187,9 @@ fn param_sets(params: &[ParamSpec], x: &[f64]) -> Result<Sets, DeriveError> {
 /// The loaded protocol.
 #[derive(Debug, Clone)]
 pub struct Protocol {
+    /// The calibration file.
     pub path: PathBuf,
+    /// Its `[tuning]` and `[platform_fit]`.
     pub text: ProtocolText,
     training: Vec<Base>,
     evaluation: Vec<Base>,
@@ -351,6 +371,7 @@ pub struct Progress<'a> {
 }
 
 impl<'a> Progress<'a> {
+    /// A counter at zero that calls `on_run` with the new count after each run.
     pub fn new(on_run: &'a (dyn Fn(usize) + Sync)) -> Self {
         Progress {
             runs: AtomicUsize::new(0),
@@ -361,6 +382,7 @@ impl<'a> Progress<'a> {
         let n = self.runs.fetch_add(1, Ordering::Relaxed) + 1;
         (self.on_run)(n);
     }
+    /// Runs counted so far.
     pub fn runs(&self) -> usize {
         self.runs.load(Ordering::Relaxed)
     }
@@ -407,13 +429,19 @@ fn run_scenario(
 /// One controller's tuning.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TuningOutcome {
+    /// The controller tuned.
     pub controller: ControllerKind,
     /// The values, in parameter order, and the keys they go to.
     pub values: Vec<f64>,
+    /// Per parameter, the keys its value is written to.
     pub keys: Vec<Vec<String>>,
+    /// The tuning cost at `values`.
     pub cost: f64,
+    /// Cost evaluations, grid included.
     pub evaluations: usize,
+    /// Nelder-Mead iterations.
     pub iterations: u64,
+    /// Nelder-Mead met its tolerance before its iteration cap.
     pub converged: bool,
     /// Every grid point: values and cost.
     pub grid: Vec<(Vec<f64>, f64)>,
@@ -424,9 +452,13 @@ pub struct TuningOutcome {
 pub struct FitOutcome {
     /// The chosen discrete values, in `[[platform_fit.grid]]` order.
     pub grid_values: Vec<toml::Value>,
+    /// The fitted continuous values, in `parameters` order.
     pub values: Vec<f64>,
+    /// The Table 2 residual at the fitted point.
     pub residual: f64,
+    /// Residual evaluations over all combinations.
     pub evaluations: usize,
+    /// The chosen combination's Nelder-Mead converged.
     pub converged: bool,
     /// Each grid combination's best residual and whether its Nelder-Mead converged.
     pub combinations: Vec<(Vec<toml::Value>, Vec<f64>, f64, bool)>,
@@ -439,18 +471,26 @@ pub struct FitOutcome {
 /// A prediction of one evaluation scenario with one controller.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Prediction {
+    /// The evaluation scenario's path.
     pub scenario: String,
+    /// The controller.
     pub controller: ControllerKind,
+    /// The run's metrics; `None` when it failed.
     pub metrics: Option<Metrics>,
+    /// Why it failed.
     pub error: Option<String>,
 }
 
 /// Everything the protocol produced.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CalibrationResult {
+    /// Round 1: each controller tuned on the start platform.
     pub round1: Vec<TuningOutcome>,
+    /// The platform fit to Table 2.
     pub fit: FitOutcome,
+    /// Round 2: each controller tuned on the fitted platform.
     pub round2: Vec<TuningOutcome>,
+    /// Every evaluation scenario with every controller.
     pub predictions: Vec<Prediction>,
     /// Runs made in all.
     pub runs: usize,

@@ -24,16 +24,26 @@ pub const RESIDUAL_FLOOR: f64 = 1e-4;
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectiveWeights {
+    /// Weight of the mean RMS error over the steady-state bounds.
     pub error_weight: f64,
+    /// Weight of the fraction of ticks with a violation.
     pub violation_weight: f64,
+    /// Weight per m/s of delta-V (1/(m/s)).
     pub delta_v_weight_per_mps: f64,
 }
 
 /// Objective weights that cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum WeightsError {
+    /// A weight is negative or not finite.
     #[error("`tuning.objective.{key}` = {value} must be a finite number >= 0")]
-    Weight { key: &'static str, value: f64 },
+    Weight {
+        /// The weight's key.
+        key: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// Every weight is zero.
     #[error("`tuning.objective`: the weights are all zero")]
     AllZero,
 }
@@ -74,6 +84,7 @@ pub struct ResidualEntry {
     pub load: String,
     /// `rms_x` ... `peak_omega`.
     pub quantity: String,
+    /// The paper's value (m, rad, m/s or rad/s).
     pub paper: f64,
     /// None when the run failed.
     pub twin: Option<f64>,

@@ -22,7 +22,9 @@ pub const FAILED_COST: f64 = 1e6;
 /// One searched parameter: a positive range, searched in log10.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogRange {
+    /// Lower end, positive.
     pub lo: f64,
+    /// Upper end, at least `lo`.
     pub hi: f64,
 }
 
@@ -63,13 +65,16 @@ pub fn round_significant(x: f64, digits: u32) -> f64 {
 /// A point and its cost.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Evaluated {
+    /// The point, one value per parameter.
     pub x: Vec<f64>,
+    /// Its cost.
     pub cost: f64,
 }
 
 /// What the search found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchResult {
+    /// The best point, rounded to `significant_digits`, and its cost.
     pub best: Evaluated,
     /// Every grid point in grid order (last parameter fastest).
     pub grid: Vec<Evaluated>,
@@ -84,12 +89,17 @@ pub struct SearchResult {
 /// A bad search set-up.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum SearchError {
+    /// An option or range is out of its rule.
     #[error("search: `{key}` = {value} must be {what}")]
     Invalid {
+        /// The option or range.
         key: String,
+        /// Its value.
         value: String,
+        /// What it must be.
         what: String,
     },
+    /// argmin's Nelder-Mead returned an error; its message.
     #[error("search: Nelder-Mead failed: {0}")]
     Solver(String),
 }
