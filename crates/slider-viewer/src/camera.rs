@@ -23,12 +23,16 @@ pub const ZOOM_PER_LINE: f64 = 1.2;
 /// Pixel layout of a window: its size, scale factor and the derived sizes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Layout {
+    /// Window width (physical px), at least 1.
     pub width_px: u32,
+    /// Window height (physical px), at least 1.
     pub height_px: u32,
+    /// Physical pixels per logical pixel (1 when the window reports none).
     pub scale_factor: f64,
 }
 
 impl Layout {
+    /// A layout; a zero size becomes 1 and a non-positive or non-finite scale factor 1.
     pub fn new(width_px: u32, height_px: u32, scale_factor: f64) -> Self {
         let scale_factor = if scale_factor.is_finite() && scale_factor > 0.0 {
             scale_factor
@@ -60,10 +64,12 @@ impl Layout {
         (200.0f64).max(20.0 + label_px) + 24.0
     }
 
+    /// Margin around the table when fitted (px): 24 logical pixels.
     pub fn margin_px(&self) -> f64 {
         logical::MARGIN * self.scale_factor
     }
 
+    /// Width of the HUD strip left of the fitted table (px): 400 logical pixels.
     pub fn left_panel_px(&self) -> f64 {
         logical::LEFT_PANEL * self.scale_factor
     }
@@ -76,10 +82,15 @@ pub enum Mode {
     /// follows resizes.
     Fit,
     /// The Slider stays at the centre of the picture area.
-    Follow { metres_per_px: f64 },
+    Follow {
+        /// Zoom (m per px).
+        metres_per_px: f64,
+    },
     /// Where the user zoomed and panned to.
     Free {
+        /// World point at the centre of the picture area (m).
         centre_in_world_m: [f64; 2],
+        /// Zoom (m per px).
         metres_per_px: f64,
     },
 }
@@ -87,6 +98,7 @@ pub enum Mode {
 /// The viewer's camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViewCamera {
+    /// How it moves now.
     pub mode: Mode,
 }
 
@@ -249,6 +261,7 @@ impl ViewCamera {
         };
     }
 
+    /// The camera is in [`Mode::Follow`].
     pub fn following(&self) -> bool {
         matches!(self.mode, Mode::Follow { .. })
     }

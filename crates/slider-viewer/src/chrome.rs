@@ -36,6 +36,7 @@ pub struct Timeline {
 }
 
 impl Timeline {
+    /// The bar along the bottom of a window of `layout`.
     pub fn new(layout: &Layout) -> Self {
         let (w, h) = (f64::from(layout.width_px), f64::from(layout.height_px));
         let ts = f64::from(layout.text_scale());
@@ -56,6 +57,7 @@ impl Timeline {
         }
     }
 
+    /// Whether pixel `p_px` is on the bar.
     pub fn contains(&self, p_px: [f64; 2]) -> bool {
         let [x0, y0, x1, y1] = self.bar;
         (x0..=x1).contains(&p_px[0]) && (y0..=y1).contains(&p_px[1])
@@ -158,9 +160,13 @@ fn tick_interval(span_s: f64, track_px: f64) -> f64 {
 
 /// Everything the viewer draws over the frame.
 pub struct ChromeInput<'a> {
+    /// The window's layout.
     pub layout: Layout,
+    /// Playback time, span, speed and state.
     pub status: &'a Status,
+    /// The camera follows the Slider.
     pub following: bool,
+    /// Draw the help panel.
     pub help: bool,
     /// A message for the top-right corner (a screenshot's file, an event), and whether
     /// it is a warning.

@@ -5,59 +5,93 @@
 pub enum Key {
     /// A character key as typed (`S` with shift held).
     Char(char),
+    /// The space bar.
     Space,
+    /// The left arrow key.
     Left,
+    /// The right arrow key.
     Right,
+    /// The up arrow key.
     Up,
+    /// The down arrow key.
     Down,
+    /// Home.
     Home,
+    /// End.
     End,
+    /// Escape.
     Escape,
+    /// Page Up.
     PageUp,
+    /// Page Down.
     PageDown,
 }
 
 /// A key press with the modifiers that matter here.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct KeyPress {
+    /// The key.
     pub key: Key,
+    /// Shift was held.
     pub shift: bool,
+    /// Control was held.
     pub ctrl: bool,
 }
 
 /// What the viewer can be told to do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Command {
+    /// Play or pause (space).
     TogglePlay,
     /// One control tick (one log row) forward / back.
     StepForward,
+    /// One control tick back.
     StepBack,
     /// One second forward / back.
     JumpForward,
+    /// One second back.
     JumpBack,
+    /// To the first row (Home).
     ToStart,
+    /// To the last row (End).
     ToEnd,
+    /// The next faster playback speed (up, `+`).
     Faster,
+    /// The next slower playback speed (down, `-`).
     Slower,
+    /// Playback at 1x (`0`).
     RealTime,
+    /// A new live run, or a replay back to its start (`r`).
     Restart,
+    /// Show or hide the trail (`t`).
     ToggleTrail,
+    /// Show or hide the bound circles (`b`).
     ToggleBounds,
+    /// Show or hide the thruster plumes (`p`).
     TogglePlumes,
+    /// Show or hide the table grid (`g`).
     ToggleGrid,
+    /// Show or hide the HUD and legend (`u`).
     ToggleHud,
+    /// Show or hide the help panel (`h`).
     ToggleHelp,
+    /// Follow the Slider, or stop following it (`f`).
     ToggleFollow,
+    /// Back to the whole table in view (`c`).
     FitCamera,
+    /// Zoom in (Page Up).
     ZoomIn,
+    /// Zoom out (Page Down).
     ZoomOut,
     /// PNG of the window as seen (`clean: false`) or of the frame alone, without the
     /// viewer's timeline, help and status (`clean: true`).
     Screenshot {
+        /// The frame alone (`S`) rather than the window as seen (`s`).
         clean: bool,
     },
     /// Live runs: attach the payload (0-based) if it is off, detach it if it is on.
     TogglePayload(usize),
+    /// Close the viewer (`q`, Escape, Ctrl+Q, Ctrl+W).
     Quit,
 }
 

@@ -38,6 +38,8 @@
 //! without either, or when the window or event loop cannot be made, [`run`] returns
 //! [`ViewerError::NoDisplay`], whose one-line message points to `slider-twin render`.
 
+#![warn(missing_docs)]
+
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
@@ -63,44 +65,70 @@ pub use script::Script;
 /// Why the viewer could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum ViewerError {
+    /// No display to open a window on (no `DISPLAY`/`WAYLAND_DISPLAY`, or the event loop
+    /// could not start); the reason.
     #[error(
         "no display: {0}; `slider-twin view` needs a window, `slider-twin render` makes pictures and videos without one"
     )]
     NoDisplay(String),
+    /// `--controller` was given for a replay.
     #[error("--controller applies to live runs (a scenario file), not to a replay")]
     ControllerOnReplay,
+    /// `--msaa` is not 1, 4 or auto; its value.
     #[error("--msaa {0} must be 1, 4 or auto")]
     Msaa(u32),
+    /// `--speed` is outside the playback speeds.
     #[error("--speed {speed} must be {lo} to {hi}")]
-    Speed { speed: f64, lo: f64, hi: f64 },
+    Speed {
+        /// The speed given.
+        speed: f64,
+        /// Slowest speed.
+        lo: f64,
+        /// Fastest speed.
+        hi: f64,
+    },
+    /// `--script` does not parse.
     #[error(transparent)]
     Script(#[from] script::ScriptArgError),
+    /// The run directory cannot be replayed.
     #[error(transparent)]
     Replay(#[from] slider_render::replay::ReplayError),
+    /// The scenario file is refused.
     #[error(transparent)]
     Scenario(#[from] slider_core::scenario::ScenarioError),
     /// Starting or saving the live run.
     #[error(transparent)]
     Session(#[from] slider_sim::session::SessionError),
+    /// No adapter or device, or a screenshot readback failed.
     #[error("graphics: {0}")]
     Gpu(#[from] slider_render::device::GpuError),
+    /// A frame could not be drawn.
     #[error("graphics: {0}")]
     Render(#[from] slider_render::gpu::RenderError),
+    /// wgpu cannot make a surface for the window.
     #[error("graphics: cannot make a surface for the window: {0}")]
     Surface(#[source] wgpu::CreateSurfaceError),
+    /// The adapter (named) offers no format for the window's surface.
     #[error("graphics: adapter {0} offers no surface format")]
     NoSurfaceFormat(String),
+    /// The surface refused a frame with a validation error.
     #[error("graphics: the surface refused a frame (validation error)")]
     SurfaceValidation,
+    /// winit's event loop failed.
     #[error("event loop: {0}")]
     EventLoop(#[source] winit::error::EventLoopError),
+    /// The scene+scopes frame cannot be laid out or drawn.
     #[error("graphics: {0}")]
     Panels(#[from] slider_render::panels::PanelsError),
+    /// `--runs` was given with `--layout scene`.
     #[error("--runs overlays runs in the scene+scopes layout, not in --layout scene")]
     RunsNeedScopes,
+    /// A `--runs` directory cannot be replayed.
     #[error("--runs {}: {source}", dir.display())]
     OtherRun {
+        /// The directory.
         dir: PathBuf,
+        /// Why.
         #[source]
         source: Box<slider_render::replay::ReplayError>,
     },
@@ -109,10 +137,13 @@ pub enum ViewerError {
 /// A command-line value that is not one of the accepted ones.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ArgError {
+    /// A size is not `WIDTHxHEIGHT`; the text.
     #[error("size `{0}` must be WIDTHxHEIGHT in logical pixels, e.g. 1280x720")]
     SizeSyntax(String),
+    /// A size is outside 160x120 to 8192x8192; the text.
     #[error("size `{0}`: 160x120 to 8192x8192")]
     SizeRange(String),
+    /// `--msaa` is not `1`, `4` or `auto`; the text.
     #[error("--msaa `{0}` must be 1, 4 or auto")]
     Msaa(String),
 }
@@ -145,9 +176,11 @@ pub struct ViewConfig {
     pub msaa: Msaa,
     /// Initial playback speed, 0.1 to 50.
     pub speed: f64,
+    /// Start paused.
     pub paused: bool,
     /// Start with the follow camera.
     pub follow: bool,
+    /// Timed actions to run (`--script`); empty by default.
     pub script: Script,
     /// Present with vsync (the display rate); off to measure how fast frames can be made.
     pub vsync: bool,
@@ -183,16 +216,22 @@ impl ViewConfig {
 /// Frame-rate figures of a session (continuous drawing only).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct FpsReport {
+    /// Frames drawn.
     pub frames: u64,
     /// Frame intervals measured (frames drawn right after another while playing).
     pub intervals: usize,
+    /// Intervals over their total time (frames per second).
     pub mean_fps: f64,
+    /// Median interval (ms).
     pub median_ms: f64,
+    /// 95th percentile interval (ms).
     pub p95_ms: f64,
+    /// Longest interval (ms).
     pub worst_ms: f64,
 }
 
 impl FpsReport {
+    /// The figures of these frame intervals (s), with `frames` frames drawn in all.
     pub fn from_intervals(intervals_s: &[f64], frames: u64) -> Self {
         if intervals_s.is_empty() {
             return Self {
@@ -218,13 +257,19 @@ impl FpsReport {
 /// What a session did.
 #[derive(Debug, Clone)]
 pub struct ViewReport {
+    /// Frame-rate figures.
     pub fps: FpsReport,
+    /// The adapter used, as text.
     pub adapter: String,
     /// Window size at the end (physical pixels).
     pub size_px: (u32, u32),
+    /// MSAA samples of the window.
     pub samples: u32,
+    /// The surface's present mode (`Fifo`, `Immediate`, ...).
     pub present_mode: String,
+    /// Screenshots written, in order.
     pub screenshots: Vec<PathBuf>,
+    /// The live run's directory, for a live session.
     pub live_dir: Option<PathBuf>,
 }
 
@@ -431,6 +476,7 @@ pub struct ViewArgs {
 }
 
 impl ViewArgs {
+    /// The configuration these arguments give; fails on a script that does not parse.
     pub fn config(&self) -> Result<ViewConfig, ViewerError> {
         let script = match &self.script {
             Some(s) => Script::from_arg(s)?,

@@ -64,18 +64,26 @@ impl Live {
 /// A live run's state for the status line.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LiveStatus {
+    /// Ticks computed so far.
     pub ticks: usize,
+    /// Ticks of the whole run.
     pub n_ticks: usize,
+    /// The run reached its last tick.
     pub done: bool,
+    /// Manual inputs (payload keys, pushes) so far.
     pub manual_inputs: usize,
+    /// Why the run stopped early, if it did.
     pub stopped: Option<String>,
 }
 
 /// Everything the status line and the timeline show.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Status {
+    /// View time (s).
     pub t_s: f64,
+    /// Playing, not paused.
     pub playing: bool,
+    /// Playback speed (view seconds per wall second).
     pub speed: f64,
     /// Extent of the timeline (s): the log's, or a live run's whole duration.
     pub span_s: (f64, f64),
@@ -83,6 +91,7 @@ pub struct Status {
     pub known_until_s: f64,
     /// The last frame waited for the simulation.
     pub behind: bool,
+    /// The live run's state; `None` for a replay.
     pub live: Option<LiveStatus>,
 }
 
@@ -143,9 +152,11 @@ impl Playback {
     pub fn rows(&self) -> &Replay {
         &self.replay
     }
+    /// A live run, not a replay.
     pub fn is_live(&self) -> bool {
         self.live.is_some()
     }
+    /// What does not change during the run.
     pub fn scene(&self) -> &SceneStatic {
         &self.replay.scene
     }
@@ -161,12 +172,15 @@ impl Playback {
     pub fn live_out_dir(&self) -> Option<&Path> {
         self.live.as_ref().map(|l| l.out_dir.as_path())
     }
+    /// View time (s).
     pub fn t_s(&self) -> f64 {
         self.t_s
     }
+    /// Playing, not paused.
     pub fn playing(&self) -> bool {
         self.playing
     }
+    /// Playback speed (view seconds per wall second).
     pub fn speed(&self) -> f64 {
         self.speed
     }
@@ -214,6 +228,7 @@ impl Playback {
         self.finished() && self.t_s >= self.known_until() - EPS_S
     }
 
+    /// What the status line and the timeline show now.
     pub fn status(&self) -> Status {
         Status {
             t_s: self.t_s,
@@ -315,6 +330,7 @@ impl Playback {
         }
     }
 
+    /// Plays (`true`) or pauses.
     pub fn set_playing(&mut self, on: bool) {
         self.playing = on;
     }
@@ -359,6 +375,7 @@ impl Playback {
         }
     }
 
+    /// To the first row.
     pub fn to_start(&mut self) {
         self.t_s = self.start_time();
     }
@@ -368,12 +385,14 @@ impl Playback {
         self.t_s = self.known_until();
     }
 
+    /// Sets the speed, clamped to the speed range; a non-finite speed is ignored.
     pub fn set_speed(&mut self, speed: f64) {
         if speed.is_finite() {
             self.speed = speed.clamp(SPEED_RANGE.0, SPEED_RANGE.1);
         }
     }
 
+    /// The next faster of the preset speeds (at most the fastest).
     pub fn faster(&mut self) {
         let s = SPEEDS
             .iter()
@@ -383,6 +402,7 @@ impl Playback {
         self.set_speed(s);
     }
 
+    /// The next slower of the preset speeds (at least the slowest).
     pub fn slower(&mut self) {
         let s = SPEEDS
             .iter()
@@ -417,15 +437,24 @@ impl Playback {
 /// A payload key or a push that was not done (the viewer shows it as a notice).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Refused {
+    /// A payload key in a replay.
     #[error("payload keys act on live runs only (this is a replay)")]
     PayloadInReplay,
+    /// A push in a replay.
     #[error("pushes act on live runs only (this is a replay)")]
     PushInReplay,
     /// `number` is 1-based, as the keys are.
     #[error("no payload {number} (the scenario declares {declared})")]
-    NoPayload { number: usize, declared: usize },
+    NoPayload {
+        /// The payload asked (1-based).
+        number: usize,
+        /// Payloads the scenario declares.
+        declared: usize,
+    },
+    /// The live run has ended.
     #[error("the run has ended (r restarts it)")]
     Ended,
+    /// The push's impulse is not finite.
     #[error("push ignored: not a finite impulse")]
     NotFinite,
 }

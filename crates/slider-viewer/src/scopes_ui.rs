@@ -28,12 +28,17 @@ pub const INSPECTOR_PX: f32 = 300.0;
 /// Where the parts of the window go (px).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WindowLayout {
+    /// Window width (px).
     pub width_px: u32,
+    /// Window height (px).
     pub height_px: u32,
     /// The panel frame (its top-left at whole pixels).
     pub frame: Rect,
+    /// The control bar below the frame (buttons and timeline).
     pub bar: Rect,
+    /// The timeline, in the bar right of the buttons.
     pub timeline: Rect,
+    /// The inspector right of the frame, when shown.
     pub inspector: Option<Rect>,
 }
 
@@ -94,15 +99,23 @@ impl WindowLayout {
 /// What the window shows besides the frame.
 #[derive(Debug, Clone)]
 pub struct UiState {
+    /// Playback time (s).
     pub t_s: f64,
+    /// First and last time of the run (s).
     pub span_s: (f64, f64),
+    /// Playing, not paused.
     pub playing: bool,
+    /// The playback speed as shown (`1x`, `0.5x`).
     pub speed_label: String,
     /// The live run's payload names (empty for a replay).
     pub live_payloads: Vec<String>,
+    /// A live run, not a replay.
     pub live: bool,
+    /// Show the help panel.
     pub help: bool,
+    /// A message to show, and whether it is a warning.
     pub message: Option<(String, bool)>,
+    /// The inspector's sections (title, lines); empty when it is hidden.
     pub inspector: Vec<(String, Vec<String>)>,
     /// Payload events of the run: time, phase colour index, attached.
     pub events: Vec<(f64, u8, bool)>,
@@ -111,12 +124,19 @@ pub struct UiState {
 /// What a click in the window asks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum UiAction {
+    /// Play or pause.
     TogglePlay,
+    /// The next faster speed.
     Faster,
+    /// The next slower speed.
     Slower,
+    /// Live runs: attach or detach payload `k` (0-based).
     TogglePayload(usize),
+    /// Live runs: push the Slider (a fixed impulse at the body origin).
     Push,
+    /// Show or hide the inspector.
     ToggleInspector,
+    /// Show or hide the help panel.
     ToggleHelp,
 }
 

@@ -36,13 +36,16 @@ pub enum When {
 /// A mouse button a script can press.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Button {
+    /// The left button.
     Left,
+    /// The right button (a drag with it pushes the Slider in a live run).
     Right,
 }
 
 /// What a scripted event does.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
+    /// A key press.
     Key(KeyPress),
     /// Left press and release at a physical pixel.
     Click([f64; 2]),
@@ -50,15 +53,20 @@ pub enum Action {
     Drag(Button, [f64; 2], [f64; 2]),
     /// Wheel lines (positive: zoom in), at a physical pixel or at the cursor.
     Wheel(f64, Option<[f64; 2]>),
+    /// Move the cursor to a physical pixel.
     Move([f64; 2]),
+    /// Ask for a new inner size (physical px), width then height.
     Resize(u32, u32),
+    /// Close the viewer.
     Quit,
 }
 
 /// One scripted event.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
+    /// When it fires.
     pub when: When,
+    /// What it does.
     pub action: Action,
     /// 1-based line (or `;`-separated item) it came from.
     pub line: usize,
@@ -67,6 +75,7 @@ pub struct Event {
 /// A parsed script, timed events in time order (stable), end events in file order.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Script {
+    /// The events, timed ones in time order, then the end ones.
     pub events: Vec<Event>,
 }
 
@@ -74,36 +83,65 @@ pub struct Script {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("script line {line} `{text}`: {why}")]
 pub struct ScriptError {
+    /// 1-based line (or `;`-separated item).
     pub line: usize,
+    /// The line as written.
     pub text: String,
+    /// What is wrong with it.
     pub why: ScriptProblem,
 }
 
 /// What is wrong with a script line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScriptProblem {
+    /// The line is not `at <seconds>|end <action>`.
     #[error(
         "expected `at <seconds>|end <action>` (actions: key, click, drag, wheel, move, resize, quit)"
     )]
     Syntax,
+    /// The time is not a number; the word.
     #[error("`{0}` is not a time in seconds")]
     NotATime(String),
+    /// The time is negative or not finite.
     #[error("time {0} must be finite and not negative")]
     BadTime(f64),
+    /// An argument is missing; which.
     #[error("missing {0}")]
     Missing(String),
+    /// An argument is not a number.
     #[error("`{word}` is not a number ({what})")]
-    NotANumber { word: String, what: String },
+    NotANumber {
+        /// The word.
+        word: String,
+        /// Which argument.
+        what: String,
+    },
+    /// An argument is not finite.
     #[error("{what} {value} is not finite")]
-    NotFinite { what: String, value: f64 },
+    NotFinite {
+        /// Which argument.
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+    /// A word after the action's arguments.
     #[error("unexpected `{0}`")]
     Unexpected(String),
+    /// A drag button is neither `left` nor `right`.
     #[error("drag button `{0}` must be left or right")]
     DragButton(String),
+    /// A resize is outside 16 to 8192 px.
     #[error("resize {w}x{h}: 16 to 8192 pixels each")]
-    ResizeRange { w: f64, h: f64 },
+    ResizeRange {
+        /// Width asked (px).
+        w: f64,
+        /// Height asked (px).
+        h: f64,
+    },
+    /// The action is not one the script knows.
     #[error("unknown action `{0}` (key, click, drag, wheel, move, resize, quit)")]
     UnknownAction(String),
+    /// The key is not one the script knows.
     #[error("unknown key `{0}`")]
     UnknownKey(String),
 }
@@ -111,18 +149,25 @@ pub enum ScriptProblem {
 /// A `--script` argument that could not be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ScriptArgError {
+    /// The script file cannot be read.
     #[error("cannot read script {}: {source}", path.display())]
     Read {
+        /// The file.
         path: std::path::PathBuf,
+        /// The I/O error.
         #[source]
         source: std::io::Error,
     },
+    /// A line of the script file is wrong.
     #[error("{}: {source}", path.display())]
     File {
+        /// The file.
         path: std::path::PathBuf,
+        /// The line and what is wrong.
         #[source]
         source: ScriptError,
     },
+    /// An item of an inline `--script` is wrong.
     #[error("--script: {0}")]
     Inline(#[source] ScriptError),
 }
