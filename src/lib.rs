@@ -12,6 +12,8 @@
 //! - [`slider_record`]: the ROS 2 interface, recordings imported, runs exported as MCAP;
 //! - [`slider_ident`]: identification from a recording, real against twin.
 
+#![warn(missing_docs)]
+
 pub use slider_core::{
     actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
     platform, random, scenario,
