@@ -10,7 +10,7 @@
 //! disturbance reduced to the current centre of mass, a world-frame force (N) and a torque
 //! about the centre of mass (N m), each the average over the step. The plant applies it
 //! as the impulse `wrench * dt` before the step, like the thruster impulses
-//! ([`slider_plant::Plant::apply_wrench_for_step`]). The random parts draw from streams of
+//! (`slider_plant::Plant::apply_wrench_for_step`). The random parts draw from streams of
 //! the scenario seed given to [`Disturbances::new`]. The stage never sees rapier.
 //!
 //! # The model

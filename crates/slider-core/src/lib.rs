@@ -10,7 +10,6 @@
 //! refuses a bad value with one error type, [`config::ConfigError`].
 
 #![warn(missing_docs)]
-
 // Numeric code indexes parallel fixed-size arrays (x, y, theta; eight thrusters); index
 // loops say that more plainly than zipped iterators.
 #![allow(clippy::needless_range_loop)]

@@ -325,7 +325,7 @@ fn push_header(out: &mut Vec<u8>) {
 /// their layout is done here, and the one case where ryu and `{}` choose differently, an
 /// exact tie between two shortest candidates, which ryu breaks to even and `{}` upwards
 /// (`2^-25`: `{}` writes `...695313`, ryu `...695312`), is corrected
-/// ([`exact_tie_rounded_down`]).
+/// (`exact_tie_rounded_down`).
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
         out.extend_from_slice(if x.is_nan() {

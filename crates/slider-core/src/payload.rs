@@ -11,9 +11,15 @@ use crate::config::{ConfigError, check};
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum PayloadShape {
     /// Rectangle, `size_m = [length along its own x, width]` (m).
-    Box { size_m: [f64; 2] },
+    Box {
+        /// `[length along its own x, width]` (m).
+        size_m: [f64; 2],
+    },
     /// Disk of radius `radius_m` (m).
-    Disk { radius_m: f64 },
+    Disk {
+        /// Radius (m).
+        radius_m: f64,
+    },
 }
 
 impl PayloadShape {

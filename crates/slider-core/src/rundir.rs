@@ -78,7 +78,12 @@ pub enum RunDirError {
     #[error(
         "{dir}: no {what} (a run directory holds log.csv and scenario.toml, as `slider-twin run` writes them)"
     )]
-    Missing { dir: String, what: &'static str },
+    Missing {
+        /// The directory.
+        dir: String,
+        /// The missing file (`log.csv` or `scenario.toml`).
+        what: &'static str,
+    },
 }
 
 /// Reads `dir/log.csv` and `dir/scenario.toml`.

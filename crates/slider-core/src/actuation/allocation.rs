@@ -201,7 +201,10 @@ pub enum AllocError {
     Config(#[from] ConfigError),
     /// clarabel refused to set up the problem (a bug: the dimensions are fixed).
     #[error("allocation: clarabel setup failed: {reason}")]
-    SolverSetup { reason: String },
+    SolverSetup {
+        /// clarabel's message.
+        reason: String,
+    },
 }
 
 /// Counters over the life of an allocator (since `new` or `reset`).

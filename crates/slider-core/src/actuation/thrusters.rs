@@ -5,7 +5,7 @@
 //! [`Actuators::update`] is called once per physics step with that step's commanded
 //! [`ValveState`] (from [`crate::actuation::pwm`]) and returns each thruster's delivered
 //! thrust (N) averaged over the step, which the plant applies as the impulse
-//! `thrust * dt` ([`slider_plant::Plant::step_thrust`]) and the log reports (`thr*`,
+//! `thrust * dt` (`slider_plant::Plant::step_thrust`) and the log reports (`thr*`,
 //! `fx_body_n` ...). [`Actuators::allocation_limits`] gives, for a physics step, the
 //! per-thruster bounds allocation should plan with, from the faults it is told of.
 //!

@@ -8,7 +8,7 @@
 //! `[measurement]` (motion capture), `[actuators]` (valves and faults) and
 //! `[disturbances]` (tilt, uneven table, drag, pushes, biases, random force and torque),
 //! each absent by default, which gives exactly the
-//! ideal twin. Their random parts draw from separate streams of the seed ([`random`]).
+//! ideal twin. Their random parts draw from separate streams of the seed ([`random`](crate::random)).
 //!
 //! [`Scenario::load`] checks the scenario-level rules (names, the timing, the bounds of
 //! Eq. 6, the reference, payloads and events, the initial state, faults and pushes inside
