@@ -22,7 +22,7 @@
 //!   actuator model ([`slider_core::actuation::thrusters`]) delivers.
 //! - [`Plant::apply_impulse_in_world`] is an external push (the `d` of Eq. 1), and
 //!   [`Plant::apply_wrench_for_step`] a disturbance force and torque held for one step
-//!   ([`disturbance`]: tilt, drag, pushes).
+//!   ([`disturbance`](slider_core::disturbance): tilt, drag, pushes).
 //! - [`Plant::state`] returns the body *origin's* pose and velocity in the world frame,
 //!   the total mass, `Izz` about the current centre of mass and that centre of mass in
 //!   the body frame.
@@ -92,9 +92,9 @@
 //!   own the plant has no drag and a level table, and [`Plant::step`]'s thrust is ideal:
 //!   full `thrust_max_n` for every step a valve is open, no rise time, no plume
 //!   interaction. Tilt, an uneven table, drag, pushes, biases and random force and torque
-//!   come from [`disturbance`], thrust scatter, valve delays, rise and fall, leakage and
+//!   come from [`disturbance`](slider_core::disturbance), thrust scatter, valve delays, rise and fall, leakage and
 //!   faults from [`slider_core::actuation::thrusters`]; the motion
-//!   capture ([`mocap`]) reads [`Plant::state`].
+//!   capture ([`mocap`](slider_core::mocap)) reads [`Plant::state`].
 //! - The heading is continuous: after each step it is rapier's angle (in (-pi, pi]) plus
 //!   the multiple of 2 pi closest to the previous value. That is exact while one step
 //!   turns the body by less than pi, which rapier's update guarantees with one substep
@@ -107,7 +107,6 @@
 //! - Non-finite pushes are ignored, so no NaN ever enters the world.
 
 #![warn(missing_docs)]
-
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
