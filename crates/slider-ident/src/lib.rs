@@ -33,7 +33,12 @@ pub enum IdentError {
     #[error(
         "{dir}: no {what} (a run directory holds log.csv and scenario.toml, as `slider-twin import` or `run` write them)"
     )]
-    Missing { dir: String, what: &'static str },
+    Missing {
+        /// The directory.
+        dir: String,
+        /// The missing file (`log.csv` or `scenario.toml`).
+        what: &'static str,
+    },
     /// The recording's `scenario.toml` is refused.
     #[error(transparent)]
     Scenario(#[from] slider_core::scenario::ScenarioError),
@@ -42,23 +47,47 @@ pub enum IdentError {
     Log(#[from] slider_core::log::LogReadError),
     /// A `--params` name is not a parameter or group, or the list names none.
     #[error("unknown parameter `{name}`; known: {known}")]
-    UnknownParam { name: String, known: String },
+    UnknownParam {
+        /// The name given (the whole list when it names none).
+        name: String,
+        /// The parameter and group names there are.
+        known: String,
+    },
     /// The recording has too few rows for the fit (at least 10, and enough for the unknowns).
     #[error("the recording has {rows} rows; this needs at least {need}")]
-    TooShort { rows: usize, need: usize },
+    TooShort {
+        /// Rows of the recording.
+        rows: usize,
+        /// Rows needed.
+        need: usize,
+    },
     /// A row's `payloads` names a payload the scenario does not declare.
     #[error("log row {row}: payload `{name}` is not one of the scenario's payloads")]
-    UnknownPayload { name: String, row: usize },
+    UnknownPayload {
+        /// The payload named.
+        name: String,
+        /// The row (from 0).
+        row: usize,
+    },
     /// The replay model cannot be built for these values (a plant, disturbance or scenario
     /// TOML error).
     #[error("replay model: {what}")]
-    Model { what: String },
+    Model {
+        /// What is wrong.
+        what: String,
+    },
     /// An option is out of its range (`--window`); the message says which and why.
     #[error("{what}")]
-    BadOption { what: String },
+    BadOption {
+        /// The option, its value and its range.
+        what: String,
+    },
     /// Levenberg-Marquardt ended on a usage issue; its termination status.
     #[error("the optimiser stopped: {what}")]
-    Optimiser { what: String },
+    Optimiser {
+        /// The termination status.
+        what: String,
+    },
     /// An output file cannot be written.
     #[error("cannot write {path}: {source}")]
     Write {

@@ -1,6 +1,6 @@
 //! The parameters `identify` can fit: their documented names, units, nominal values (read
 //! from the recording's scenario), the scale the optimiser works in, and how a value
-//! vector becomes a replay [`Model`].
+//! vector becomes the physical values of a replay ([`Values`]).
 //!
 //! Names (`--params` takes any subset, comma separated; `thrust_factors` stands for all
 //! eight, `com` for both offsets, `force_bias` for both axes, `tilt` for both angles):
