@@ -1,7 +1,7 @@
 //! Reading rosbag2 recordings into one flat list of serialized messages: MCAP storage
 //! (a `.mcap` file), SQLite storage (a `.db3` file, rosbag2's `topics` and `messages`
 //! tables) or a bag directory (its `metadata.yaml` names the files; without it, every
-//! `.mcap`/`.db3` in it, in name order). Decoding is [`crate::import`]'s job.
+//! `.mcap`/`.db3` in it, in name order). Decoding is [`crate::import`](mod@crate::import)'s job.
 //!
 //! A file cut short (a recorder killed mid-write) gives the messages before the cut and a
 //! [`BagCut`] saying after which message it stopped; anything else unreadable is a
