@@ -175,9 +175,17 @@ pub enum Camera {
     /// Fit the whole table with at least `margin_px` pixels around it, centred in the
     /// part of the frame right of a `left_panel_px` wide strip kept for the HUD and the
     /// legend (the strip shrinks when the frame is too narrow to keep it).
-    FitTable { margin_px: f64, left_panel_px: f64 },
+    FitTable {
+        /// Space kept around the table (px).
+        margin_px: f64,
+        /// Width of the strip kept at the left for the HUD and legend (px).
+        left_panel_px: f64,
+    },
     /// Keep the Slider at the centre of the frame, `metres_per_px` metres per pixel.
-    Follow { metres_per_px: f64 },
+    Follow {
+        /// Metres per pixel.
+        metres_per_px: f64,
+    },
     /// Look at `centre_in_world_m` with `metres_per_px` metres per pixel.
     Fixed {
         /// World point at the centre of the frame (m).

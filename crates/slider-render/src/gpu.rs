@@ -37,7 +37,12 @@ pub enum RenderError {
     SampleCount(u32),
     /// The target's sample count differs from the renderer's.
     #[error("the target has {target} samples per pixel but the renderer was made for {renderer}")]
-    TargetSamples { target: u32, renderer: u32 },
+    TargetSamples {
+        /// The target's samples per pixel.
+        target: u32,
+        /// The renderer's samples per pixel.
+        renderer: u32,
+    },
     /// A multisampled renderer was given no resolve target; its sample count.
     #[error("a multisampled target needs a resolve target (renderer has {0} samples)")]
     MissingResolve(u32),

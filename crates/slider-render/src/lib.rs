@@ -24,7 +24,6 @@
 //! machines with a tolerance (`tests/render/render_golden.rs`), with the backend pinned.
 
 #![warn(missing_docs)]
-
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 

@@ -29,7 +29,12 @@ pub enum OffscreenError {
     Gpu(#[from] GpuError),
     /// The adapter cannot render `Rgba8Unorm` with this many samples.
     #[error("adapter {adapter} cannot render Rgba8Unorm with {samples} samples")]
-    NoMsaa { adapter: String, samples: u32 },
+    NoMsaa {
+        /// The adapter.
+        adapter: String,
+        /// Samples per pixel asked.
+        samples: u32,
+    },
     /// The target format is not `Rgba8Unorm` or `Rgba8UnormSrgb`; the format asked.
     #[error("off-screen targets are Rgba8Unorm or Rgba8UnormSrgb, not {0:?}")]
     Format(wgpu::TextureFormat),

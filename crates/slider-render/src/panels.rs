@@ -68,7 +68,12 @@ impl std::str::FromStr for Layout {
 pub enum PanelsError {
     /// The frame is smaller than [`MIN_SIZE_PX`].
     #[error("a scene+scopes frame must be at least {min:?} px, not {got:?}")]
-    TooSmall { min: [u32; 2], got: [u32; 2] },
+    TooSmall {
+        /// Smallest frame `[width, height]` (px).
+        min: [u32; 2],
+        /// The frame asked (px).
+        got: [u32; 2],
+    },
     /// No run has a log row.
     #[error("nothing to draw: no run has log rows")]
     NoRows,

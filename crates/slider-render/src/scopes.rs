@@ -99,6 +99,7 @@ pub const SCOPES: [ScopeKind; 11] = [
 /// Where each part of the scope column goes (px, whole pixels).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScopesLayout {
+    /// The whole scope column.
     pub area: Rect,
     /// HUD and legend.
     pub header: Rect,
