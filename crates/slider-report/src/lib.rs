@@ -27,7 +27,6 @@
 //! drawn appear in the report as a message, not as a failure of the command.
 
 #![warn(missing_docs)]
-
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
