@@ -142,7 +142,6 @@
 //! columns ([`table`]); `sweep-merge` reads both and refuses a directory where they differ.
 
 #![warn(missing_docs)]
-
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 

@@ -195,7 +195,12 @@ pub enum ParamKind {
     /// A grid axis: `values`, `range` or `variants`.
     Axis(Vec<Level>),
     /// A distribution drawn per case: `uniform`, `normal` or `choice`.
-    Draw { key: KeyPath, dist: Dist },
+    Draw {
+        /// The key the draw is written to.
+        key: KeyPath,
+        /// Its distribution.
+        dist: Dist,
+    },
 }
 
 /// One parameter of the sweep.

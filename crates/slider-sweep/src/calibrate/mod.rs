@@ -2,7 +2,7 @@
 //! of the platform's unknowns to the paper's Table 2, both written in
 //! `assets/report/calibration.toml` (`[tuning]`, `[platform_fit]`).
 //!
-//! The protocol, in order, each step with the one search of [`search`]:
+//! The protocol, in order, each step with the one search of [`search`](mod@search):
 //! 1. **Tune (round 1).** For each controller, its free parameters minimise the tuning
 //!    objective ([`objective::tuning_cost`]) averaged over the *training* scenarios only
 //!    (the holding runs), on the platform with the fit's parameters at their `start`
