@@ -39,7 +39,6 @@
 //! [`ViewerError::NoDisplay`], whose one-line message points to `slider-twin render`.
 
 #![warn(missing_docs)]
-
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
 
@@ -165,7 +164,7 @@ pub struct ViewConfig {
     pub path: PathBuf,
     /// Live runs: the controller instead of the scenario's own.
     pub controller: Option<ControllerKind>,
-    /// Live runs: the run directory [default: `<captures>/<name>/<controller>-live`].
+    /// Live runs: the run directory (default: `<captures>/<name>/<controller>-live`).
     pub out: Option<PathBuf>,
     /// Where screenshots go (`<captures>/<scenario>/screenshots/`) and the default live
     /// run directory's parent.
@@ -438,6 +437,9 @@ pub struct ViewArgs {
     #[arg(long, value_parser = parse_controller)]
     pub controller: Option<ControllerKind>,
     /// Live runs: the run directory written on quit or at the end [default: captures/<name>/<controller>-live]
+    // This doc comment is also the `--help` text, where `<name>` reads as a placeholder,
+    // not an HTML tag.
+    #[allow(rustdoc::invalid_html_tags)]
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Window size WIDTHxHEIGHT in logical pixels

@@ -4,7 +4,7 @@
 //!
 //! Replay: the rows of a run directory; the view time moves over them.
 //!
-//! Live: a [`Sim`] computes rows as the view time needs them. The view time `t_s` is the
+//! Live: a [`Sim`](slider_sim::sim::Sim) computes rows as the view time needs them. The view time `t_s` is the
 //! accumulator: each displayed frame adds its wall-clock time times the speed, and control
 //! ticks (each the fixed physics steps of one control period) run until the log reaches
 //! `t_s` (one row past it, so the pose between two rows can be interpolated). A frame
