@@ -11,9 +11,15 @@ use crate::config::{ConfigError, check};
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum PayloadShape {
     /// Rectangle, `size_m = [length along its own x, width]` (m).
-    Box { size_m: [f64; 2] },
+    Box {
+        /// `[length along its own x, width]` (m).
+        size_m: [f64; 2],
+    },
     /// Disk of radius `radius_m` (m).
-    Disk { radius_m: f64 },
+    Disk {
+        /// Radius (m).
+        radius_m: f64,
+    },
 }
 
 impl PayloadShape {
@@ -31,9 +37,12 @@ impl PayloadShape {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadSpec {
+    /// Its name (letters, digits, `-`, `_`, `.`), as the payload events and the log's
+    /// `payloads` column refer to it.
     pub name: String,
     /// Mass (kg), > 0.
     pub mass_kg: f64,
+    /// Its outline, for its collider, its own inertia and the renderer.
     pub shape: PayloadShape,
     /// Where its centre sits in the body frame (m).
     pub position_in_body_m: [f64; 2],

@@ -5,7 +5,7 @@
 //! [`Actuators::update`] is called once per physics step with that step's commanded
 //! [`ValveState`] (from [`crate::actuation::pwm`]) and returns each thruster's delivered
 //! thrust (N) averaged over the step, which the plant applies as the impulse
-//! `thrust * dt` ([`slider_plant::Plant::step_thrust`]) and the log reports (`thr*`,
+//! `thrust * dt` (`slider_plant::Plant::step_thrust`) and the log reports (`thr*`,
 //! `fx_body_n` ...). [`Actuators::allocation_limits`] gives, for a physics step, the
 //! per-thruster bounds allocation should plan with, from the faults it is told of.
 //!
@@ -118,6 +118,7 @@ pub struct FaultSpec {
     pub thruster: i64,
     /// Start (s).
     pub at_s: f64,
+    /// What the valve does from `at_s` (`stuck-closed`, `stuck-open`, `degraded`).
     pub kind: FaultKind,
     /// Remaining thrust fraction, in [0, 1]; `degraded` only (required there).
     #[serde(default)]
