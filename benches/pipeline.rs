@@ -1,8 +1,9 @@
 //! Speed of the pipeline (criterion): a whole 180 s tracking run headless, the same run
 //! writing its run directory (`log.csv`, the real `run_to_dir`), one allocation solve
 //! (fast path and clarabel), one controller update, and bare rapier stepping of the
-//! same body for the same simulated time (the floor the pipeline is compared against).
-//! After the run group it prints the medians of its own samples: the real-time factor of
+//! same body for the same simulated time (the floor the pipeline is compared against),
+//! and the pick-up experiment stretched to 180 s with two free payloads and the table's
+//! walls (`contacts_180s`, which prints its real-time factor). After the run group it prints the medians of its own samples: the real-time factor of
 //! the run with its log and its ratio to bare rapier stepping.
 
 use std::hint::black_box;
@@ -184,6 +185,51 @@ fn bench_run(c: &mut Criterion) {
     g.finish();
 }
 
+/// The pick-up experiment (`assets/contact/dock_carry.toml`) stretched to 180 s, with a
+/// second free payload (a 5 kg disk resting in a corner of the table): two free bodies,
+/// four walls, the capture, the latch and the release.
+fn dock_carry_two_payloads() -> Scenario {
+    let text = std::fs::read_to_string("assets/contact/dock_carry.toml")
+        .unwrap()
+        .replacen("duration_s = 100.0", "duration_s = 180.0", 1)
+        + "\n[[free_payloads]]\nname = \"disk\"\nmass_kg = 5.0\nshape = { kind = \"disk\", radius_m = 0.15 }\npose = [-1.0, -1.0, 0.0]\n";
+    let s =
+        Scenario::from_str_at(&text, Some(Path::new("assets/contact/dock_carry.toml"))).unwrap();
+    assert_eq!(s.file.free_payloads.len(), 2);
+    s
+}
+
+fn bench_contacts(c: &mut Criterion) {
+    let s = dock_carry_two_payloads();
+    let mut g = c.benchmark_group("contacts_180s");
+    g.sample_size(10);
+    let dir = tempfile::tempdir().unwrap();
+    let mut samples: Vec<(u64, Duration)> = Vec::new();
+    g.bench_function("two_free_payloads_writing_run_dir", |b| {
+        b.iter_custom(|n| {
+            let t0 = Instant::now();
+            for _ in 0..n {
+                let r = slider_twin::run::run_to_dir(&s, dir.path(), |_, _| {}).unwrap();
+                black_box(r.rows.len());
+            }
+            let d = t0.elapsed();
+            samples.push((n, d));
+            d
+        })
+    });
+    g.finish();
+    if samples.is_empty() {
+        return;
+    }
+    let run_s = median_per_iter(&samples);
+    let sim_s = s.file.duration_s;
+    println!(
+        "dock-carry {sim_s} s with two free payloads, walls and its run directory: median {:.1} ms = {:.0}x real time",
+        run_s * 1e3,
+        sim_s / run_s
+    );
+}
+
 fn wrenches() -> Vec<Vec3> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     (0..256)
@@ -257,5 +303,11 @@ fn bench_controllers(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_run, bench_allocation, bench_controllers);
+criterion_group!(
+    benches,
+    bench_run,
+    bench_contacts,
+    bench_allocation,
+    bench_controllers
+);
 criterion_main!(benches);

@@ -13,8 +13,8 @@
 //! - [`slider_ident`]: identification from a recording, real against twin.
 
 pub use slider_core::{
-    actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
-    platform, random, scenario,
+    actuation, config, contact, control, disturbance, limits, log, metrics, mocap, msg, paper,
+    payload, platform, random, scenario,
 };
 pub use slider_ident as ident;
 pub use slider_plant as plant;

@@ -8,6 +8,7 @@ mod common;
 
 mod twin {
     mod closed_loop;
+    mod contacts;
     mod disturbance_models;
     mod limits;
     mod physics;

@@ -15,6 +15,7 @@
 
 pub mod actuation;
 pub mod config;
+pub mod contact;
 pub mod control;
 pub mod disturbance;
 pub mod limits;

@@ -213,6 +213,28 @@ impl Metrics {
         serde_json::to_string_pretty(self).expect("metrics serialise") + "\n"
     }
 
+    /// `metrics.json` text with the `contacts` object last when there is one; without
+    /// one, exactly [`Metrics::to_json`].
+    pub fn to_json_with(&self, contacts: Option<&crate::contact::ContactMetrics>) -> String {
+        #[derive(Serialize)]
+        struct WithContacts<'a> {
+            #[serde(flatten)]
+            metrics: &'a Metrics,
+            contacts: &'a crate::contact::ContactMetrics,
+        }
+        match contacts {
+            None => self.to_json(),
+            Some(contacts) => {
+                serde_json::to_string_pretty(&WithContacts {
+                    metrics: self,
+                    contacts,
+                })
+                .expect("metrics serialise")
+                    + "\n"
+            }
+        }
+    }
+
     /// A plain-text table for the terminal.
     pub fn table(&self) -> String {
         let mut s = String::new();

@@ -63,29 +63,41 @@ pub const MAX_PAYLOAD_LENGTH_M: f64 = 2.0;
 /// [`MAX_PAYLOAD_LENGTH_M`]) so that no accepted payload can make the plant's mass
 /// properties overflow.
 pub fn validate_payload(k: usize, p: &PayloadSpec) -> Result<(), ConfigError> {
-    check::positive_at_most(
-        &format!("payloads[{k}].mass_kg"),
-        p.mass_kg,
-        MAX_PAYLOAD_MASS_KG,
-        "kg",
-    )?;
-    match &p.shape {
-        PayloadShape::Box { size_m } => {
-            for (i, v) in size_m.iter().enumerate() {
-                let key = format!("payloads[{k}].shape.size_m[{i}]");
-                check::positive_at_most(&key, *v, MAX_PAYLOAD_LENGTH_M, "m")?;
-            }
-        }
-        PayloadShape::Disk { radius_m } => check::positive_at_most(
-            &format!("payloads[{k}].shape.radius_m"),
-            *radius_m,
-            MAX_PAYLOAD_LENGTH_M,
-            "m",
-        )?,
-    }
+    validate_mass_and_shape(&format!("payloads[{k}]"), p.mass_kg, &p.shape)?;
     for (i, v) in p.position_in_body_m.iter().enumerate() {
         let key = format!("payloads[{k}].position_in_body_m[{i}]");
         check::within(&key, *v, -MAX_PAYLOAD_LENGTH_M, MAX_PAYLOAD_LENGTH_M, "m")?;
     }
     check::finite(&format!("payloads[{k}].angle_rad"), p.angle_rad)
+}
+
+/// The mass and shape ranges of any payload, scheduled or free ([`MAX_PAYLOAD_MASS_KG`],
+/// [`MAX_PAYLOAD_LENGTH_M`]); keys `{prefix}.mass_kg`, `{prefix}.shape.size_m[i]`,
+/// `{prefix}.shape.radius_m`.
+pub fn validate_mass_and_shape(
+    prefix: &str,
+    mass_kg: f64,
+    shape: &PayloadShape,
+) -> Result<(), ConfigError> {
+    check::positive_at_most(
+        &format!("{prefix}.mass_kg"),
+        mass_kg,
+        MAX_PAYLOAD_MASS_KG,
+        "kg",
+    )?;
+    match shape {
+        PayloadShape::Box { size_m } => {
+            for (i, v) in size_m.iter().enumerate() {
+                let key = format!("{prefix}.shape.size_m[{i}]");
+                check::positive_at_most(&key, *v, MAX_PAYLOAD_LENGTH_M, "m")?;
+            }
+            Ok(())
+        }
+        PayloadShape::Disk { radius_m } => check::positive_at_most(
+            &format!("{prefix}.shape.radius_m"),
+            *radius_m,
+            MAX_PAYLOAD_LENGTH_M,
+            "m",
+        ),
+    }
 }

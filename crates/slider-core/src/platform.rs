@@ -10,6 +10,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 use crate::config::{ConfigError, check};
+use crate::contact::DockingSpec;
 use crate::limits::{
     MAX_DIRECTION_DEG, MAX_PLATFORM_IZZ_KGM2, MAX_PLATFORM_MASS_KG, MAX_PLATFORM_SIZE_M,
     MAX_THRUST_N,
@@ -62,23 +63,57 @@ pub enum PlatformError {
 }
 
 impl Platform {
-    /// Reads and validates a platform file.
+    /// Reads and validates a platform file. A `[docking]` table in it is checked too and
+    /// then left out ([`Platform::load_with_docking`] keeps it).
     pub fn load(path: &Path) -> Result<Self, PlatformError> {
+        Self::load_with_docking(path).map(|(p, _)| p)
+    }
+
+    /// Reads and validates a platform file and its optional `[docking]` table (the
+    /// Slider's docking interface, [`DockingSpec`]).
+    pub fn load_with_docking(path: &Path) -> Result<(Self, Option<DockingSpec>), PlatformError> {
+        let shown = || path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| PlatformError::Read {
-            path: path.display().to_string(),
+            path: shown(),
             reason: e.to_string(),
         })?;
-        let platform: Platform = toml::from_str(&text).map_err(|e| PlatformError::Parse {
-            path: path.display().to_string(),
+        let mut table: toml::Table = toml::from_str(&text).map_err(|e| PlatformError::Parse {
+            path: shown(),
+            reason: e.to_string(),
+        })?;
+        let docking = match table.remove("docking") {
+            None => None,
+            Some(d) => {
+                let d: DockingSpec =
+                    d.try_into()
+                        .map_err(|e: toml::de::Error| PlatformError::Parse {
+                            path: shown(),
+                            reason: format!("in the [docking] table: {}", e.message()),
+                        })?;
+                d.validate().map_err(|error| PlatformError::Invalid {
+                    path: shown(),
+                    error,
+                })?;
+                Some(d)
+            }
+        };
+        // Without a docking table the text is parsed as it always was (same messages).
+        let platform: Platform = if docking.is_none() {
+            toml::from_str(&text)
+        } else {
+            toml::Value::Table(table).try_into()
+        }
+        .map_err(|e| PlatformError::Parse {
+            path: shown(),
             reason: e.to_string(),
         })?;
         platform
             .validate()
             .map_err(|error| PlatformError::Invalid {
-                path: path.display().to_string(),
+                path: shown(),
                 error,
             })?;
-        Ok(platform)
+        Ok((platform, docking))
     }
 
     /// The LTU Slider of docs/platform.md, from the shipped `assets/platform/slider.toml`

@@ -71,6 +71,12 @@
 //! momentum of Slider plus arriving payload is conserved (a perfectly inelastic docking;
 //! the jolt turns the Slider when the payload is off-centre).
 //!
+//! [`Plant::with_contacts`] adds the table's walls, payloads resting on the table as
+//! bodies of their own and the docking interface that picks them up by contact, then
+//! locks them into the Slider's body exactly as [`Plant::attach`] mounts a scheduled one
+//! (the module `contact`'s doc says how; [`Plant::take_contact_events`] gives the
+//! events, [`Plant::release`] opens the latch).
+//!
 //! Attaching an attached payload, detaching a detached one, or naming an index beyond
 //! the payload list is ignored (the scenario validation prevents all three);
 //! [`Plant::try_attach`] and [`Plant::try_detach`] report them as errors instead.
@@ -88,7 +94,9 @@
 //!   corrected Eq. (4) when unloaded.
 //!
 //! # Assumptions and limits
-//! - Payloads are mounted rigidly; the table is unbounded (no walls, no contacts). On its
+//! - Payloads are mounted rigidly. Without [`Plant::with_contacts`] the table is unbounded
+//!   (no walls, no contacts, nothing else in the world); with it, free payloads, the
+//!   table's edges and pick-up by contact are the `contact` module's. On its
 //!   own the plant has no drag and a level table, and [`Plant::step`]'s thrust is ideal:
 //!   full `thrust_max_n` for every step a valve is open, no rise time, no plume
 //!   interaction. Tilt, an uneven table, drag, pushes, biases and random force and torque
@@ -108,6 +116,9 @@
 
 // Numeric code indexes parallel fixed-size arrays; index loops say that more plainly.
 #![allow(clippy::needless_range_loop)]
+
+mod contact;
+pub use contact::{APART_M, FreePayloadPose, TOUCH_M, WALL_NAMES, WALL_THICKNESS_M};
 
 use rapier2d::prelude::{
     ColliderBuilder, ColliderHandle, IntegrationParameters, MassProperties, PhysicsWorld, Pose,
@@ -161,6 +172,24 @@ pub struct Plant {
     /// Per thruster, the angular impulse about the current centre of mass of one step at
     /// full thrust (N m s); recomputed whenever the centre of mass moves.
     ang_impulse_n_m_s: [f64; N_THRUSTERS],
+    /// The table, free payloads and docking interface ([`Plant::with_contacts`]); `None`:
+    /// nothing to touch, the plant of the module doc.
+    contacts: Option<Box<contact::ContactWorld>>,
+}
+
+/// A payload's collider at `pose` (relative to its parent, or in the world): the shape
+/// with the mass properties of a uniform body about its own centre, set explicitly.
+fn payload_collider(shape: &PayloadShape, mass_kg: f64, pose: Pose) -> ColliderBuilder {
+    match shape {
+        PayloadShape::Box { size_m: [a, b] } => ColliderBuilder::cuboid(a / 2.0, b / 2.0),
+        PayloadShape::Disk { radius_m } => ColliderBuilder::ball(*radius_m),
+    }
+    .position(pose)
+    .mass_properties(MassProperties::new(
+        Vector::ZERO,
+        mass_kg,
+        shape.izz_own_kgm2(mass_kg),
+    ))
 }
 
 /// `omega x r` in the plane (rad/s x m = m/s).
@@ -248,6 +277,7 @@ impl Plant {
             n_steps: 0,
             theta_rad: theta,
             ang_impulse_n_m_s: [0.0; N_THRUSTERS],
+            contacts: None,
         };
         plant.update_thruster_moments();
         Ok(plant)
@@ -330,9 +360,11 @@ impl Plant {
 
     /// Advance one physics step with nothing applied (the benchmark floor).
     pub fn step_free(&mut self) {
+        self.contacts_before_step();
         self.world.step();
         self.n_steps += 1;
         self.unwrap_heading();
+        self.contacts_after_step();
     }
 
     /// Puts payload `payload` on (ignored if it is on already or does not exist).
@@ -350,16 +382,11 @@ impl Plant {
         self.check_payload(payload, false)?;
         let p = &self.payloads[payload];
         let [px, py] = p.position_in_body_m;
-        let collider = match p.shape {
-            PayloadShape::Box { size_m: [a, b] } => ColliderBuilder::cuboid(a / 2.0, b / 2.0),
-            PayloadShape::Disk { radius_m } => ColliderBuilder::ball(radius_m),
-        }
-        .position(Pose::new(Vector::new(px, py), p.angle_rad))
-        .mass_properties(MassProperties::new(
-            Vector::ZERO,
+        let collider = payload_collider(
+            &p.shape,
             p.mass_kg,
-            p.shape.izz_own_kgm2(p.mass_kg),
-        ))
+            Pose::new(Vector::new(px, py), p.angle_rad),
+        )
         .build();
         self.change_mass(
             |world, body| {
@@ -481,14 +508,23 @@ impl Plant {
         edit: impl FnOnce(&mut PhysicsWorld, RigidBodyHandle) -> Option<ColliderHandle>,
         payload: usize,
     ) {
+        let handle = self.change_mass_with(edit);
+        self.payload_colliders[payload] = handle;
+        self.attached[payload] = handle.is_some();
+    }
+
+    /// Adds or removes a collider of the Slider's body (`edit` returns the new one, if
+    /// any), recomputes the mass properties now and restores the velocity field.
+    fn change_mass_with(
+        &mut self,
+        edit: impl FnOnce(&mut PhysicsWorld, RigidBodyHandle) -> Option<ColliderHandle>,
+    ) -> Option<ColliderHandle> {
         let rb = &self.world.bodies[self.body];
         let origin = rb.translation();
         let v_origin = rb.velocity_at_point(origin);
         let omega = rb.angvel();
 
         let handle = edit(&mut self.world, self.body);
-        self.payload_colliders[payload] = handle;
-        self.attached[payload] = handle.is_some();
 
         let world = &mut self.world;
         let rb = &mut world.bodies[self.body];
@@ -498,6 +534,7 @@ impl Plant {
         let com = rb.center_of_mass();
         rb.set_linvel(v_origin + omega_cross(omega, com - origin), true);
         self.update_thruster_moments();
+        handle
     }
 
     /// Recomputes each thruster's full-step angular impulse about the current centre of

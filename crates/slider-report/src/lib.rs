@@ -1015,6 +1015,7 @@ fn scenario_section(
         ReferenceSpec::Circle { .. } => "circle",
         ReferenceSpec::Waypoints { .. } => "waypoints",
         ReferenceSpec::Recorded { .. } => "recorded",
+        ReferenceSpec::Approach { .. } => "approach",
     };
     doc.p(format!(
         "{} File {}; reference `{kind}`; {} s in {} control ticks of {} s (physics step {} s); peaks after {} s. Run directories: `runs/{}/<controller>/`.",

@@ -20,6 +20,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
+use slider_core::contact::{ContactEvent, ContactMetrics, contact_metrics, events_csv};
 use slider_core::log::{LOG_FLUSH_INTERVAL, LogError, LogRow, LogWriter};
 use slider_core::metrics::Metrics;
 use slider_core::scenario::Scenario;
@@ -232,6 +233,10 @@ pub struct RunOutcome {
     pub stop: Option<Stop>,
     /// The run directory written, if any.
     pub dir: Option<PathBuf>,
+    /// The contact events (`events.csv`), empty for a run without contacts.
+    pub contact_events: Vec<ContactEvent>,
+    /// The `contacts` object of `metrics.json`, for a run with a table or free payloads.
+    pub contacts: Option<ContactMetrics>,
 }
 
 /// One run of one scenario, from the first tick to its files.
@@ -289,7 +294,7 @@ impl<'a> RunSession<'a> {
         std::fs::create_dir_all(dir).map_err(|e| io_error("create", dir, e))?;
         let scen = dir.join("scenario.toml");
         std::fs::write(&scen, scenario.resolved_toml()).map_err(|e| io_error("write", &scen, e))?;
-        for stale in ["metrics.json", "inputs.csv"] {
+        for stale in ["metrics.json", "inputs.csv", "events.csv"] {
             let p = dir.join(stale);
             if p.exists() {
                 std::fs::remove_file(&p).map_err(|e| io_error("remove stale", &p, e))?;
@@ -447,10 +452,36 @@ impl<'a> RunSession<'a> {
         m
     }
 
-    /// Writes the run directory as it is now (flushes `log.csv`, writes `metrics.json`
-    /// and `inputs.csv`) without ending the session: a live front end saves this way.
+    /// The contact counts and the error peaks after each capture so far, for a scenario
+    /// with a table or free payloads ([`Scenario::has_contacts`]); `None` otherwise.
+    pub fn contact_metrics(&self) -> Option<ContactMetrics> {
+        self.scenario
+            .has_contacts()
+            .then(|| contact_metrics(self.sim.contact_events(), &self.rows))
+    }
+
+    /// Writes (or, for a run without contacts, removes a stale) `events.csv` in `dir`.
+    fn write_events(&self, dir: &Path) -> Result<(), SessionError> {
+        let epath = dir.join("events.csv");
+        if self.scenario.has_contacts() {
+            std::fs::write(&epath, events_csv(self.sim.contact_events()))
+                .map_err(|e| io_error("write", &epath, e))?;
+        } else if epath.exists() {
+            std::fs::remove_file(&epath).map_err(|e| io_error("remove stale", &epath, e))?;
+        }
+        Ok(())
+    }
+
+    /// Writes the run directory as it is now (flushes `log.csv`, writes `metrics.json`,
+    /// `inputs.csv` and, with contacts, `events.csv`) without ending the session: a live
+    /// front end saves this way.
     pub fn save(&mut self) -> Result<(), SessionError> {
         let metrics = self.metrics();
+        let contacts = self.contact_metrics();
+        if let Some(out) = &self.out {
+            let dir = out.dir.clone();
+            self.write_events(&dir)?;
+        }
         let names: Vec<String> = self
             .scenario
             .file
@@ -463,7 +494,8 @@ impl<'a> RunSession<'a> {
         };
         out.log.flush()?;
         let mpath = out.dir.join("metrics.json");
-        std::fs::write(&mpath, metrics.to_json()).map_err(|e| io_error("write", &mpath, e))?;
+        std::fs::write(&mpath, metrics.to_json_with(contacts.as_ref()))
+            .map_err(|e| io_error("write", &mpath, e))?;
         let ipath = out.dir.join("inputs.csv");
         if self.inputs.is_empty() {
             if ipath.exists() {
@@ -489,8 +521,10 @@ impl<'a> RunSession<'a> {
             .map_err(|e| io_error("write", &scen, e))?;
         slider_core::log::write_log(&dir.join("log.csv"), &self.rows)?;
         let mpath = dir.join("metrics.json");
-        std::fs::write(&mpath, self.metrics().to_json())
+        let contacts = self.contact_metrics();
+        std::fs::write(&mpath, self.metrics().to_json_with(contacts.as_ref()))
             .map_err(|e| io_error("write", &mpath, e))?;
+        self.write_events(dir)?;
         let ipath = dir.join("inputs.csv");
         if self.inputs.is_empty() {
             if ipath.exists() {
@@ -518,6 +552,8 @@ impl<'a> RunSession<'a> {
             None => None,
         };
         Ok(RunOutcome {
+            contacts: self.contact_metrics(),
+            contact_events: self.sim.contact_events().to_vec(),
             metrics: self.metrics(),
             rows: self.rows,
             stop: self.stop,

@@ -21,6 +21,7 @@ use slider_core::actuation::allocation::{AllocError, Allocator, ThrustAllocator}
 use slider_core::actuation::pwm::Pwm;
 use slider_core::actuation::thrusters::Actuators;
 use slider_core::config::ConfigError;
+use slider_core::contact::ContactEvent;
 use slider_core::control::asmc::Asmc;
 use slider_core::control::blf::Blf;
 use slider_core::control::pd::Pd;
@@ -73,6 +74,11 @@ pub struct Sim {
     /// tick whose controller failed, [`SimError::Controller`]): the next [`Sim::tick`]
     /// goes on from here.
     pending: Option<(PlantState, Measurement, String)>,
+    /// `[[releases]]` in physics steps: (step, free payload), in time order.
+    releases: Vec<(u64, usize)>,
+    next_release: usize,
+    /// Contact events so far ([`slider_core::contact`]).
+    contact_events: Vec<ContactEvent>,
 }
 
 /// Why a run stopped early.
@@ -150,6 +156,8 @@ pub struct Pipeline {
     pub disturbances: Option<Disturbances>,
     /// The payload events in physics steps, in the order they act.
     events: Vec<StepEvent>,
+    /// `[[releases]]` in physics steps, in the order they act.
+    releases: Vec<(u64, usize)>,
 }
 
 impl Pipeline {
@@ -173,7 +181,16 @@ impl Pipeline {
             || scenario.platform.clone(),
             |a| a.as_built(&scenario.platform),
         );
-        let plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(refuse)?;
+        let mut plant = Plant::new(&as_built, &f.payloads, &f.initial, dt).map_err(refuse)?;
+        if scenario.has_contacts() {
+            plant = plant
+                .with_contacts(
+                    f.table.as_ref(),
+                    &f.free_payloads,
+                    scenario.docking.as_ref(),
+                )
+                .map_err(refuse)?;
+        }
         let allocator = Allocator::new(&scenario.platform, &f.allocation).map_err(|e| match e {
             AllocError::Config(e) => scenario.refuse(e),
             other => ScenarioError::Allocation {
@@ -199,7 +216,17 @@ impl Pipeline {
         f.pd.validate().map_err(refuse)?;
         let controller = make_controller(scenario, f.controller);
         let events = step_events(scenario).map_err(refuse)?;
+        let mut releases: Vec<(u64, usize)> = f
+            .releases
+            .iter()
+            .filter_map(|r| {
+                let k = f.free_payloads.iter().position(|p| p.name == r.payload)?;
+                Some(((r.at_s / dt - 1e-9).ceil().max(0.0) as u64, k))
+            })
+            .collect();
+        releases.sort();
         Ok(Pipeline {
+            releases,
             as_built,
             plant,
             controller,
@@ -292,6 +319,7 @@ impl Sim {
             actuators,
             disturbances,
             events,
+            releases,
         } = pipeline;
         Sim {
             limits_in_use: allocator.nominal_thrust_limits(),
@@ -306,6 +334,9 @@ impl Sim {
             disturbances,
             events,
             next_event: 0,
+            releases,
+            next_release: 0,
+            contact_events: Vec::new(),
             pending: None,
             tick: 0,
             n_ticks: scenario.n_ticks(),
@@ -363,6 +394,24 @@ impl Sim {
                 self.plant.detach(payload)
             }
         }
+    }
+
+    /// Opens the latch holding free payload `k` (order of `[[free_payloads]]`) now
+    /// (interactive use, a front end's command); `false` if it was not held.
+    pub fn release(&mut self, k: usize) -> bool {
+        let done = self.plant.release(k);
+        self.contact_events.extend(self.plant.take_contact_events());
+        done
+    }
+
+    /// The free payloads now (pose, docked), for drawing; empty without any.
+    pub fn free_payloads(&self) -> Vec<slider_plant::FreePayloadPose> {
+        self.plant.free_payload_poses()
+    }
+
+    /// The contact events so far (`events.csv`), in the order they happened.
+    pub fn contact_events(&self) -> &[ContactEvent] {
+        &self.contact_events
     }
 
     /// Applies an external impulse (N s) at a world point (m) before the next step.
@@ -479,6 +528,7 @@ impl Sim {
             let step = first_step + j as u64;
             let step_state = if j > 0 {
                 apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+                self.apply_due_releases(step);
                 if self.mocap.is_some() || self.disturbances.is_some() {
                     let s = self.plant.state();
                     if let Some(m) = self.mocap.as_mut() {
@@ -507,6 +557,7 @@ impl Sim {
                 impulse[l] += thrust[l] * dt;
             }
         }
+        self.contact_events.extend(self.plant.take_contact_events());
         let avg = impulse.map(|i| i / tc);
         let delivered = Delivered {
             thrust_n: avg,
@@ -544,6 +595,7 @@ impl Sim {
             .zip(&self.scenario.file.payloads)
             .filter(|(on, _)| **on)
             .map(|(_, p)| p.name.as_str())
+            .chain(self.plant.docked_names())
             .collect();
         if names.is_empty() {
             "none".into()
@@ -554,6 +606,19 @@ impl Sim {
 
     fn apply_events(&mut self, step: u64) {
         apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
+        self.apply_due_releases(step);
+        self.contact_events.extend(self.plant.take_contact_events());
+    }
+
+    /// Applies every `[[releases]]` entry due at or before `step`.
+    fn apply_due_releases(&mut self, step: u64) {
+        while let Some(&(at, k)) = self.releases.get(self.next_release) {
+            if at > step {
+                break;
+            }
+            self.plant.release(k);
+            self.next_release += 1;
+        }
     }
 }
 

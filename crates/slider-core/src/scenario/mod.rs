@@ -27,6 +27,7 @@ use crate::actuation::allocation::AllocationConfig;
 use crate::actuation::pwm::PwmConfig;
 use crate::actuation::thrusters::ActuatorConfig;
 use crate::config::{ConfigError, check};
+use crate::contact::{DockingSpec, FreePayloadSpec, ReleaseEvent, TableConfig};
 use crate::control::asmc::AsmcConfig;
 use crate::control::blf::BlfConfig;
 use crate::control::bounds::BoundsConfig;
@@ -60,12 +61,16 @@ impl<'de> Deserialize<'de> for PlatformSource {
         use serde::de::Error;
         match toml::Value::deserialize(d)? {
             toml::Value::String(p) => Ok(PlatformSource::Path(p)),
-            toml::Value::Table(t) => toml::Value::Table(t)
-                .try_into::<Platform>()
-                .map(PlatformSource::Inline)
-                .map_err(|e| {
-                    D::Error::custom(format!("in the inline [platform] table: {}", e.message()))
-                }),
+            toml::Value::Table(mut t) => {
+                // An inline `[platform.docking]` is read by `Scenario::from_str_at`.
+                t.remove("docking");
+                toml::Value::Table(t)
+                    .try_into::<Platform>()
+                    .map(PlatformSource::Inline)
+                    .map_err(|e| {
+                        D::Error::custom(format!("in the inline [platform] table: {}", e.message()))
+                    })
+            }
             other => Err(D::Error::custom(format!(
                 "`platform` must be a path (a string) or an inline table, not {}",
                 other.type_str()
@@ -183,6 +188,16 @@ pub struct ScenarioFile {
     /// `[disturbances]`: tilt, drag, pushes ([`crate::disturbance`]); absent: none.
     #[serde(default)]
     pub disturbances: Option<DisturbanceConfig>,
+    /// `[table]`: the table's size and edges ([`crate::contact`]); absent: unbounded.
+    #[serde(default)]
+    pub table: Option<TableConfig>,
+    /// `[[free_payloads]]`: payloads resting on the table as bodies of their own, picked
+    /// up by the docking interface of the platform file.
+    #[serde(default)]
+    pub free_payloads: Vec<FreePayloadSpec>,
+    /// `[[releases]]`: the latch holding a free payload opens at a time.
+    #[serde(default)]
+    pub releases: Vec<ReleaseEvent>,
 }
 
 /// A loaded scenario: parsed, its scenario-level rules checked (the stages check their
@@ -191,6 +206,9 @@ pub struct ScenarioFile {
 pub struct Scenario {
     pub file: ScenarioFile,
     pub platform: Platform,
+    /// The platform's docking interface (`[docking]` of the platform file or of the
+    /// inline `[platform]` table), if it has one.
+    pub docking: Option<DockingSpec>,
     /// Where it was read from (for messages), if from a file.
     pub source: Option<PathBuf>,
     /// The original text (kept so a run directory records exactly what ran).
@@ -262,30 +280,50 @@ impl Scenario {
             path: shown.clone(),
             reason: e.to_string(),
         })?;
-        check_finite(&toml::Value::Table(table), "", &shown)?;
+        let table = toml::Value::Table(table);
+        check_finite(&table, "", &shown)?;
         let file: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             path: shown.clone(),
             reason: e.to_string(),
         })?;
-        let platform = match &file.platform {
+        let (platform, docking) = match &file.platform {
             PlatformSource::Inline(p) => {
                 p.validate().map_err(|e| ScenarioError::Invalid {
                     path: shown.clone(),
                     error: e.under("platform"),
                 })?;
-                p.clone()
+                (p.clone(), inline_docking(&table, &shown)?)
             }
             PlatformSource::Path(rel) => {
                 let base = path.and_then(Path::parent).unwrap_or(Path::new("."));
-                Platform::load(&base.join(rel)).map_err(|e| ScenarioError::Platform {
-                    path: shown.clone(),
-                    source: e,
+                Platform::load_with_docking(&base.join(rel)).map_err(|e| {
+                    ScenarioError::Platform {
+                        path: shown.clone(),
+                        source: e,
+                    }
                 })?
             }
         };
+        let mut file = file;
+        if let ReferenceSpec::Approach { payload, .. } = &file.reference
+            && let (Some(p), Some(d)) = (
+                file.free_payloads.iter().find(|p| &p.name == payload),
+                docking.as_ref(),
+            )
+        {
+            let (pose, shape) = (p.pose, p.shape.clone());
+            file.reference.resolve_approach(
+                file.initial.pose,
+                pose,
+                &shape,
+                d.point_in_body_m,
+                d.direction_in_body(),
+            );
+        }
         let s = Scenario {
             file,
             platform,
+            docking,
             source: path.map(Path::to_path_buf),
             text: text.to_string(),
         };
@@ -397,6 +435,7 @@ impl Scenario {
         f.reference.validate().map_err(r)?;
         self.validate_initial()?;
         self.validate_payloads()?;
+        self.validate_contacts()?;
         self.validate_schedules()?;
         self.validate_initial_error()
     }
@@ -622,6 +661,46 @@ impl Scenario {
         Ok(())
     }
 
+    /// The table, the free payloads (names plain and unique among all payloads) and the
+    /// releases (a free payload's name, inside the run).
+    fn validate_contacts(&self) -> Result<(), ScenarioError> {
+        let f = &self.file;
+        let r = |e: ConfigError| self.refuse(e);
+        if let Some(t) = &f.table {
+            t.validate().map_err(r)?;
+        }
+        for (k, p) in f.free_payloads.iter().enumerate() {
+            p.validate(k).map_err(r)?;
+            let taken = f.payloads.iter().any(|q| q.name == p.name)
+                || f.free_payloads[..k].iter().any(|q| q.name == p.name);
+            if !is_plain_name(&p.name) || taken || p.name == crate::contact::SLIDER_NAME {
+                return Err(self.invalid(
+                    format!("free_payloads[{k}].name"),
+                    format!("{:?}", p.name),
+                    "a plain name (letters, digits, - _ . ; not `none` or `slider`), unique among [[payloads]] and [[free_payloads]]",
+                ));
+            }
+        }
+        for (k, ev) in f.releases.iter().enumerate() {
+            if !f.free_payloads.iter().any(|p| p.name == ev.payload) {
+                let names: Vec<&str> = f.free_payloads.iter().map(|p| p.name.as_str()).collect();
+                return Err(self.invalid(
+                    format!("releases[{k}].payload"),
+                    format!("{:?}", ev.payload),
+                    format!("one of the declared free payloads {names:?}"),
+                ));
+            }
+            ev.validate(k, f.duration_s).map_err(r)?;
+        }
+        Ok(())
+    }
+
+    /// Whether the run has contacts to log: a `[table]` or `[[free_payloads]]` (then
+    /// the run directory gets `events.csv` and `metrics.json` a `contacts` object).
+    pub fn has_contacts(&self) -> bool {
+        self.file.table.is_some() || !self.file.free_payloads.is_empty()
+    }
+
     /// Eq. (6): |e_i(0)| < rho_0i and |de_i(0)| < rho_0di, else a BLF is infeasible.
     fn validate_initial_error(&self) -> Result<(), ScenarioError> {
         let f = &self.file;
@@ -674,8 +753,11 @@ impl Scenario {
     pub fn resolved_toml(&self) -> String {
         let mut table: toml::Table = toml::from_str(&self.text).expect("validated text parses");
         let platform_text = platform_toml(&self.platform);
-        let platform_table: toml::Table =
+        let mut platform_table: toml::Table =
             toml::from_str(&platform_text).expect("platform serialises");
+        if let Some(d) = &self.docking {
+            platform_table.insert("docking".into(), toml::Value::Table(d.to_toml()));
+        }
         table.insert("platform".into(), toml::Value::Table(platform_table));
         table.insert(
             "controller".into(),
@@ -683,6 +765,25 @@ impl Scenario {
         );
         toml::to_string(&table).expect("a table serialises")
     }
+}
+
+/// The `[platform.docking]` table of an inline platform, parsed and checked.
+fn inline_docking(table: &toml::Value, shown: &str) -> Result<Option<DockingSpec>, ScenarioError> {
+    let Some(d) = table.get("platform").and_then(|p| p.get("docking")) else {
+        return Ok(None);
+    };
+    let d: DockingSpec =
+        d.clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| ScenarioError::Parse {
+                path: shown.into(),
+                reason: format!("in the inline [platform.docking] table: {}", e.message()),
+            })?;
+    d.validate().map_err(|e| ScenarioError::Invalid {
+        path: shown.into(),
+        error: e.under("platform"),
+    })?;
+    Ok(Some(d))
 }
 
 fn platform_toml(p: &Platform) -> String {

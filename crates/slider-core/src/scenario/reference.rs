@@ -57,6 +57,34 @@ pub enum ReferenceSpec {
     /// the velocity is continuous everywhere. `slider-twin import` writes this kind from
     /// a recording's `/slider/reference`.
     Recorded { points: Vec<[f64; 4]> },
+    /// Go to a free payload and dock with it ([`crate::contact`]): hold the initial pose
+    /// until `start_s`, then a quintic rest-to-rest segment to the docking pose at
+    /// `arrive_s`, then the waypoints `after` (`[t s, x m, y m, theta rad]`, later than
+    /// `arrive_s`, increasing), holding the last. The docking pose has the heading
+    /// `theta_rad` and puts the docking point `overshoot_m` beyond the payload's surface
+    /// along the interface's direction, the payload where the scenario puts it at t = 0
+    /// (resolved once, when the scenario is loaded, [`ReferenceSpec::resolve_approach`]).
+    Approach {
+        /// A free payload's name.
+        payload: String,
+        /// Start of the approach (s); default 0.
+        #[serde(default)]
+        start_s: f64,
+        /// Arrival at the docking pose (s).
+        arrive_s: f64,
+        /// Heading at the docking pose (rad).
+        theta_rad: f64,
+        /// How far the docking point aims beyond the payload's surface (m): the segment
+        /// is rest-to-rest, so contact happens while it is still moving, slowly.
+        overshoot_m: f64,
+        /// Waypoints after the docking pose (carry, release, back off); default none.
+        #[serde(default)]
+        after: Vec<[f64; 4]>,
+        /// The resolved waypoints (from the initial pose, the payload and the docking
+        /// interface); empty until [`ReferenceSpec::resolve_approach`].
+        #[serde(skip)]
+        resolved: Vec<[f64; 4]>,
+    },
 }
 
 impl ReferenceSpec {
@@ -108,7 +136,108 @@ impl ReferenceSpec {
                 check_points(points)
             }
             ReferenceSpec::Recorded { points } => check_points(points),
+            ReferenceSpec::Approach {
+                start_s,
+                arrive_s,
+                theta_rad,
+                overshoot_m,
+                after,
+                resolved,
+                ..
+            } => {
+                check::within("reference.start_s", *start_s, 0.0, MAX_DURATION_S, "s")?;
+                if !(*arrive_s > *start_s && *arrive_s <= MAX_DURATION_S) {
+                    return Err(ConfigError::number(
+                        "reference.arrive_s",
+                        *arrive_s,
+                        format!(
+                            "later than reference.start_s = {start_s}, at most {MAX_DURATION_S} s"
+                        ),
+                    ));
+                }
+                ang("reference.theta_rad", *theta_rad)?;
+                check::within("reference.overshoot_m", *overshoot_m, 0.0, 0.5, "m")?;
+                for (k, p) in after.iter().enumerate() {
+                    let key = |i: usize| format!("reference.after[{k}][{i}]");
+                    pos(&key(1), p[1])?;
+                    pos(&key(2), p[2])?;
+                    ang(&key(3), p[3])?;
+                    let prev = if k == 0 { *arrive_s } else { after[k - 1][0] };
+                    if p[0] <= prev || p[0] > MAX_DURATION_S {
+                        return Err(ConfigError::number(
+                            format!("reference.after[{k}][0]"),
+                            p[0],
+                            format!(
+                                "later than the point before it ({prev} s), at most {MAX_DURATION_S} s"
+                            ),
+                        ));
+                    }
+                }
+                if resolved.is_empty() {
+                    return Err(ConfigError::new(
+                        "reference.payload",
+                        "(unresolved)",
+                        "a free payload of the scenario, with a docking interface in the platform",
+                    ));
+                }
+                check_points(resolved)
+            }
         }
+    }
+
+    /// Fills an `approach` reference's waypoints: from `initial_pose` (held until
+    /// `start_s`) to the docking pose next to `payload` (pose `[x, y, theta]` at t = 0,
+    /// `shape`) for an interface at `dock_point_in_body_m` facing `dock_direction_in_body`
+    /// (unit), then `after`. Nothing for the other kinds.
+    pub fn resolve_approach(
+        &mut self,
+        initial_pose: [f64; 3],
+        payload_pose: [f64; 3],
+        shape: &crate::payload::PayloadShape,
+        dock_point_in_body_m: [f64; 2],
+        dock_direction_in_body: [f64; 2],
+    ) {
+        let ReferenceSpec::Approach {
+            start_s,
+            arrive_s,
+            theta_rad,
+            overshoot_m,
+            after,
+            resolved,
+            ..
+        } = self
+        else {
+            return;
+        };
+        let (s, c) = theta_rad.sin_cos();
+        let rot = |v: [f64; 2]| [c * v[0] - s * v[1], s * v[0] + c * v[1]];
+        let u = rot(dock_direction_in_body);
+        // The payload's extent towards the Slider: its support distance along -u.
+        let half = match shape {
+            crate::payload::PayloadShape::Disk { radius_m } => *radius_m,
+            crate::payload::PayloadShape::Box { size_m: [a, b] } => {
+                let (ps, pc) = payload_pose[2].sin_cos();
+                // u in the payload's frame
+                let ux = pc * u[0] + ps * u[1];
+                let uy = -ps * u[0] + pc * u[1];
+                ux.abs() * a / 2.0 + uy.abs() * b / 2.0
+            }
+        };
+        let d = rot(dock_point_in_body_m);
+        let reach = half - *overshoot_m;
+        let target = [
+            payload_pose[0] - reach * u[0] - d[0],
+            payload_pose[1] - reach * u[1] - d[1],
+            *theta_rad,
+        ];
+        let [x0, y0, th0] = initial_pose;
+        let mut points = vec![[0.0, x0, y0, th0]];
+        if *start_s > 0.0 {
+            points.push([*start_s, x0, y0, th0]);
+        }
+        points.push([*arrive_s, target[0], target[1], target[2]]);
+        points.extend(after.iter().copied());
+        *resolved = points;
     }
 
     /// The desired pose, velocity and acceleration at time `t_s`.
@@ -146,6 +275,11 @@ impl ReferenceSpec {
             }
             ReferenceSpec::Waypoints { points } => waypoints_at(points, t_s),
             ReferenceSpec::Recorded { points } => recorded_at(points, t_s),
+            ReferenceSpec::Approach { resolved, .. } if !resolved.is_empty() => {
+                waypoints_at(resolved, t_s)
+            }
+            // Unresolved (refused by validate): rest at the origin.
+            ReferenceSpec::Approach { .. } => (Vec3::zeros(), Vec3::zeros(), Vec3::zeros()),
         };
         Reference {
             t_s,
