@@ -39,22 +39,16 @@ fn the_dock_carry_scenario_picks_up_carries_and_releases_the_box() {
     let latch = &out.contact_events[1];
     assert!((latch.t_s - capture.t_s - 0.1).abs() < 1e-9);
     assert!((out.contact_events[2].t_s - 70.0).abs() < 1e-9);
-    // The log: unloaded before the lock, 4.528 + 0.7 kg while carried, unloaded after.
+    // The log: unloaded before the lock, 4.528 + 0.7 kg while carried, unloaded after the
+    // release; the `payloads` column names the box from the capture (held by the latch).
     for r in &out.rows {
-        let carried = r.t_s > latch.t_s && r.t_s < 70.0 - 1e-9;
+        let carried = r.t_s >= latch.t_s - 1e-9 && r.t_s < 70.0 - 1e-9;
+        let held = r.t_s >= capture.t_s - 1e-9 && r.t_s < 70.0 - 1e-9;
         let m = if carried { 5.228 } else { 4.528 };
-        assert!(
-            (r.state.mass_kg - m).abs() < 1e-12,
-            "{} kg at {}",
-            r.state.mass_kg,
-            r.t_s
-        );
-        assert_eq!(
-            r.payloads,
-            if carried { "box" } else { "none" },
-            "at {}",
-            r.t_s
-        );
+        let (got, t) = (r.state.mass_kg, r.t_s);
+        assert!((got - m).abs() < 1e-12, "{got} kg at {t}");
+        let want = if held { "box" } else { "none" };
+        assert_eq!(r.payloads, want, "at {t}");
     }
     let c = out.contacts.expect("contact metrics");
     assert_eq!(
