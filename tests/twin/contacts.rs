@@ -151,11 +151,6 @@ fn bad_contact_keys_are_refused_naming_key_and_value() {
         ),
         ("at_s = 70.0", "at_s = 100.0", "releases[0].at_s"),
         (
-            "name = \"box\"",
-            "name = \"slider\"",
-            "free_payloads[0].name",
-        ),
-        (
             "edges = \"walls\"",
             "edges = \"walls\"\nrestitution = 2.0",
             "table.restitution",
@@ -166,6 +161,11 @@ fn bad_contact_keys_are_refused_naming_key_and_value() {
         let msg = refused(&text.replacen(from, to, 1));
         assert!(msg.contains(&format!("`{key}`")), "{key}: {msg}");
     }
+    // The name `slider` is the Slider's (the reference and the release renamed with it).
+    let renamed = (text.replace("name = \"box\"", "name = \"slider\""))
+        .replace("payload = \"box\"", "payload = \"slider\"");
+    let msg = refused(&renamed);
+    assert!(msg.contains("`free_payloads[0].name`"), "{msg}");
     // An inline platform with a bad docking interface.
     let ltu = std::fs::read_to_string("assets/platform/slider_dock.toml").unwrap();
     let inline = text.replacen("platform = \"../platform/slider_dock.toml\"\n", "", 1)
