@@ -15,8 +15,8 @@
 #![warn(missing_docs)]
 
 pub use slider_core::{
-    actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
-    platform, random, scenario,
+    actuation, config, contact, control, disturbance, limits, log, metrics, mocap, msg, paper,
+    payload, platform, random, scenario,
 };
 pub use slider_ident as ident;
 pub use slider_plant as plant;
