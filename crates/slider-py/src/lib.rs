@@ -37,6 +37,7 @@ use slider_core::msg::{
 use slider_core::platform::Platform;
 use slider_core::scenario::Scenario;
 use slider_core::scenario::edit::KeyPath;
+use slider_sim::commanded::{Command, CommandSlot};
 use slider_sim::session::{RunSession, SessionError};
 use slider_sim::sim::{Pipeline, Sim, SimError};
 
@@ -293,83 +294,12 @@ impl PyScenario {
 // Controllers from outside the pipeline
 // ---------------------------------------------------------------------------------------
 
-/// What a front end commands for the next tick: a world wrench, or eight duties.
-#[derive(Debug, Clone, Copy, Default)]
-struct Command {
-    wrench_in_world: Vec3,
-    /// `Some` in duty mode: thrust `d_l T_max` per thruster, allocation bypassed.
-    duties: Option<[f64; N_THRUSTERS]>,
-}
-
-/// The controller of a commanded twin: the wrench set from outside (in duty mode, the
-/// world wrench the duties give at the measured heading).
-struct Commanded {
-    cmd: Arc<Mutex<Command>>,
-    platform: Platform,
-}
-
-impl Controller for Commanded {
-    fn name(&self) -> &'static str {
-        "external"
-    }
-    fn reset(&mut self) {}
-    fn update(&mut self, input: &ControlInput) -> ControlOutput {
-        let c = *self.cmd.lock().expect("not poisoned");
-        let tau_in_world = match c.duties {
-            None => c.wrench_in_world,
-            Some(d) => {
-                let thr = d.map(|x| x * self.platform.thrust_max_n);
-                let w = self.platform.wrench_in_body(&thr);
-                let (s, co) = input.measurement.pose_in_world.z.sin_cos();
-                Vec3::new(co * w.x - s * w.y, s * w.x + co * w.y, w.z)
-            }
-        };
-        ControlOutput {
-            tau_in_world,
-            gains: [None; N_GAINS],
-            barrier_clamped: bound_violations(&input.error, &input.bounds),
-        }
-    }
-    fn invalid_input_count(&self) -> u64 {
-        0
-    }
-}
-
-/// The allocator of duty mode: the commanded duties as thrusts (clamped to the limits in
-/// use), the allocation QP bypassed.
-struct Duties {
-    cmd: Arc<Mutex<Command>>,
-    platform: Platform,
-    limits: [(f64, f64); N_THRUSTERS],
-}
-
-impl ThrustAllocator for Duties {
-    fn allocate(&mut self, _wrench_in_body: &Vec3) -> ThrustCmd {
-        let d = self
-            .cmd
-            .lock()
-            .expect("not poisoned")
-            .duties
-            .unwrap_or([0.0; N_THRUSTERS]);
-        let mut thrust_n = [0.0; N_THRUSTERS];
-        for l in 0..N_THRUSTERS {
-            let (lo, hi) = self.limits[l];
-            thrust_n[l] = (d[l] * self.platform.thrust_max_n).clamp(lo, hi);
-        }
-        ThrustCmd {
-            thrust_n,
-            wrench_achieved_in_body: self.platform.wrench_in_body(&thrust_n),
-            saturated: false,
-            path: AllocPath::User,
-            solver_failures: 0,
-        }
-    }
-    fn set_thrust_limits(&mut self, limits: &[(f64, f64); N_THRUSTERS]) -> Result<(), AllocError> {
-        self.limits = *limits;
-        Ok(())
-    }
-    fn nominal_thrust_limits(&self) -> [(f64, f64); N_THRUSTERS] {
-        [(0.0, self.platform.thrust_max_n); N_THRUSTERS]
+/// What a commanded twin holds before its first action: no wrench, or zero duties.
+fn initial_command(duties: bool) -> Command {
+    if duties {
+        Command::Duties([0.0; N_THRUSTERS])
+    } else {
+        Command::WrenchInWorld(Vec3::zeros())
     }
 }
 
@@ -500,7 +430,7 @@ enum Mode {
     /// A built-in law or a Python callable (its error slot).
     Pipeline(Option<Arc<Mutex<Option<PyErr>>>>),
     /// A wrench or duties commanded before each tick.
-    Commanded(Arc<Mutex<Command>>, bool),
+    Commanded(CommandSlot, bool),
 }
 
 /// Builds the pipeline of `scenario` with the controller `controller` names: `"blf"`,
@@ -511,24 +441,11 @@ fn pipeline_for(
 ) -> PyResult<(Scenario, Pipeline, Mode)> {
     if let Ok(name) = controller.extract::<String>() {
         let commanded = |duties: bool| -> PyResult<(Scenario, Pipeline, Mode)> {
-            let cmd = Arc::new(Mutex::new(Command {
-                duties: duties.then_some([0.0; N_THRUSTERS]),
-                ..Command::default()
-            }));
-            let mut p = Pipeline::build(scenario)
+            let slot = CommandSlot::new(initial_command(duties));
+            let p = Pipeline::build(scenario)
                 .map_err(scenario_err)?
-                .with_controller(Box::new(Commanded {
-                    cmd: cmd.clone(),
-                    platform: scenario.platform.clone(),
-                }));
-            if duties {
-                p = p.with_allocator(Box::new(Duties {
-                    cmd: cmd.clone(),
-                    platform: scenario.platform.clone(),
-                    limits: [(0.0, scenario.platform.thrust_max_n); N_THRUSTERS],
-                }));
-            }
-            Ok((scenario.clone(), p, Mode::Commanded(cmd, duties)))
+                .commanded(&slot, &scenario.platform);
+            Ok((scenario.clone(), p, Mode::Commanded(slot, duties)))
         };
         return match name.as_str() {
             "wrench" => commanded(false),
@@ -603,7 +520,6 @@ impl Twin {
             )),
             (Mode::Commanded(cmd, duties), Some(a)) => {
                 let py = a.py();
-                let mut c = cmd.lock().expect("not poisoned");
                 if *duties {
                     let v = vector_of(py, a, N_THRUSTERS, "the action (eight duties)")?;
                     if let Some(i) = v.iter().position(|d| !(0.0..=1.0).contains(d)) {
@@ -612,10 +528,10 @@ impl Twin {
                             v[i]
                         )));
                     }
-                    c.duties = Some(std::array::from_fn(|l| v[l]));
+                    cmd.set(Command::Duties(std::array::from_fn(|l| v[l])));
                 } else {
                     let v = vector_of(py, a, 3, "the action (world wrench)")?;
-                    c.wrench_in_world = Vec3::new(v[0], v[1], v[2]);
+                    cmd.set(Command::WrenchInWorld(Vec3::new(v[0], v[1], v[2])));
                 }
                 Ok(())
             }
@@ -791,7 +707,7 @@ struct Reward {
 /// One environment: a commanded twin and its last observation.
 struct EnvCore {
     sim: Sim,
-    cmd: Arc<Mutex<Command>>,
+    cmd: CommandSlot,
     duties: bool,
     obs: [f64; OBS_LEN],
     /// Total mass now (kg), for the delta-V.
@@ -818,23 +734,10 @@ fn violations(o: &[f64; OBS_LEN]) -> usize {
 
 impl EnvCore {
     fn new(scenario: &Scenario, duties: bool) -> Result<Self, String> {
-        let cmd = Arc::new(Mutex::new(Command {
-            duties: duties.then_some([0.0; N_THRUSTERS]),
-            ..Command::default()
-        }));
-        let mut p = Pipeline::build(scenario)
+        let cmd = CommandSlot::new(initial_command(duties));
+        let p = Pipeline::build(scenario)
             .map_err(|e| e.to_string())?
-            .with_controller(Box::new(Commanded {
-                cmd: cmd.clone(),
-                platform: scenario.platform.clone(),
-            }));
-        if duties {
-            p = p.with_allocator(Box::new(Duties {
-                cmd: cmd.clone(),
-                platform: scenario.platform.clone(),
-                limits: [(0.0, scenario.platform.thrust_max_n); N_THRUSTERS],
-            }));
-        }
+            .commanded(&cmd, &scenario.platform);
         let mut sim = Sim::with(scenario, p);
         let obs = obs_of(&sim.observe());
         Ok(EnvCore {
@@ -848,14 +751,11 @@ impl EnvCore {
 
     /// One tick with `action` (already checked): `(reward, terminated, truncated)`.
     fn step(&mut self, action: &[f64], r: &Reward) -> Result<(f64, bool, bool), String> {
-        {
-            let mut c = self.cmd.lock().expect("not poisoned");
-            if self.duties {
-                c.duties = Some(std::array::from_fn(|l| action[l]));
-            } else {
-                c.wrench_in_world = Vec3::new(action[0], action[1], action[2]);
-            }
-        }
+        self.cmd.set(if self.duties {
+            Command::Duties(std::array::from_fn(|l| action[l]))
+        } else {
+            Command::WrenchInWorld(Vec3::new(action[0], action[1], action[2]))
+        });
         let row = self.sim.tick().map_err(|e| e.to_string())?;
         self.obs = obs_of(&self.sim.observe());
         let tc = self.sim.scenario().file.timing.control_period_s;

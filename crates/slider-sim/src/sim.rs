@@ -31,7 +31,8 @@ use slider_core::disturbance::Disturbances;
 use slider_core::log::LogRow;
 use slider_core::mocap::MotionCapture;
 use slider_core::msg::{
-    ControlInput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustLimits,
+    ControlInput, ControlOutput, Delivered, Measurement, N_THRUSTERS, PlantState, ThrustCmd,
+    ThrustLimits,
 };
 use slider_core::platform::Platform;
 use slider_core::scenario::{Scenario, ScenarioError};
@@ -227,6 +228,15 @@ impl Pipeline {
         self.allocator = allocator;
         self
     }
+
+    /// The same pipeline with its allocator wrapped by `wrap` (the commanded pipeline's).
+    pub(crate) fn map_allocator(
+        mut self,
+        wrap: impl FnOnce(Box<dyn ThrustAllocator>) -> Box<dyn ThrustAllocator>,
+    ) -> Self {
+        self.allocator = wrap(self.allocator);
+        self
+    }
 }
 
 /// Builds every stage of `scenario` and drops them: `Ok` exactly when [`Sim::new`]
@@ -384,17 +394,7 @@ impl Sim {
     /// the final state (with the reference and bounds at the end time).
     pub fn observe(&mut self) -> ControlInput {
         let (_, measurement, _) = self.measured();
-        let f = &self.scenario.file;
-        let t_s = self.tick as f64 * f.timing.control_period_s;
-        let reference = f.reference.at(t_s);
-        ControlInput {
-            t_s,
-            dt_s: f.timing.control_period_s,
-            measurement,
-            reference,
-            error: tracking_error(&measurement, &reference),
-            bounds: f.bounds.at(t_s),
-        }
+        control_input(&self.scenario, self.tick, measurement)
     }
 
     /// The next tick's events applied and its state measured, once.
@@ -437,31 +437,16 @@ impl Sim {
         let f = &self.scenario.file;
         let tc = f.timing.control_period_s;
         let dt = f.timing.physics_dt_s;
-        let t_s = k as f64 * tc;
-
         // reference, bounds, error
-        let reference = f.reference.at(t_s);
-        let bounds = f.bounds.at(t_s);
-        let error = tracking_error(&measurement, &reference);
-        // control
-        let input = ControlInput {
+        let input = control_input(&self.scenario, k, measurement);
+        let ControlInput {
             t_s,
-            dt_s: tc,
-            measurement,
             reference,
             error,
             bounds,
-        };
-        let out = match self.controller.try_update(&input) {
-            Ok(out) => out,
-            Err(source) => {
-                self.pending = Some((state, measurement, payloads));
-                return Err(SimError::Controller { tick: k, source });
-            }
-        };
-        // rotate the world-frame wrench to the body frame (Eq. 2), at the measured heading
-        let wrench_in_body = wrench_world_to_body(measurement.pose_in_world.z, &out.tau_in_world);
-        // allocate (with the limits of the faults allocation knows of now)
+            ..
+        } = input;
+        // the limits of the faults allocation knows of now
         if let Some(a) = &self.actuators {
             let limits = a.allocation_limits(first_step);
             if limits != self.limits_in_use {
@@ -471,8 +456,14 @@ impl Sim {
                 self.limits_in_use = limits;
             }
         }
-        let cmd = self.allocator.allocate(&wrench_in_body);
-        self.controller.allocation_feedback(cmd.saturated);
+        // control, rotate, allocate
+        let (out, cmd) = match decide(&mut *self.controller, &mut *self.allocator, &input) {
+            Ok(decided) => decided,
+            Err(source) => {
+                self.pending = Some((state, measurement, payloads));
+                return Err(SimError::Controller { tick: k, source });
+            }
+        };
         // modulate and actuate, step by step
         let mut impulse = [0.0f64; N_THRUSTERS];
         for j in 0..self.steps_per_tick {
@@ -555,6 +546,38 @@ impl Sim {
     fn apply_events(&mut self, step: u64) {
         apply_due_events(&mut self.plant, &self.events, &mut self.next_event, step);
     }
+}
+
+/// The controller's input at control tick `tick` of `scenario` for `measurement`: the
+/// reference, the bounds and the tracking error at the tick's time `tick * T`.
+pub fn control_input(scenario: &Scenario, tick: usize, measurement: Measurement) -> ControlInput {
+    let f = &scenario.file;
+    let t_s = tick as f64 * f.timing.control_period_s;
+    let reference = f.reference.at(t_s);
+    ControlInput {
+        t_s,
+        dt_s: f.timing.control_period_s,
+        measurement,
+        reference,
+        error: tracking_error(&measurement, &reference),
+        bounds: f.bounds.at(t_s),
+    }
+}
+
+/// One tick's decision: the controller's output for `input`, its world wrench rotated to
+/// the body frame at the measured heading (Eq. 2) and allocated to thrusts; the
+/// controller is told whether the allocation saturated. A controller's error leaves the
+/// allocator untouched. The loop ([`Sim::tick`]) and the ROS 2 control node share it.
+pub fn decide(
+    controller: &mut dyn Controller,
+    allocator: &mut dyn ThrustAllocator,
+    input: &ControlInput,
+) -> Result<(ControlOutput, ThrustCmd), ControllerError> {
+    let out = controller.try_update(input)?;
+    let wrench_in_body = wrench_world_to_body(input.measurement.pose_in_world.z, &out.tau_in_world);
+    let cmd = allocator.allocate(&wrench_in_body);
+    controller.allocation_feedback(cmd.saturated);
+    Ok((out, cmd))
 }
 
 /// Applies every event due at or before `step`, in order; attaching an attached payload
