@@ -115,12 +115,8 @@ fn read_rows(log: &Path) -> Result<Vec<Row>, ExportError> {
 }
 
 fn time(t_s: f64) -> Option<(Time, u64)> {
-    let ns = (t_s * 1e9).round();
-    if !(ns.is_finite() && ns.abs() < 2e18) {
-        return None;
-    }
-    let ns = ns as i64;
-    Some((Time::from_ns(ns)?, u64::try_from(ns).unwrap_or(0)))
+    let t = Time::from_s(t_s)?;
+    Some((t, u64::try_from(t.as_ns()).unwrap_or(0)))
 }
 
 fn header(stamp: Time, frame: &str) -> Header {
@@ -139,36 +135,7 @@ fn f64_array(label: &str, data: Vec<f64>) -> Vec<u8> {
 }
 
 fn odom(stamp: Time, p: [f64; 3], v_world: [f64; 3]) -> Vec<u8> {
-    // twist in the body (child) frame, REP 105
-    let (s, c) = p[2].sin_cos();
-    let vb = [
-        c * v_world[0] + s * v_world[1],
-        -s * v_world[0] + c * v_world[1],
-    ];
-    Odometry {
-        header: header(stamp, "world"),
-        child_frame_id: "body".into(),
-        pose: PoseWithCovariance {
-            pose: Pose::planar(p),
-            covariance: vec![0.0; 36],
-        },
-        twist: TwistWithCovariance {
-            twist: Twist {
-                linear: Vector3 {
-                    x: vb[0],
-                    y: vb[1],
-                    z: 0.0,
-                },
-                angular: Vector3 {
-                    x: 0.0,
-                    y: 0.0,
-                    z: v_world[2],
-                },
-            },
-            covariance: vec![0.0; 36],
-        },
-    }
-    .to_cdr()
+    Odometry::planar(stamp, p, v_world).to_cdr()
 }
 
 fn wrench(stamp: Time, frame: &str, w: [f64; 3]) -> Vec<u8> {

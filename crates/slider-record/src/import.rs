@@ -375,11 +375,9 @@ fn pose_role(
         let (stamp, pose, vel) = match m {
             Msg::Pose(p) => (p.header.stamp.as_ns(), p.pose.xy_yaw(), None),
             Msg::Odom(o) => {
-                let p = o.pose.pose.xy_yaw();
-                let tw = o.twist.twist;
                 // REP 105: the twist is in the child (body) frame
-                let v = rot(p[2], [tw.linear.x, tw.linear.y]);
-                (o.header.stamp.as_ns(), p, Some([v[0], v[1], tw.angular.z]))
+                let (p, v) = o.planar_state();
+                (o.header.stamp.as_ns(), p, Some(v))
             }
             Msg::TfOne(t) if pick_tf(&t) => (
                 t.header.stamp.as_ns(),

@@ -48,6 +48,8 @@ pub mod topic {
     pub const STATUS: &str = "/slider/status";
     /// Transforms (`TFMessage`), for bridges that publish the pose as TF.
     pub const TF: &str = "/tf";
+    /// Simulated time (`rosgraph_msgs/Clock`), published by the bridge in lockstep.
+    pub const CLOCK: &str = "/clock";
 }
 
 /// ROS 2 type names as rosbag2 and MCAP store them.
@@ -62,6 +64,7 @@ pub mod type_name {
     pub const STRING: &str = "std_msgs/msg/String";
     pub const TRANSFORM_STAMPED: &str = "geometry_msgs/msg/TransformStamped";
     pub const TF_MESSAGE: &str = "tf2_msgs/msg/TFMessage";
+    pub const CLOCK: &str = "rosgraph_msgs/msg/Clock";
 }
 
 /// `builtin_interfaces/Time`.
@@ -75,6 +78,15 @@ impl Time {
     /// Nanoseconds since the epoch of the clock.
     pub fn as_ns(&self) -> i64 {
         i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+    }
+    /// The time nearest `t_s` seconds (rounded to the nanosecond); `None` when not finite
+    /// or beyond the `i32` seconds.
+    pub fn from_s(t_s: f64) -> Option<Time> {
+        let ns = (t_s * 1e9).round();
+        if !(ns.is_finite() && ns.abs() < 2e18) {
+            return None;
+        }
+        Time::from_ns(ns as i64)
     }
     /// The time nearest `ns` (nanosec in [0, 1e9)); `None` beyond the `i32` seconds.
     pub fn from_ns(ns: i64) -> Option<Time> {
@@ -164,10 +176,47 @@ pub struct PoseStamped {
     pub pose: Pose,
 }
 
+/// `float64[36]` through serde: a tuple of 36 (a fixed array: no count on the wire, as
+/// DDS serializers write it), padded with zeros or cut to 36 like [`Cdr`].
+mod fixed36 {
+    use serde::de::{Error, SeqAccess, Visitor};
+    use serde::ser::SerializeTuple;
+    use serde::{Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(c: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let mut t = s.serialize_tuple(36)?;
+        for k in 0..36 {
+            t.serialize_element(&c.get(k).copied().unwrap_or(0.0))?;
+        }
+        t.end()
+    }
+
+    struct V;
+    impl<'de> Visitor<'de> for V {
+        type Value = Vec<f64>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("36 float64")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Vec<f64>, A::Error> {
+            (0..36)
+                .map(|k| {
+                    a.next_element()?
+                        .ok_or_else(|| A::Error::invalid_length(k, &self))
+                })
+                .collect()
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        d.deserialize_tuple(36, V)
+    }
+}
+
 /// `geometry_msgs/PoseWithCovariance`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PoseWithCovariance {
     pub pose: Pose,
+    #[serde(with = "fixed36")]
     pub covariance: Vec<f64>,
 }
 
@@ -182,6 +231,7 @@ pub struct Twist {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TwistWithCovariance {
     pub twist: Twist,
+    #[serde(with = "fixed36")]
     pub covariance: Vec<f64>,
 }
 
@@ -192,6 +242,58 @@ pub struct Odometry {
     pub child_frame_id: String,
     pub pose: PoseWithCovariance,
     pub twist: TwistWithCovariance,
+}
+
+impl Odometry {
+    /// The planar odometry of the pose `[x m, y m, yaw rad]` and the world-frame velocity
+    /// `[vx m/s, vy m/s, omega rad/s]`: frame `world`, child `body`, the twist in the body
+    /// frame (REP 105: the velocity rotated by `-yaw`), zero covariances.
+    pub fn planar(stamp: Time, pose: [f64; 3], vel_in_world: [f64; 3]) -> Self {
+        let (s, c) = pose[2].sin_cos();
+        let vb = [
+            c * vel_in_world[0] + s * vel_in_world[1],
+            -s * vel_in_world[0] + c * vel_in_world[1],
+        ];
+        Odometry {
+            header: Header {
+                stamp,
+                frame_id: "world".into(),
+            },
+            child_frame_id: "body".into(),
+            pose: PoseWithCovariance {
+                pose: Pose::planar(pose),
+                covariance: vec![0.0; 36],
+            },
+            twist: TwistWithCovariance {
+                twist: Twist {
+                    linear: Vector3 {
+                        x: vb[0],
+                        y: vb[1],
+                        z: 0.0,
+                    },
+                    angular: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: vel_in_world[2],
+                    },
+                },
+                covariance: vec![0.0; 36],
+            },
+        }
+    }
+
+    /// `[x m, y m, yaw rad]` and the world-frame velocity `[vx, vy, omega]`: the twist,
+    /// in the child (body) frame by REP 105, rotated by the yaw.
+    pub fn planar_state(&self) -> ([f64; 3], [f64; 3]) {
+        let p = self.pose.pose.xy_yaw();
+        let tw = self.twist.twist;
+        let (s, c) = p[2].sin_cos();
+        let v = [
+            c * tw.linear.x - s * tw.linear.y,
+            s * tw.linear.x + c * tw.linear.y,
+        ];
+        (p, [v[0], v[1], tw.angular.z])
+    }
 }
 
 /// `std_msgs/MultiArrayDimension`.
@@ -281,7 +383,24 @@ pub struct TfMessage {
     pub transforms: Vec<TransformStamped>,
 }
 
+/// `rosgraph_msgs/Clock`: the simulated time a node with `use_sim_time` follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+
 // ---- CDR forms, field by field in definition order ----
+
+impl Cdr for Clock {
+    fn write(&self, w: &mut CdrWriter) {
+        self.clock.write(w);
+    }
+    fn read(r: &mut CdrReader) -> Result<Self, CdrError> {
+        Ok(Clock {
+            clock: Time::read(r)?,
+        })
+    }
+}
 
 impl Cdr for Time {
     fn write(&self, w: &mut CdrWriter) {
@@ -662,6 +781,7 @@ pub fn schema_text(type_name: &str) -> Option<String> {
             .concat(),
         ),
         type_name::STRING => "string data\n".to_string(),
+        type_name::CLOCK => schema("builtin_interfaces/Time clock\n", &HEADER[1..]),
         type_name::TRANSFORM_STAMPED => schema(
             def("geometry_msgs/TransformStamped"),
             &[
