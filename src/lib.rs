@@ -10,7 +10,8 @@
 //! - [`slider_render`]: wgpu off-screen rendering; [`slider_viewer`]: the winit window;
 //! - [`slider_sweep`]: sweeps and the calibration; [`slider_report`]: the report;
 //! - [`slider_record`]: the ROS 2 interface, recordings imported, runs exported as MCAP;
-//! - [`slider_ident`]: identification from a recording, real against twin.
+//! - [`slider_ident`]: identification from a recording, real against twin;
+//! - [`slider_ros`]: the ROS 2 bridge and the controllers as a ROS 2 node (DDS).
 
 pub use slider_core::{
     actuation, config, control, disturbance, limits, log, metrics, mocap, msg, paper, payload,
@@ -21,6 +22,7 @@ pub use slider_plant as plant;
 pub use slider_record as record;
 pub use slider_render as render;
 pub use slider_report as report;
+pub use slider_ros as ros;
 pub use slider_sim::{run, session, sim};
 pub use slider_sweep as sweep;
 pub use slider_sweep::calibrate;

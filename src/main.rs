@@ -116,6 +116,202 @@ enum Command {
     Identify(IdentifyArgs),
     /// Compare a recording with the twin closed loop (its reference) and open loop (its commands); figures, residuals, metrics, both run directories.
     CompareReal(CompareRealArgs),
+    /// The twin as a ROS 2 participant (software in the loop): publishes the measured pose, takes thrust, valve or wrench commands; writes a run directory.
+    Bridge(BridgeArgs),
+    /// One of the twin's controllers as a ROS 2 node (`--ros`): odometry in, thrust commands out, to drive a table or a bridge; writes a run directory.
+    Control(ControlArgs),
+}
+
+/// `control --ros`: see the README's "ROS 2 bridge".
+#[derive(clap::Args)]
+struct ControlArgs {
+    /// Scenario file (TOML): reference, bounds, gains, allocation, timing
+    scenario: PathBuf,
+    /// Run as a ROS 2 node (the only mode: the in-process loop is `run`)
+    #[arg(long)]
+    ros: bool,
+    /// Controller to use instead of the scenario's own
+    #[arg(long, value_parser = parse_controller)]
+    controller: Option<ControllerKind>,
+    /// lockstep (one tick per odometry message) or realtime (one per control period on the latest)
+    #[arg(long, default_value = "realtime", value_parser = parse_clock)]
+    clock: slider_twin::ros::bridge::ClockMode,
+    /// Output directory [default: captures/<scenario name>/control-<controller>]
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    dds: DdsArgs,
+    /// How long to wait for the table (a publisher of /slider/odom) (s)
+    #[arg(long, default_value_t = 30.0)]
+    wait_peer_s: f64,
+    /// No odometry for this long (s) after the first: the node stops
+    #[arg(long, default_value_t = 2.0)]
+    pose_timeout_s: f64,
+}
+
+fn control_command(a: ControlArgs) -> Result<()> {
+    use slider_twin::ros::node::{NodeConfig, run_control};
+    anyhow::ensure!(
+        a.ros,
+        "control runs the controller as a ROS 2 node: add --ros (the in-process loop is `run`)"
+    );
+    let mut s = Scenario::load(&a.scenario)?;
+    if let Some(c) = a.controller {
+        s = with_controller(&s, c);
+    }
+    check(&s)?;
+    let out = a.out.unwrap_or_else(|| {
+        PathBuf::from("captures")
+            .join(&s.file.name)
+            .join(format!("control-{}", s.file.controller.as_str()))
+    });
+    let cfg = NodeConfig {
+        clock: a.clock,
+        dds: a.dds.config()?,
+        wait_peer_s: a.wait_peer_s,
+        pose_timeout_s: a.pose_timeout_s,
+    };
+    eprintln!(
+        "control: {} with {} on DDS domain {} ({}), waiting for odometry",
+        s.file.name,
+        s.file.controller.as_str(),
+        cfg.dds.domain_id,
+        a.clock.as_str()
+    );
+    let done = run_control(&s, &out, &cfg, interrupt()?)
+        .with_context(|| format!("control node of {} into {}", s.file.name, out.display()))?;
+    if done.refused_odometry > 0 {
+        eprintln!(
+            "control: {} odometry messages refused (undecodable or not finite)",
+            done.refused_odometry
+        );
+    }
+    eprintln!("wrote {}", out.display());
+    if !done.metrics.complete {
+        return Err(RunStopped {
+            message: format!(
+                "control node stopped after {} of {} ticks: {}; {} holds what it logged",
+                done.rows.len(),
+                s.n_ticks(),
+                done.metrics.stop_reason.clone().unwrap_or_default(),
+                out.display()
+            ),
+            code: 3,
+        }
+        .into());
+    }
+    print!("{}", done.metrics.table());
+    Ok(())
+}
+
+/// `bridge`: see the README's "ROS 2 bridge".
+#[derive(clap::Args)]
+struct BridgeArgs {
+    /// Scenario file (TOML)
+    scenario: PathBuf,
+    /// realtime (paced by the wall clock) or lockstep (one tick per command, /clock published)
+    #[arg(long, default_value = "realtime", value_parser = parse_clock)]
+    clock: slider_twin::ros::bridge::ClockMode,
+    /// Output directory [default: captures/<scenario name>/bridge]
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    dds: DdsArgs,
+    /// No valid command for this long (s, wall time): every valve closed, counted, logged
+    #[arg(long, default_value_t = 0.5)]
+    command_timeout_s: f64,
+    /// How long to wait for a ROS 2 peer before the first tick (s)
+    #[arg(long, default_value_t = 30.0)]
+    wait_peer_s: f64,
+}
+
+/// Where the DDS participant talks.
+#[derive(clap::Args)]
+struct DdsArgs {
+    /// DDS domain ID [default: $ROS_DOMAIN_ID, else 0]
+    #[arg(long)]
+    domain_id: Option<u16>,
+    /// Use and advertise 127.0.0.1 only (a peer on this machine)
+    #[arg(long)]
+    loopback: bool,
+}
+
+impl DdsArgs {
+    fn config(&self) -> Result<slider_twin::ros::dds::DdsConfig> {
+        let domain_id = match self.domain_id {
+            Some(d) => d,
+            None => match std::env::var("ROS_DOMAIN_ID") {
+                Ok(v) => v
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("ROS_DOMAIN_ID = {v:?} is not a domain ID"))?,
+                Err(_) => 0,
+            },
+        };
+        anyhow::ensure!(
+            domain_id <= 232,
+            "--domain-id {domain_id}: a DDS domain ID is 0 to 232"
+        );
+        Ok(slider_twin::ros::dds::DdsConfig {
+            domain_id,
+            loopback: self.loopback,
+        })
+    }
+}
+
+fn parse_clock(s: &str) -> Result<slider_twin::ros::bridge::ClockMode, String> {
+    use slider_twin::ros::bridge::ClockMode;
+    match s {
+        "realtime" => Ok(ClockMode::Realtime),
+        "lockstep" => Ok(ClockMode::Lockstep),
+        other => Err(format!("{other:?}: realtime or lockstep")),
+    }
+}
+
+fn bridge_command(a: BridgeArgs) -> Result<()> {
+    use slider_twin::ros::bridge::{BridgeConfig, run_bridge};
+    let s = Scenario::load(&a.scenario)?;
+    check(&s)?;
+    let out = a
+        .out
+        .unwrap_or_else(|| PathBuf::from("captures").join(&s.file.name).join("bridge"));
+    let cfg = BridgeConfig {
+        clock: a.clock,
+        dds: a.dds.config()?,
+        command_timeout_s: a.command_timeout_s,
+        wait_peer_s: a.wait_peer_s,
+    };
+    eprintln!(
+        "bridge: {} on DDS domain {} ({}), waiting for a peer",
+        s.file.name,
+        cfg.dds.domain_id,
+        a.clock.as_str()
+    );
+    let done = run_bridge(&s, &out, &cfg, interrupt()?)
+        .with_context(|| format!("bridge of {} into {}", s.file.name, out.display()))?;
+    let st = &done.stats;
+    eprintln!(
+        "bridge: {} ticks, {} on commands, {} timed out ({} timeouts), {} refused, {} late",
+        st.ticks,
+        st.commanded_ticks,
+        st.timeout_ticks,
+        st.timeouts,
+        st.refused.values().sum::<usize>(),
+        st.late_ticks
+    );
+    if let Some(l) = st.latency_ms {
+        eprintln!(
+            "bridge: pose to command {:.3} ms median, {:.3} ms p99 ({} samples)",
+            l.median, l.p99, l.n
+        );
+    }
+    if let Some(r) = st.ticks_per_s {
+        eprintln!("bridge: {r:.0} ticks/s");
+    }
+    let m = outcome_or_stop(&s, &out, done.run)?;
+    eprintln!("wrote {}", out.display());
+    print!("{}", m.table());
+    Ok(())
 }
 
 /// `identify`: see the README's "Identification".
@@ -1091,6 +1287,8 @@ fn real_main(cli: Cli) -> Result<()> {
         Command::Export(a) => export_command(a)?,
         Command::Identify(a) => identify_command(a)?,
         Command::CompareReal(a) => compare_real_command(a)?,
+        Command::Bridge(a) => bridge_command(a)?,
+        Command::Control(a) => control_command(a)?,
         Command::Validate { scenario } => {
             let s = Scenario::load(&scenario)?;
             check(&s)?;

@@ -25,7 +25,7 @@ fn manifests() -> BTreeMap<String, Vec<String>> {
 #[test]
 fn heavy_dependencies_stay_in_their_layer() {
     let m = manifests();
-    assert_eq!(m.len(), 11, "{:?}", m.keys());
+    assert_eq!(m.len(), 12, "{:?}", m.keys());
     let users = |dep: &str| -> Vec<&str> {
         m.iter()
             .filter(|(_, d)| d.iter().any(|x| x == dep))
@@ -47,6 +47,8 @@ fn heavy_dependencies_stay_in_their_layer() {
     assert_eq!(users("numpy"), ["slider-py"]);
     assert_eq!(users("parquet"), ["slider-sweep"]);
     assert_eq!(users("arrow-array"), ["slider-sweep"]);
+    // DDS (ros2-client on RustDDS) only in the ROS 2 front ends.
+    assert_eq!(users("ros2-client"), ["slider-ros"]);
 }
 
 #[test]
@@ -64,6 +66,7 @@ fn each_crate_uses_only_the_layers_below_it() {
         ("slider-record", 1),
         ("slider-ident", 3),
         ("slider-py", 4),
+        ("slider-ros", 3),
     ]
     .into();
     for (name, deps) in manifests() {
@@ -96,5 +99,11 @@ fn each_crate_uses_only_the_layers_below_it() {
     assert_eq!(
         ours("slider-py"),
         ["slider-core", "slider-plant", "slider-sim", "slider-sweep"]
+    );
+    // The ROS 2 front ends run the loop through the run session and speak the
+    // interface of slider-record; no renderer, no plant of their own.
+    assert_eq!(
+        ours("slider-ros"),
+        ["slider-core", "slider-record", "slider-sim"]
     );
 }

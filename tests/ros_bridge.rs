@@ -1,0 +1,452 @@
+//! `slider-twin bridge` against an independent ROS 2 peer: `tests/ros_peer.py`, a PD loop
+//! in Python on Cyclone DDS (`pip install cyclonedds`, `scripts/test` installs it), with
+//! its own message definitions and its own thrust split. Loopback only (`--loopback`
+//! here, a 127.0.0.1 unicast configuration in the peer), one DDS domain per test so the
+//! tests of this file can run in parallel, each process bounded in time (killed and the
+//! test failed past its bound). These are tests of the root crate because they drive the
+//! binary's commands.
+//!
+//! Without python3 or its module the tests fail naming what to install, unless
+//! `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1`.
+
+mod system_tools;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const PIP: &str = "pip install cyclonedds";
+
+/// True when python3 and cyclonedds are there; else fails naming them (or skips).
+fn python_ready(test: &str) -> bool {
+    if !system_tools::require(test, &["python3"]) {
+        return false;
+    }
+    let ok = Command::new("python3")
+        .args(["-c", "import cyclonedds"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return true;
+    }
+    if system_tools::skips_allowed() {
+        println!("SKIPPED: {test}: python module cyclonedds missing");
+        return false;
+    }
+    panic!("{test}: the python module cyclonedds is missing: {PIP}");
+}
+
+/// The unloaded hold scenario cut to `duration_s`, with its platform path absolute.
+fn scenario(dir: &Path, duration_s: f64) -> PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/tests/fixtures/base/hold_noload.toml"))
+        .unwrap()
+        .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
+        .replace(
+            "../../../assets/platform/slider.toml",
+            &format!("{root}/assets/platform/slider.toml"),
+        );
+    assert!(text.contains(&format!("duration_s = {duration_s:?}")));
+    let p = dir.join("scenario.in.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn bridge(scenario: &Path, out: &Path, domain: u16, clock: &str, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .arg("bridge")
+        .arg(scenario)
+        .args(["--clock", clock, "--loopback", "--wait-peer-s", "20"])
+        .args(["--domain-id", &domain.to_string(), "--out"])
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn peer(domain: u16, args: &[&str]) -> Child {
+    let script = format!("{}/tests/ros_peer.py", env!("CARGO_MANIFEST_DIR"));
+    Command::new("python3")
+        .arg(script)
+        .args(["--domain", &domain.to_string(), "--idle-exit-s", "2"])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for `child` at most `bound`; past it the child is killed and the test fails.
+fn bounded(what: &str, mut child: Child, bound: Duration) -> Output {
+    let started = Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if started.elapsed() > bound {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!(
+                "{what} still running after {bound:?}: killed\nstdout: {}\nstderr: {}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn ok(what: &str, o: &Output) {
+    assert!(
+        o.status.success(),
+        "{what}: {}\nstdout: {}\nstderr: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// `log.csv` as rows of named cells.
+fn log_rows(dir: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(dir.join("log.csv")).unwrap();
+    let h: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            h.iter()
+                .cloned()
+                .zip(rec.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(row: &std::collections::BTreeMap<String, String>, c: &str) -> f64 {
+    row[c]
+        .parse()
+        .unwrap_or_else(|_| panic!("{c} = {:?}", row[c]))
+}
+
+/// Every pose and velocity error of every row inside its bound, checked from the columns.
+fn assert_inside_bounds(dir: &Path) {
+    let rows = log_rows(dir);
+    for row in &rows {
+        for (e, b) in [
+            ("e_x_m", "b_x_m"),
+            ("e_y_m", "b_y_m"),
+            ("e_theta_rad", "b_theta_rad"),
+            ("ed_x_mps", "bd_x_mps"),
+            ("ed_y_mps", "bd_y_mps"),
+            ("ed_theta_radps", "bd_theta_radps"),
+        ] {
+            assert!(
+                num(row, e).abs() < num(row, b),
+                "t = {} s: |{e}| = {} not inside {b} = {}",
+                row["t_s"],
+                num(row, e).abs(),
+                num(row, b)
+            );
+        }
+    }
+}
+
+/// Runs the bridge and the peer together; returns both outputs.
+fn closed_loop(
+    scen: &Path,
+    out: &Path,
+    domain: u16,
+    clock: &str,
+    bridge_extra: &[&str],
+    peer_args: &[&str],
+    bound: Duration,
+) -> (Output, Output) {
+    let b = bridge(scen, out, domain, clock, bridge_extra);
+    let p = peer(domain, peer_args);
+    let bo = bounded("bridge", b, bound);
+    let po = bounded("peer", p, Duration::from_secs(10));
+    ok("bridge", &bo);
+    ok("peer", &po);
+    (bo, po)
+}
+
+#[test]
+fn lockstep_closed_loop_with_a_python_pd_holds_the_bounds_and_refuses_malformed_messages() {
+    if !python_ready("lockstep_closed_loop_with_a_python_pd") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    // 12 s of table time: the error starts at 0.6 m against a bound of 0.7 m that shrinks
+    let scen = scenario(tmp.path(), 12.0);
+    let clean = tmp.path().join("clean");
+    closed_loop(
+        &scen,
+        &clean,
+        61,
+        "lockstep",
+        &[],
+        &["--mode", "pd"],
+        Duration::from_secs(40),
+    );
+    let m = json(&clean.join("metrics.json"));
+    assert_eq!(m["complete"], true, "{m}");
+    assert_eq!(m["ticks"], 120);
+    assert_eq!(m["controller"], "external");
+    assert_inside_bounds(&clean);
+    let s = json(&clean.join("bridge.json"));
+    assert_eq!(s["clock"], "lockstep");
+    // every tick ran on the peer's own answer, none timed out, nothing refused
+    assert_eq!(s["commanded_ticks"], 120, "{s}");
+    assert_eq!(s["timeout_ticks"], 0, "{s}");
+    assert_eq!(s["refused"], serde_json::json!({}), "{s}");
+    // the PD moved the Slider: from 0.6 m off to within 5 cm of the centre
+    let rows = log_rows(&clean);
+    let last = rows.last().unwrap();
+    let dist = num(last, "e_x_m").hypot(num(last, "e_y_m"));
+    assert!(dist < 0.05, "{dist} m from the reference at the end");
+
+    // The same run with four malformed messages sent before the first four answers:
+    // each refused and counted, none applied, so the log is the clean run's, byte for byte.
+    let bad = tmp.path().join("malformed");
+    closed_loop(
+        &scen,
+        &bad,
+        62,
+        "lockstep",
+        &[],
+        &["--mode", "malformed"],
+        Duration::from_secs(40),
+    );
+    let s = json(&bad.join("bridge.json"));
+    assert_eq!(
+        s["refused"],
+        serde_json::json!({"/slider/thrust_cmd": 2, "/slider/valves": 1, "/slider/payload": 1}),
+        "{s}"
+    );
+    assert_eq!(s["commanded_ticks"], 120, "{s}");
+    let events = std::fs::read_to_string(bad.join("bridge_events.csv")).unwrap();
+    assert_eq!(events.matches(",refused,").count(), 4, "{events}");
+    assert!(events.contains("7 elements (expected 8)"), "{events}");
+    assert!(events.contains("thrust[0] = NaN N"), "{events}");
+    assert!(events.contains("valve[0] = 2"), "{events}");
+    assert!(events.contains("no payload 'no_such_payload'"), "{events}");
+    assert_eq!(
+        std::fs::read(bad.join("log.csv")).unwrap(),
+        std::fs::read(clean.join("log.csv")).unwrap(),
+        "refused messages changed the run"
+    );
+}
+
+#[test]
+fn realtime_closed_loop_with_a_python_pd_holds_the_bounds() {
+    if !python_ready("realtime_closed_loop_with_a_python_pd") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    // 4 s of wall time
+    let scen = scenario(tmp.path(), 4.0);
+    let out = tmp.path().join("rt");
+    closed_loop(
+        &scen,
+        &out,
+        63,
+        "realtime",
+        &[],
+        &["--mode", "pd"],
+        Duration::from_secs(40),
+    );
+    let m = json(&out.join("metrics.json"));
+    assert_eq!(m["complete"], true, "{m}");
+    assert_eq!(m["ticks"], 40);
+    assert_inside_bounds(&out);
+    let s = json(&out.join("bridge.json"));
+    assert_eq!(s["clock"], "realtime");
+    assert_eq!(s["commanded_ticks"], 40, "{s}");
+    assert_eq!(s["timeout_ticks"], 0, "{s}");
+    // the Slider was driven: thrust was delivered
+    let rows = log_rows(&out);
+    let total: f64 = rows
+        .iter()
+        .map(|r| (1..=8).map(|l| num(r, &format!("thr{l}"))).sum::<f64>())
+        .sum();
+    assert!(total > 1.0, "{total} N of thrust over the run");
+}
+
+#[test]
+fn a_silent_peer_times_out_and_every_valve_closes() {
+    if !python_ready("a_silent_peer_times_out") {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let scen = scenario(tmp.path(), 3.0);
+    let out = tmp.path().join("silent");
+    // the peer answers the first 12 poses, then none: 18 ticks of 0.1 s timeout each
+    closed_loop(
+        &scen,
+        &out,
+        64,
+        "lockstep",
+        &["--command-timeout-s", "0.1"],
+        &["--mode", "silent", "--answers", "12"],
+        Duration::from_secs(40),
+    );
+    let s = json(&out.join("bridge.json"));
+    assert_eq!(s["commanded_ticks"], 12, "{s}");
+    assert_eq!(s["timeout_ticks"], 18, "{s}");
+    assert_eq!(s["timeouts"], 1, "{s}");
+    let events = std::fs::read_to_string(out.join("bridge_events.csv")).unwrap();
+    assert!(
+        events.contains("12,1.2000000000000002,timeout,") || events.contains("12,1.2,timeout,"),
+        "{events}"
+    );
+    let rows = log_rows(&out);
+    assert_eq!(rows.len(), 30);
+    let thrust = |r: &std::collections::BTreeMap<String, String>, p: &str| -> f64 {
+        (1..=8).map(|l| num(r, &format!("{p}{l}"))).sum()
+    };
+    // the PD thrusts while it answers (0.6 m off), nothing once it is silent
+    assert!(rows[..12].iter().any(|r| thrust(r, "thr") > 0.0));
+    for r in &rows[12..] {
+        for c in ["cmd_fx_body_n", "cmd_fy_body_n", "cmd_tz_body_nm"] {
+            assert_eq!(num(r, c), 0.0, "t = {}: {c}", r["t_s"]);
+        }
+        assert_eq!(thrust(r, "thr"), 0.0, "t = {}", r["t_s"]);
+    }
+    let m = json(&out.join("metrics.json"));
+    assert_eq!(m["complete"], true, "{m}");
+}
+
+/// Column `c` of two logs equal row by row within `tol` (relative above 1, absolute below).
+fn assert_columns_close(a: &Path, b: &Path, columns: &[&str], tol: f64) -> f64 {
+    let (ra, rb) = (log_rows(a), log_rows(b));
+    assert_eq!(
+        ra.len(),
+        rb.len(),
+        "rows of {} and {}",
+        a.display(),
+        b.display()
+    );
+    let mut worst = 0.0f64;
+    for (x, y) in ra.iter().zip(&rb) {
+        for c in columns {
+            if x[*c] == y[*c] {
+                continue;
+            }
+            let (u, v) = (num(x, c), num(y, c));
+            let d = (u - v).abs() / v.abs().max(1.0);
+            worst = worst.max(d);
+            assert!(d <= tol, "t = {}: {c} = {u} against {v}", x["t_s"]);
+        }
+    }
+    worst
+}
+
+#[test]
+fn control_ros_against_the_bridge_in_lockstep_is_the_in_process_run() {
+    // Needs no Python: the twin's two ROS 2 commands talk to each other.
+    let tmp = tempfile::tempdir().unwrap();
+    let scen = scenario(tmp.path(), 8.0);
+    let (bridged, node, local) = (
+        tmp.path().join("bridge"),
+        tmp.path().join("control"),
+        tmp.path().join("run"),
+    );
+    let b = bridge(&scen, &bridged, 65, "lockstep", &[]);
+    let c = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .arg("control")
+        .arg(&scen)
+        .args([
+            "--ros",
+            "--clock",
+            "lockstep",
+            "--loopback",
+            "--domain-id",
+            "65",
+        ])
+        .args(["--wait-peer-s", "20", "--out"])
+        .arg(&node)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bo = bounded("bridge", b, Duration::from_secs(40));
+    let co = bounded("control", c, Duration::from_secs(10));
+    ok("bridge", &bo);
+    ok("control --ros", &co);
+    let r = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .arg("run")
+        .arg(&scen)
+        .arg("--out")
+        .arg(&local)
+        .output()
+        .unwrap();
+    ok("run", &r);
+    let s = json(&bridged.join("bridge.json"));
+    assert_eq!(s["commanded_ticks"], 80, "{s}");
+    assert_eq!(s["timeout_ticks"], 0, "{s}");
+    // The plant side (the bridge's log) and the controller side (the node's log) are the
+    // in-process run's up to the rounding of the wire: the heading through a quaternion
+    // and back, the velocity through the body-frame twist and back, the stamp in integer
+    // nanoseconds (each about 1e-16 relative, 0.5 ns for the stamp).
+    let plant = [
+        "x_m",
+        "y_m",
+        "theta_rad",
+        "vx_mps",
+        "vy_mps",
+        "omega_radps",
+        "e_x_m",
+        "e_y_m",
+        "e_theta_rad",
+        "ed_x_mps",
+        "ed_y_mps",
+        "ed_theta_radps",
+        "thr1",
+        "thr2",
+        "thr3",
+        "thr4",
+        "thr5",
+        "thr6",
+        "thr7",
+        "thr8",
+        "fx_body_n",
+        "fy_body_n",
+        "tz_body_nm",
+        "cmd_fx_body_n",
+        "cmd_fy_body_n",
+        "cmd_tz_body_nm",
+        "meas_x_m",
+        "meas_y_m",
+        "meas_theta_rad",
+        "meas_vx_mps",
+        "meas_vy_mps",
+        "meas_omega_radps",
+    ];
+    let worst_plant = assert_columns_close(&bridged, &local, &plant, 1e-9);
+    let control = [
+        "tau_x_n",
+        "tau_y_n",
+        "tau_theta_nm",
+        "gain1",
+        "gain2",
+        "gain3",
+        "gain4",
+        "gain5",
+        "gain6",
+        "cmd_fx_body_n",
+        "cmd_fy_body_n",
+        "cmd_tz_body_nm",
+        "alloc_saturated",
+        "barrier_clamped",
+        "b_x_m",
+        "bd_theta_radps",
+        "meas_t_s",
+    ];
+    let worst_control = assert_columns_close(&node, &local, &control, 1e-9);
+    println!("largest relative differences: plant {worst_plant:e}, controller {worst_control:e}");
+}
