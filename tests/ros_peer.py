@@ -253,9 +253,11 @@ def main():
         now = time.monotonic()
         if now - started > a.timeout_s or (last_seen is not None and now - last_seen > a.idle_exit_s):
             break
+        # (a writer that goes away delivers an InvalidSample: not a message)
         for r in ref_r.take(N=10):
-            ref = r
-        got = odom_r.take(N=10)
+            if isinstance(r, PoseStamped):
+                ref = r
+        got = [o for o in odom_r.take(N=10) if isinstance(o, Odometry)]
         if not got:
             time.sleep(0.0002)
             continue

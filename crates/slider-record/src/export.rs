@@ -16,9 +16,8 @@ use slider_core::log::{LogReadError, read_log};
 
 use crate::cdr::Cdr;
 use crate::ros::{
-    Float64MultiArray, Header, MultiArrayLayout, Odometry, Pose, PoseStamped, PoseWithCovariance,
-    StringMsg, Time, Twist, TwistWithCovariance, UInt8MultiArray, Vector3, Wrench, WrenchStamped,
-    schema_text, topic, type_name as ty,
+    Float64MultiArray, Header, MultiArrayLayout, Odometry, Pose, PoseStamped, StringMsg, Time,
+    UInt8MultiArray, Vector3, Wrench, WrenchStamped, schema_text, topic, type_name as ty,
 };
 
 /// Why a run cannot be exported.
