@@ -36,12 +36,14 @@ fn python_ready(test: &str) -> bool {
     panic!("{test}: the python module cyclonedds is missing: {PIP}");
 }
 
-/// The unloaded hold scenario cut to `duration_s`, with its platform path absolute.
+/// The unloaded hold scenario cut to `duration_s` (peaks from the start), with its
+/// platform path absolute.
 fn scenario(dir: &Path, duration_s: f64) -> PathBuf {
     let root = env!("CARGO_MANIFEST_DIR");
     let text = std::fs::read_to_string(format!("{root}/tests/fixtures/base/hold_noload.toml"))
         .unwrap()
         .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
+        .replace("peak_after_s = 15.0", "peak_after_s = 0.0")
         .replace(
             "../../../assets/platform/slider.toml",
             &format!("{root}/assets/platform/slider.toml"),
