@@ -27,14 +27,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
-use slider_core::actuation::allocation::{AllocError, Allocator, ThrustAllocator};
+use slider_core::actuation::allocation::Allocator;
 use slider_core::control::blf::bound_violations;
 use slider_core::control::{Controller, ControllerError, ControllerKind};
 use slider_core::log::{COLUMNS, LogRow};
-use slider_core::msg::{
-    AllocPath, ControlInput, ControlOutput, N_GAINS, N_THRUSTERS, ThrustCmd, Vec3,
-};
-use slider_core::platform::Platform;
+use slider_core::msg::{ControlInput, ControlOutput, N_GAINS, N_THRUSTERS, Vec3};
 use slider_core::scenario::Scenario;
 use slider_core::scenario::edit::KeyPath;
 use slider_sim::commanded::{Command, CommandSlot};

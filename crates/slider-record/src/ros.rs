@@ -74,6 +74,7 @@ pub mod type_name {
     pub const TRANSFORM_STAMPED: &str = "geometry_msgs/msg/TransformStamped";
     /// The type name of [`super::TfMessage`].
     pub const TF_MESSAGE: &str = "tf2_msgs/msg/TFMessage";
+    /// The type name of [`super::Clock`].
     pub const CLOCK: &str = "rosgraph_msgs/msg/Clock";
 }
 
@@ -443,6 +444,7 @@ pub struct TfMessage {
 /// `rosgraph_msgs/Clock`: the simulated time a node with `use_sim_time` follows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Clock {
+    /// The current simulated time.
     pub clock: Time,
 }
 
