@@ -291,6 +291,67 @@ fn failing_cases_are_reported_and_the_rest_complete() {
         assert_eq!(a.reason, b.reason);
         assert_eq!(a.case, b.case);
     }
+    // no NaN reaches the file: the failed row's non-finite metric is an empty cell (its
+    // reason names it), its other metrics are kept, and Parquet holds a null there
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for line in csv.lines().skip(1) {
+        let metric_cells = &line.split(',').collect::<Vec<_>>()[col("ticks")..];
+        for c in metric_cells {
+            assert!(
+                c.is_empty() || c.parse::<f64>().unwrap().is_finite(),
+                "{line}"
+            );
+        }
+    }
+    let nan_case = rows
+        .iter()
+        .find(|r| r.reason.starts_with("non-finite"))
+        .unwrap()
+        .case;
+    let line: Vec<&str> = csv.lines().nth(1 + nan_case).unwrap().split(',').collect();
+    assert_eq!(line[col("rms_x_m")], "", "{line:?}");
+    assert_eq!(line[col("ticks")], "200", "{line:?}");
+    assert!(line[col("rms_y_m")].parse::<f64>().unwrap().is_finite());
+    let pq = dir.path().join("failing.parquet");
+    std::fs::write(
+        &pq,
+        sweep::table::parquet_bytes(&sweep.spec, &rows).unwrap(),
+    )
+    .unwrap();
+    let from_pq = sweep::table::read_parquet(&sweep.spec, &pq, "failing.parquet").unwrap();
+    assert_eq!(sweep::report::csv_text(&sweep.spec, &from_pq), csv);
+    if python_pyarrow("failing_cases_are_reported_and_the_rest_complete") {
+        // 2 samples x 2 controllers at -1 kg are invalid and 2 asmc runs at 3 kg panicked
+        // (no metrics), and the 2 blf runs at 3 kg have a NaN here: 8 nulls
+        let code = format!(
+            "import pyarrow.parquet as pq; c = pq.read_table({:?}).column('rms_x_m'); \
+             assert c.null_count == 8, c.null_count; assert c[{nan_case}].as_py() is None",
+            pq.to_str().unwrap()
+        );
+        let out = Command::new("python3")
+            .args(["-c", &code])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    // an ok row with an empty metric is refused, naming the column
+    let mut bad: Vec<String> = csv.lines().map(str::to_string).collect();
+    let ok_case = rows.iter().find(|r| r.status == Status::Ok).unwrap().case;
+    let mut cells: Vec<&str> = bad[1 + ok_case].split(',').collect();
+    cells[col("delta_v_mps")] = "";
+    bad[1 + ok_case] = cells.join(",");
+    let err = sweep::report::read_csv_text(&sweep.spec, &(bad.join("\n") + "\n"), "t")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("delta_v_mps") && err.contains("empty"),
+        "{err}"
+    );
 }
 
 #[test]

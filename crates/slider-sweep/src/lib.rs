@@ -95,7 +95,8 @@
 //! `violation_ticks, violation_time_fraction, violation_ticks_x ... _omega`,
 //! `saturated_ticks, solver_failures`. `status` is `ok`, `invalid` (the scenario was
 //! refused; `reason` is the message) or `failed` (the run stopped on a non-finite value,
-//! panicked, or gave a non-finite metric; `reason` says which). A case that fails never
+//! panicked, or gave a non-finite metric; `reason` says which, and such a metric is an
+//! empty cell, so no NaN or infinity reaches the file). A case that fails never
 //! stops the sweep. Numbers are Rust's shortest round-trip form, so the file reads back
 //! exactly and two runs give the same bytes; nothing in it depends on the thread count,
 //! the shard or the time.

@@ -121,9 +121,18 @@ impl RowMetrics {
         self.floats().into_iter().find(|(_, x)| !x.is_finite())
     }
 
-    /// The cells from `ticks` on, in [`TAIL_COLUMNS`] order.
+    /// The cells from `ticks` on, in [`TAIL_COLUMNS`] order. A metric that is not finite
+    /// (only a `failed` row has one) is an empty cell, so no NaN or infinity reaches
+    /// `sweep.csv`, `sweep.parquet` (null there) or `sweep.progress`; the row's `reason`
+    /// names the metric and its value.
     fn cells(&self) -> Vec<String> {
-        let f = |x: f64| format!("{x}");
+        let f = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
         let mut c = vec![self.ticks.to_string()];
         c.push(f(self.rms[0]));
         c.push(f(self.rms[1]));
@@ -145,7 +154,12 @@ impl RowMetrics {
             value: c[i].to_string(),
             want,
         };
-        let f = |i: usize| c[i].parse::<f64>().map_err(|_| bad(i, "a number"));
+        // an empty metric cell is one that was not finite (see `cells`); it reads as NaN
+        // in memory, which `row_from_cells` refuses for an ok row
+        let f = |i: usize| match c[i] {
+            "" => Ok(f64::NAN),
+            s => s.parse::<f64>().map_err(|_| bad(i, "a number")),
+        };
         let u = |i: usize| c[i].parse::<usize>().map_err(|_| bad(i, "a count"));
         Ok(RowMetrics {
             ticks: u(0)?,
@@ -349,7 +363,12 @@ pub fn row_from_cells(np: usize, c: &[&str]) -> Result<CaseRow, BadRow> {
         && let Some((name, v)) = metrics.as_ref().and_then(|m| m.first_non_finite())
     {
         return Err(BadRow(format!(
-            "case {case} has status ok but `{name}` = {v} is not finite"
+            "case {case} has status ok but `{name}` is {}",
+            if v.is_nan() {
+                "empty or NaN".to_string()
+            } else {
+                format!("{v}, not finite")
+            }
         )));
     }
     Ok(CaseRow {

@@ -8,7 +8,8 @@
 //! `seed` is Int64 (Utf8 if `[set]` or a parameter sets it to other values); a parameter
 //! column is typed by its TOML values ([`ValueType`]: Int64, Float64, Boolean, or Utf8
 //! with the CSV cell for strings, tables, mixed types and variant labels). The metric
-//! columns are null for a case that did not run (the CSV's empty cells); no other column
+//! columns are null for a case that did not run, and a failed case's non-finite metric
+//! is null (the CSV's empty cells); no other column
 //! is ever null. Written without compression, with a fixed `created_by`
 //! (`slider-twin <version>`) and nothing time-stamped, so the same rows give the same
 //! bytes. Reading back turns every typed value into its CSV cell (floats in Rust's
