@@ -35,8 +35,9 @@ pub enum OffscreenError {
         /// Samples per pixel asked.
         samples: u32,
     },
-    /// The target format is not `Rgba8Unorm` or `Rgba8UnormSrgb`; the format asked.
-    #[error("off-screen targets are Rgba8Unorm or Rgba8UnormSrgb, not {0:?}")]
+    /// The target format is not `Rgba8Unorm`, `Rgba8UnormSrgb` or `Bgra8Unorm`; the
+    /// format asked.
+    #[error("off-screen targets are Rgba8Unorm, Rgba8UnormSrgb or Bgra8Unorm, not {0:?}")]
     Format(wgpu::TextureFormat),
     /// The frame could not be drawn.
     #[error(transparent)]
@@ -104,7 +105,9 @@ impl OffscreenTarget {
 
     /// The same in `Rgba8Unorm` or `Rgba8UnormSrgb` (what a window surface often is: the
     /// renderer then writes linear colours that the texture encodes; the bytes read back
-    /// are sRGB either way).
+    /// are sRGB either way), or `Bgra8Unorm` (an X11 window surface's format, so that a
+    /// window can copy the frame into its surface instead of drawing it once more; the
+    /// bytes read back are then in B, G, R, A order).
     pub fn with_format(
         gpu: &Gpu,
         width: u32,
@@ -114,7 +117,9 @@ impl OffscreenTarget {
     ) -> Result<Self, OffscreenError> {
         if !matches!(
             format,
-            wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Rgba8UnormSrgb
+            wgpu::TextureFormat::Rgba8Unorm
+                | wgpu::TextureFormat::Rgba8UnormSrgb
+                | wgpu::TextureFormat::Bgra8Unorm
         ) {
             return Err(OffscreenError::Format(format));
         }

@@ -336,28 +336,43 @@ impl std::fmt::Debug for PanelRenderer {
 
 impl PanelRenderer {
     /// A renderer of `opts.width` x `opts.height` frames of `replays` (the scene drawn
-    /// with `opts`' samples, layers and camera).
+    /// with `opts`' samples, layers and camera), in [`OffscreenTarget::FORMAT`].
     pub fn new(gpu: &Gpu, opts: &RenderOptions, replays: &[&Replay]) -> Result<Self, PanelsError> {
+        Self::with_format(gpu, opts, replays, OffscreenTarget::FORMAT)
+    }
+
+    /// The same with every texture in `format`: `Rgba8Unorm`, or `Bgra8Unorm` for a
+    /// window whose surface has that format, which then copies the frame into the
+    /// surface ([`PanelRenderer::output_texture`]) instead of drawing it once more. The
+    /// pixels are the same; frames read back are in the format's channel order.
+    pub fn with_format(
+        gpu: &Gpu,
+        opts: &RenderOptions,
+        replays: &[&Replay],
+        format: wgpu::TextureFormat,
+    ) -> Result<Self, PanelsError> {
+        if !matches!(
+            format,
+            wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Bgra8Unorm
+        ) {
+            return Err(OffscreenError::Format(format).into());
+        }
         opts.validate().map_err(OffscreenError::from)?;
         if replays.iter().all(|r| r.records.is_empty()) {
             return Err(PanelsError::NoRows);
         }
         let layout = FrameLayout::new(opts.width, opts.height)?;
         let scene_opts = layout.scene_options(opts);
-        let scene_renderer = Renderer::new(
-            &gpu.device,
-            &gpu.queue,
-            OffscreenTarget::FORMAT,
+        let scene_renderer = Renderer::new(&gpu.device, &gpu.queue, format, scene_opts.samples)
+            .map_err(OffscreenError::from)?;
+        let scene_target = OffscreenTarget::with_format(
+            gpu,
+            scene_opts.width,
+            scene_opts.height,
             scene_opts.samples,
-        )
-        .map_err(OffscreenError::from)?;
-        let scene_target =
-            OffscreenTarget::new(gpu, scene_opts.width, scene_opts.height, scene_opts.samples)?;
-        let egui = egui_wgpu::Renderer::new(
-            &gpu.device,
-            OffscreenTarget::FORMAT,
-            egui_renderer_options(),
-        );
+            format,
+        )?;
+        let egui = egui_wgpu::Renderer::new(&gpu.device, format, egui_renderer_options());
         let out = gpu.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("slider panels"),
             size: wgpu::Extent3d {
@@ -368,7 +383,7 @@ impl PanelRenderer {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: OffscreenTarget::FORMAT,
+            format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::COPY_DST
@@ -386,7 +401,7 @@ impl PanelRenderer {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: OffscreenTarget::FORMAT,
+            format,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
@@ -429,10 +444,21 @@ impl PanelRenderer {
         &self.scene_opts
     }
 
-    /// The texture each frame ends in (`Rgba8Unorm`, `width x height`), for a window
-    /// that shows it (register it with its egui renderer).
+    /// The texture each frame ends in (`width x height`, in the renderer's format), for
+    /// a window that shows it.
     pub fn output_view(&self) -> &wgpu::TextureView {
         &self.out_view
+    }
+
+    /// The same texture, for a window that copies it into its surface (it has
+    /// `COPY_SRC`).
+    pub fn output_texture(&self) -> &wgpu::Texture {
+        &self.out
+    }
+
+    /// The format of every texture of this renderer.
+    pub fn format(&self) -> wgpu::TextureFormat {
+        self.out.format()
     }
 
     /// Recomputes the scopes of `replays` (a live run's rows grow), over `span_s` when

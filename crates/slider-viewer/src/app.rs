@@ -76,7 +76,11 @@ struct UiGfx {
     ctx: egui::Context,
     renderer: egui_wgpu::Renderer,
     panels: Option<PanelRenderer>,
+    /// Lays the panel frame into a target whose format it does not share.
     blit: Blit,
+    /// The surface takes copies and has the panels' format (`Bgra8Unorm` or
+    /// `Rgba8Unorm`), so the panel frame is made in it and copied in, not blitted.
+    copy_frame: bool,
     /// Samples of the panel frame's scene (4 where the adapter can: the panel's scene has
     /// the static cache, so 4x costs only the changing part).
     panel_samples: u32,
@@ -87,22 +91,24 @@ struct UiGfx {
     last: Option<(Vec<egui::ClippedPrimitive>, egui_wgpu::ScreenDescriptor)>,
 }
 
-/// The scene+scopes window into `view` (the surface, or a screenshot texture of its size
-/// and format): cleared to the panels' background, the panel frame laid into `win.frame`
-/// one texel a pixel (a blit, not an egui image: egui's shader costs several times more
-/// per pixel on a software rasteriser), then egui's pass of `prims` (bar, inspector,
-/// help) over it.
+/// The scene+scopes window into `target` (the surface, or a screenshot texture of its
+/// size and format): cleared to the panels' background, the panel frame laid into
+/// `win.frame` (copied when it is in the target's format, which costs a software
+/// rasteriser nothing per pixel; otherwise drawn one texel a pixel by the blit, not as an
+/// egui image, whose shader costs several times more), then egui's pass of `prims` (bar,
+/// inspector, help) over it.
 #[allow(clippy::too_many_arguments)]
 fn compose_window(
     ui: &mut UiGfx,
     device: &wgpu::Device,
     queue: &wgpu::Queue,
     encoder: &mut wgpu::CommandEncoder,
-    view: &wgpu::TextureView,
+    target: &wgpu::Texture,
     win: &WindowLayout,
     prims: &[egui::ClippedPrimitive],
     screen: &egui_wgpu::ScreenDescriptor,
 ) {
+    let view = &target.create_view(&Default::default());
     let _callbacks = ui
         .renderer
         .update_buffers(device, queue, encoder, prims, screen);
@@ -136,7 +142,38 @@ fn compose_window(
             a: 1.0,
         }),
     ));
-    if let Some(p) = &ui.panels {
+    if let Some(p) = ui.panels.as_ref().filter(|p| p.format() == target.format()) {
+        let origin = [
+            win.frame.min.x.max(0.0) as u32,
+            win.frame.min.y.max(0.0) as u32,
+        ];
+        let size = target.size();
+        let width = p.layout.width_px.min(size.width.saturating_sub(origin[0]));
+        let height = p
+            .layout
+            .height_px
+            .min(size.height.saturating_sub(origin[1]));
+        if width > 0 && height > 0 {
+            encoder.copy_texture_to_texture(
+                p.output_texture().as_image_copy(),
+                wgpu::TexelCopyTextureInfo {
+                    texture: target,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d {
+                        x: origin[0],
+                        y: origin[1],
+                        z: 0,
+                    },
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+    } else if let Some(p) = &ui.panels {
         let (fw, fh) = (p.layout.width_px, p.layout.height_px);
         ui.blit.encode(
             device,
@@ -336,8 +373,19 @@ impl Gfx {
             wgpu::CompositeAlphaMode::Auto
         };
         let size = window.inner_size();
+        // The scene+scopes window copies its panel frame into the surface when the
+        // surface takes copies in a format the panels can be made in.
+        let copy_frame = caps.usages.contains(wgpu::TextureUsages::COPY_DST)
+            && matches!(
+                format,
+                wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Rgba8Unorm
+            );
         let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            usage: if copy_frame {
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_DST
+            } else {
+                wgpu::TextureUsages::RENDER_ATTACHMENT
+            },
             format,
             color_space: wgpu::SurfaceColorSpace::Auto,
             width: size.width.max(1),
@@ -360,6 +408,7 @@ impl Gfx {
             renderer: egui_wgpu::Renderer::new(&device, format, panels::egui_renderer_options()),
             panels: None,
             blit: Blit::new(&device, format),
+            copy_frame,
             panel_samples: match cfg.msaa {
                 Msaa::Samples(1) => 1,
                 _ if gpu.msaa4 => 4,
@@ -419,7 +468,12 @@ impl Gfx {
                 samples: ui.panel_samples,
                 ..RenderOptions::default()
             };
-            ui.panels = match PanelRenderer::new(&self.gpu, &opts, &all) {
+            let format = if ui.copy_frame {
+                self.config.format
+            } else {
+                slider_render::offscreen::OffscreenTarget::FORMAT
+            };
+            ui.panels = match PanelRenderer::with_format(&self.gpu, &opts, &all, format) {
                 Ok(p) => Some(p),
                 Err(PanelsError::TooSmall { .. } | PanelsError::NoRows) => None,
                 Err(e) => return Err(e.into()),
@@ -453,7 +507,6 @@ impl Gfx {
             }
             C::Validation => return Err(ViewerError::SurfaceValidation),
         };
-        let view = texture.texture.create_view(&Default::default());
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -492,7 +545,7 @@ impl Gfx {
             &self.device,
             &self.queue,
             &mut encoder,
-            &view,
+            &texture.texture,
             &win,
             &prims,
             &screen,
@@ -530,6 +583,11 @@ impl Gfx {
             let mut buf = Vec::new();
             let all: Vec<&Replay> = std::iter::once(replay).chain(others).collect();
             p.render_rgba(&self.gpu, &all, t_s, &mut buf)?;
+            if p.format() == wgpu::TextureFormat::Bgra8Unorm {
+                for px in buf.chunks_exact_mut(4) {
+                    px.swap(0, 2);
+                }
+            }
             return Ok((p.layout.width_px, p.layout.height_px, buf));
         }
         let (prims, screen) = ui.last.as_ref().ok_or(ScreenshotError::NoFrame)?;
@@ -553,10 +611,11 @@ impl Gfx {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::COPY_DST,
             view_formats: &[],
         });
-        let view = tex.create_view(&Default::default());
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -569,7 +628,7 @@ impl Gfx {
             &self.device,
             &self.queue,
             &mut encoder,
-            &view,
+            &tex,
             &win,
             &prims,
             &screen,
