@@ -321,3 +321,39 @@ fn overlaid_runs_each_light_their_own_lane() {
     );
     assert_eq!(count(lane0), 0, "run 0 has no e_x violation");
 }
+
+#[test]
+fn a_bgra_panel_renderer_draws_the_same_pixels_in_b_g_r_a_order() {
+    // The window makes its frame in its surface's Bgra8Unorm and copies it in: the same
+    // colours must land in the other channel order, byte for byte (a texture format is
+    // only a storage order; blending happens on the same sRGB values).
+    let replay = Replay::load(&fixture_dir()).unwrap();
+    let rgba = render(&[&replay], 4.2);
+    let off = offscreen(pinned());
+    let mut p = PanelRenderer::with_format(
+        &off.gpu,
+        &pinned(),
+        &[&replay],
+        slider_twin::render::wgpu::TextureFormat::Bgra8Unorm,
+    )
+    .unwrap();
+    let mut bgra = Vec::new();
+    p.render_rgba(&off.gpu, &[&replay], 4.2, &mut bgra).unwrap();
+    assert_eq!(bgra.len(), rgba.as_raw().len());
+    let differing = bgra
+        .chunks_exact(4)
+        .zip(rgba.as_raw().chunks_exact(4))
+        .filter(|(b, r)| [b[2], b[1], b[0], b[3]] != [r[0], r[1], r[2], r[3]])
+        .count();
+    assert_eq!(differing, 0, "pixels differ beyond the channel order");
+    // a format the panels cannot be made in is refused, naming it
+    let err = PanelRenderer::with_format(
+        &off.gpu,
+        &pinned(),
+        &[&replay],
+        slider_twin::render::wgpu::TextureFormat::R8Unorm,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("R8Unorm"), "{err}");
+}
