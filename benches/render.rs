@@ -15,6 +15,14 @@
 //!   `scene+scopes` layout (`PanelRenderer`: the scene panel at 720x720 with its cache,
 //!   egui's scopes over the whole 180 s run with the cursor, egui-wgpu, readback).
 //!
+//! - `viewer_window_1280x720`: the window viewer itself (`slider-twin view`, this
+//!   build's binary) in the `scene+scopes` layout under Xvfb, playing the same run at
+//!   speed 40 for 4 s (0 to 160 s), `--no-vsync` and with vsync: each criterion sample is one
+//!   viewer session, its time per frame the mean interval its `--fps-report` measured
+//!   (which the bench feeds to criterion through `iter_custom`), and the bench prints the
+//!   frames per second of every session. Needs Xvfb (`apt-get install xvfb`): without it
+//!   the bench panics saying so (through `tests/system_tools`).
+//!
 //! `cargo bench --bench render`; per-frame times, so frames per second is 1 / time.
 
 use std::hint::black_box;
@@ -30,6 +38,10 @@ use slider_twin::render::video::{
     ApngWriter, BackgroundSink, FrameSink, Mp4Writer, ffmpeg_available, write_png,
 };
 use slider_twin::scenario::Scenario;
+
+#[path = "../tests/system_tools/mod.rs"]
+mod system_tools;
+use system_tools::Xvfb;
 
 fn bench_render(c: &mut Criterion) {
     let tmp = tempfile::tempdir().unwrap();
@@ -157,5 +169,93 @@ fn bench_render(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_render);
+/// One viewer session of `run_dir` on `x`: (frame intervals measured, mean interval s).
+fn viewer_session(x: &Xvfb, run_dir: &Path, vsync: bool) -> (usize, f64) {
+    let runtime = std::env::temp_dir().join("slider-twin-xdg");
+    std::fs::create_dir_all(&runtime).unwrap();
+    let mut args = vec![
+        "view",
+        run_dir.to_str().unwrap(),
+        "--time",
+        "150",
+        "--speed",
+        "1",
+        "--fps-report",
+        "--script",
+        "at 0 play\nat 4 quit",
+    ];
+    if !vsync {
+        args.push("--no-vsync");
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .args(&args)
+        .env("DISPLAY", &x.display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("WINIT_X11_SCALE_FACTOR", "1")
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "viewer failed: {stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // fps: F frames/s mean over N frame intervals ...
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("fps: "))
+        .unwrap_or_else(|| panic!("no fps line in {stdout}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    let fps: f64 = words[1].parse().unwrap();
+    let n: usize = words[5].parse().unwrap();
+    (n, 1.0 / fps)
+}
+
+fn bench_viewer(c: &mut Criterion) {
+    let mut g = c.benchmark_group("viewer_window_1280x720");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_millis(1));
+    let mut setup: Option<(tempfile::TempDir, Xvfb)> = None;
+    for vsync in [false, true] {
+        let name = if vsync {
+            "scene_scopes_vsync"
+        } else {
+            "scene_scopes_no_vsync"
+        };
+        let mut fps = Vec::new();
+        g.bench_function(name, |b| {
+            let (tmp, x) = setup.get_or_insert_with(|| {
+                let tmp = tempfile::tempdir().unwrap();
+                let s = Scenario::load(Path::new("assets/scenarios/tracking.toml")).unwrap();
+                slider_twin::run::run_to_dir(&s, &tmp.path().join("run"), |_, _| {}).unwrap();
+                let x = Xvfb::start("viewer_window_1280x720").expect(
+                    "viewer_window_1280x720 needs Xvfb: SLIDER_TWIN_ALLOW_MISSING_TOOLS does not \
+                     apply to a benchmark",
+                );
+                (tmp, x)
+            });
+            let run_dir = tmp.path().join("run");
+            b.iter_custom(|iters| {
+                let (frames, interval_s) = viewer_session(x, &run_dir, vsync);
+                fps.push((frames, 1.0 / interval_s));
+                std::time::Duration::from_secs_f64(interval_s * iters as f64)
+            })
+        });
+        if !fps.is_empty() {
+            let mut v: Vec<f64> = fps.iter().map(|f| f.1).collect();
+            v.sort_by(f64::total_cmp);
+            println!(
+                "viewer scene+scopes 1280x720 {name}: {} sessions, frames/s median {:.1}, range {:.1}-{:.1}",
+                v.len(),
+                v[v.len() / 2],
+                v[0],
+                v[v.len() - 1]
+            );
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_render, bench_viewer);
 criterion_main!(benches);

@@ -12,9 +12,8 @@
 
 mod system_tools;
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -63,45 +62,17 @@ fn short_scenario(dir: &Path, duration_s: f64) -> (PathBuf, Scenario) {
     (path, s)
 }
 
-/// A virtual X display, killed on drop.
-struct Xvfb {
-    child: Child,
-    display: String,
+use system_tools::Xvfb;
+
+/// The viewer on a virtual display.
+trait Viewer {
+    /// The viewer on this display, in `cwd`, with a scale factor, in the scene layout.
+    fn viewer(&self, cwd: &Path, scale_factor: &str, args: &[&str]) -> Output;
+    /// The viewer with exactly `args`.
+    fn viewer_raw(&self, cwd: &Path, scale_factor: &str, args: &[&str]) -> Output;
 }
 
-impl Xvfb {
-    /// A new display for `test`. Without Xvfb on PATH the test fails
-    /// ([`system_tools::require`]); `None` only when `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1`
-    /// made that a skip.
-    fn start(test: &str) -> Option<Self> {
-        if !system_tools::require(test, &["Xvfb"]) {
-            return None;
-        }
-        let mut child = Command::new("Xvfb")
-            .args([
-                "-displayfd",
-                "1",
-                "-screen",
-                "0",
-                "1600x900x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let n: u32 = line.trim().parse().expect("Xvfb prints its display number");
-        Some(Self {
-            child,
-            display: format!(":{n}"),
-        })
-    }
-
+impl Viewer for Xvfb {
     /// The viewer on this display, in `cwd`, with a scale factor, in the scene layout
     /// (what these tests measure: the scene filling the window with its overlay bar).
     fn viewer(&self, cwd: &Path, scale_factor: &str, args: &[&str]) -> Output {
@@ -124,13 +95,6 @@ impl Xvfb {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
         run_with_timeout(cmd, Duration::from_secs(120))
-    }
-}
-
-impl Drop for Xvfb {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
     }
 }
 

@@ -73,3 +73,53 @@ pub fn require_with(
          or set {ALLOW_MISSING_VAR}=1 to skip this test on purpose"
     );
 }
+
+/// A virtual X display (Xvfb, 1600x900, no TCP), killed on drop: for the window viewer's
+/// tests and its frame-rate benchmark.
+pub struct Xvfb {
+    child: std::process::Child,
+    /// The display's name for `DISPLAY` (`:N`).
+    pub display: String,
+}
+
+impl Xvfb {
+    /// A new display for `test`. Without Xvfb on PATH the test fails ([`require`]);
+    /// `None` only when `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1` made that a skip.
+    pub fn start(test: &str) -> Option<Self> {
+        use std::io::BufRead;
+        use std::process::{Command, Stdio};
+        if !require(test, &["Xvfb"]) {
+            return None;
+        }
+        let mut child = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1600x900x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let n: u32 = line.trim().parse().expect("Xvfb prints its display number");
+        Some(Self {
+            child,
+            display: format!(":{n}"),
+        })
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
