@@ -118,35 +118,64 @@ enum Command {
     CompareReal(CompareRealArgs),
     /// The twin as a ROS 2 participant (software in the loop): publishes the measured pose, takes thrust, valve or wrench commands; writes a run directory.
     Bridge(BridgeArgs),
-    /// One of the twin's controllers as a ROS 2 node (`--ros`): odometry in, thrust commands out, to drive a table or a bridge; writes a run directory.
+    /// One of the twin's controllers as a ROS 2 node (`--ros`): odometry in, thrust commands or valve states out, to drive a table or a bridge; writes a run directory.
     Control(ControlArgs),
 }
 
 /// `control --ros`: see the README's "ROS 2 bridge".
 #[derive(clap::Args)]
 struct ControlArgs {
-    /// Scenario file (TOML): reference, bounds, gains, allocation, timing
-    scenario: PathBuf,
+    #[command(flatten)]
+    common: RosArgs,
     /// Run as a ROS 2 node (the only mode: the in-process loop is `run`)
     #[arg(long)]
     ros: bool,
     /// Controller to use instead of the scenario's own
     #[arg(long, value_parser = parse_controller)]
     controller: Option<ControllerKind>,
-    /// lockstep (one tick per odometry message) or realtime (one per control period on the latest)
+    /// thrusts (/slider/thrust_cmd, the receiver's PWM makes the pulses) or valves (the scenario's PWM in the node, /slider/valves per physics step)
+    #[arg(long, default_value = "thrusts", value_parser = parse_publish)]
+    publish: slider_twin::ros::node::Publish,
+    /// No odometry for this long (s) after the first: the node stops
+    #[arg(long, default_value_t = 2.0)]
+    pose_timeout_s: f64,
+}
+
+/// What `bridge` and `control --ros` both take.
+#[derive(clap::Args)]
+struct RosArgs {
+    /// Scenario file (TOML)
+    scenario: PathBuf,
+    /// realtime (paced by the wall clock) or lockstep (one tick per message of the peer: a command for bridge, with /clock published; an odometry message for control)
     #[arg(long, default_value = "realtime", value_parser = parse_clock)]
     clock: slider_twin::ros::bridge::ClockMode,
-    /// Output directory [default: captures/<scenario name>/control-<controller>]
+    /// Output directory [default: captures/<scenario name>/bridge, or control-<controller>]
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
     dds: DdsArgs,
-    /// How long to wait for the table (a publisher of /slider/odom) (s)
+    /// How long to wait for the ROS 2 peer before the first tick (s) (control: the table, a publisher of /slider/odom)
     #[arg(long, default_value_t = 30.0)]
     wait_peer_s: f64,
-    /// No odometry for this long (s) after the first: the node stops
-    #[arg(long, default_value_t = 2.0)]
-    pose_timeout_s: f64,
+}
+
+impl RosArgs {
+    /// The scenario (changed by `edit`), checked; the output directory (`default` below
+    /// `captures/<scenario name>/` unless `--out`).
+    fn scenario_and_out(
+        &self,
+        edit: impl FnOnce(Scenario) -> Scenario,
+        default: impl FnOnce(&Scenario) -> String,
+    ) -> Result<(Scenario, PathBuf)> {
+        let s = edit(Scenario::load(&self.scenario)?);
+        check(&s)?;
+        let out = self.out.clone().unwrap_or_else(|| {
+            PathBuf::from("captures")
+                .join(&s.file.name)
+                .join(default(&s))
+        });
+        Ok((s, out))
+    }
 }
 
 fn control_command(a: ControlArgs) -> Result<()> {
@@ -155,28 +184,28 @@ fn control_command(a: ControlArgs) -> Result<()> {
         a.ros,
         "control runs the controller as a ROS 2 node: add --ros (the in-process loop is `run`)"
     );
-    let mut s = Scenario::load(&a.scenario)?;
-    if let Some(c) = a.controller {
-        s = with_controller(&s, c);
-    }
-    check(&s)?;
-    let out = a.out.unwrap_or_else(|| {
-        PathBuf::from("captures")
-            .join(&s.file.name)
-            .join(format!("control-{}", s.file.controller.as_str()))
-    });
+    let r = &a.common;
+    let (s, out) = r.scenario_and_out(
+        |s| match a.controller {
+            Some(c) => with_controller(&s, c),
+            None => s,
+        },
+        |s| format!("control-{}", s.file.controller.as_str()),
+    )?;
     let cfg = NodeConfig {
-        clock: a.clock,
-        dds: a.dds.config()?,
-        wait_peer_s: a.wait_peer_s,
+        clock: r.clock,
+        publish: a.publish,
+        dds: r.dds.config()?,
+        wait_peer_s: r.wait_peer_s,
         pose_timeout_s: a.pose_timeout_s,
     };
     eprintln!(
-        "control: {} with {} on DDS domain {} ({}), waiting for odometry",
+        "control: {} with {} on DDS domain {} ({}, publishing {}), waiting for odometry",
         s.file.name,
         s.file.controller.as_str(),
         cfg.dds.domain_id,
-        a.clock.as_str()
+        r.clock.as_str(),
+        a.publish.as_str()
     );
     let done = run_control(&s, &out, &cfg, interrupt()?)
         .with_context(|| format!("control node of {} into {}", s.file.name, out.display()))?;
@@ -207,22 +236,11 @@ fn control_command(a: ControlArgs) -> Result<()> {
 /// `bridge`: see the README's "ROS 2 bridge".
 #[derive(clap::Args)]
 struct BridgeArgs {
-    /// Scenario file (TOML)
-    scenario: PathBuf,
-    /// realtime (paced by the wall clock) or lockstep (one tick per command, /clock published)
-    #[arg(long, default_value = "realtime", value_parser = parse_clock)]
-    clock: slider_twin::ros::bridge::ClockMode,
-    /// Output directory [default: captures/<scenario name>/bridge]
-    #[arg(long)]
-    out: Option<PathBuf>,
     #[command(flatten)]
-    dds: DdsArgs,
+    common: RosArgs,
     /// No valid command for this long (s, wall time): every valve closed, counted, logged
     #[arg(long, default_value_t = 0.5)]
     command_timeout_s: f64,
-    /// How long to wait for a ROS 2 peer before the first tick (s)
-    #[arg(long, default_value_t = 30.0)]
-    wait_peer_s: f64,
 }
 
 /// Where the DDS participant talks.
@@ -268,24 +286,30 @@ fn parse_clock(s: &str) -> Result<slider_twin::ros::bridge::ClockMode, String> {
     }
 }
 
+fn parse_publish(s: &str) -> Result<slider_twin::ros::node::Publish, String> {
+    use slider_twin::ros::node::Publish;
+    match s {
+        "thrusts" => Ok(Publish::Thrusts),
+        "valves" => Ok(Publish::Valves),
+        other => Err(format!("{other:?}: thrusts or valves")),
+    }
+}
+
 fn bridge_command(a: BridgeArgs) -> Result<()> {
     use slider_twin::ros::bridge::{BridgeConfig, run_bridge};
-    let s = Scenario::load(&a.scenario)?;
-    check(&s)?;
-    let out = a
-        .out
-        .unwrap_or_else(|| PathBuf::from("captures").join(&s.file.name).join("bridge"));
+    let r = &a.common;
+    let (s, out) = r.scenario_and_out(|s| s, |_| "bridge".into())?;
     let cfg = BridgeConfig {
-        clock: a.clock,
-        dds: a.dds.config()?,
+        clock: r.clock,
+        dds: r.dds.config()?,
         command_timeout_s: a.command_timeout_s,
-        wait_peer_s: a.wait_peer_s,
+        wait_peer_s: r.wait_peer_s,
     };
     eprintln!(
         "bridge: {} on DDS domain {} ({}), waiting for a peer",
         s.file.name,
         cfg.dds.domain_id,
-        a.clock.as_str()
+        r.clock.as_str()
     );
     let done = run_bridge(&s, &out, &cfg, interrupt()?)
         .with_context(|| format!("bridge of {} into {}", s.file.name, out.display()))?;

@@ -19,21 +19,7 @@ const PIP: &str = "pip install cyclonedds";
 
 /// True when python3 and cyclonedds are there; else fails naming them (or skips).
 fn python_ready(test: &str) -> bool {
-    if !system_tools::require(test, &["python3"]) {
-        return false;
-    }
-    let ok = Command::new("python3")
-        .args(["-c", "import cyclonedds"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return true;
-    }
-    if system_tools::skips_allowed() {
-        println!("SKIPPED: {test}: python module cyclonedds missing");
-        return false;
-    }
-    panic!("{test}: the python module cyclonedds is missing: {PIP}");
+    system_tools::require_python_module(test, "cyclonedds", PIP)
 }
 
 /// The unloaded hold scenario cut to `duration_s` (peaks from the start), with its
@@ -348,17 +334,14 @@ fn assert_columns_close(a: &Path, b: &Path, columns: &[&str], tol: f64) -> f64 {
     worst
 }
 
-#[test]
-fn control_ros_against_the_bridge_in_lockstep_is_the_in_process_run() {
-    // Needs no Python: the twin's two ROS 2 commands talk to each other.
-    let tmp = tempfile::tempdir().unwrap();
-    let scen = scenario(tmp.path(), 8.0);
-    let (bridged, node, local) = (
-        tmp.path().join("bridge"),
-        tmp.path().join("control"),
-        tmp.path().join("run"),
-    );
-    let b = bridge(&scen, &bridged, 65, "lockstep", &[]);
+/// `control --ros --publish PUBLISH` against `bridge` in lockstep on `domain`, and the
+/// in-process `run` of the same 8 s scenario: the three run directories (bridge, node,
+/// run) in `tmp`, after checking that every tick ran on the node's command.
+fn control_against_bridge(tmp: &Path, domain: u16, publish: &str) -> [PathBuf; 3] {
+    let scen = scenario(tmp, 8.0);
+    let dirs = ["bridge", "control", "run"].map(|d| tmp.join(d));
+    let [bridged, node, local] = &dirs;
+    let b = bridge(&scen, bridged, domain, "lockstep", &[]);
     let c = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
         .arg("control")
         .arg(&scen)
@@ -367,11 +350,12 @@ fn control_ros_against_the_bridge_in_lockstep_is_the_in_process_run() {
             "--clock",
             "lockstep",
             "--loopback",
-            "--domain-id",
-            "65",
+            "--publish",
+            publish,
         ])
+        .args(["--domain-id", &domain.to_string()])
         .args(["--wait-peer-s", "20", "--out"])
-        .arg(&node)
+        .arg(node)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -384,71 +368,127 @@ fn control_ros_against_the_bridge_in_lockstep_is_the_in_process_run() {
         .arg("run")
         .arg(&scen)
         .arg("--out")
-        .arg(&local)
+        .arg(local)
         .output()
         .unwrap();
     ok("run", &r);
     let s = json(&bridged.join("bridge.json"));
     assert_eq!(s["commanded_ticks"], 80, "{s}");
     assert_eq!(s["timeout_ticks"], 0, "{s}");
-    // The plant side (the bridge's log) and the controller side (the node's log) are the
-    // in-process run's up to the rounding of the wire: the heading through a quaternion
-    // and back, the velocity through the body-frame twist and back, the stamp in integer
-    // nanoseconds (each about 1e-16 relative, 0.5 ns for the stamp).
-    let plant = [
-        "x_m",
-        "y_m",
-        "theta_rad",
-        "vx_mps",
-        "vy_mps",
-        "omega_radps",
-        "e_x_m",
-        "e_y_m",
-        "e_theta_rad",
-        "ed_x_mps",
-        "ed_y_mps",
-        "ed_theta_radps",
-        "thr1",
-        "thr2",
-        "thr3",
-        "thr4",
-        "thr5",
-        "thr6",
-        "thr7",
-        "thr8",
-        "fx_body_n",
-        "fy_body_n",
-        "tz_body_nm",
-        "cmd_fx_body_n",
-        "cmd_fy_body_n",
-        "cmd_tz_body_nm",
-        "meas_x_m",
-        "meas_y_m",
-        "meas_theta_rad",
-        "meas_vx_mps",
-        "meas_vy_mps",
-        "meas_omega_radps",
-    ];
-    let worst_plant = assert_columns_close(&bridged, &local, &plant, 1e-9);
-    let control = [
-        "tau_x_n",
-        "tau_y_n",
-        "tau_theta_nm",
-        "gain1",
-        "gain2",
-        "gain3",
-        "gain4",
-        "gain5",
-        "gain6",
-        "cmd_fx_body_n",
-        "cmd_fy_body_n",
-        "cmd_tz_body_nm",
-        "alloc_saturated",
-        "barrier_clamped",
-        "b_x_m",
-        "bd_theta_radps",
-        "meas_t_s",
-    ];
-    let worst_control = assert_columns_close(&node, &local, &control, 1e-9);
+    assert_eq!(s["refused"], serde_json::json!({}), "{s}");
+    dirs
+}
+
+/// The true state, errors, delivered thrust and wrench, and measurement columns.
+const PLANT: [&str; 29] = [
+    "x_m",
+    "y_m",
+    "theta_rad",
+    "vx_mps",
+    "vy_mps",
+    "omega_radps",
+    "e_x_m",
+    "e_y_m",
+    "e_theta_rad",
+    "ed_x_mps",
+    "ed_y_mps",
+    "ed_theta_radps",
+    "thr1",
+    "thr2",
+    "thr3",
+    "thr4",
+    "thr5",
+    "thr6",
+    "thr7",
+    "thr8",
+    "fx_body_n",
+    "fy_body_n",
+    "tz_body_nm",
+    "meas_x_m",
+    "meas_y_m",
+    "meas_theta_rad",
+    "meas_vx_mps",
+    "meas_vy_mps",
+    "meas_omega_radps",
+];
+
+/// What the controller decided, and what it saw of the bounds and the time.
+const CONTROL: [&str; 17] = [
+    "tau_x_n",
+    "tau_y_n",
+    "tau_theta_nm",
+    "gain1",
+    "gain2",
+    "gain3",
+    "gain4",
+    "gain5",
+    "gain6",
+    "cmd_fx_body_n",
+    "cmd_fy_body_n",
+    "cmd_tz_body_nm",
+    "alloc_saturated",
+    "barrier_clamped",
+    "b_x_m",
+    "bd_theta_radps",
+    "meas_t_s",
+];
+
+// The plant side (the bridge's log) and the controller side (the node's log) are the
+// in-process run's up to the rounding of the wire: the heading through a quaternion and
+// back, the velocity through the body-frame twist and back, the stamp in integer
+// nanoseconds (each about 1e-16 relative, 0.5 ns for the stamp), hence 1e-9.
+const WIRE_TOL: f64 = 1e-9;
+
+#[test]
+fn control_ros_against_the_bridge_in_lockstep_is_the_in_process_run() {
+    // Needs no Python: the twin's two ROS 2 commands talk to each other.
+    let tmp = tempfile::tempdir().unwrap();
+    let [bridged, node, local] = control_against_bridge(tmp.path(), 65, "thrusts");
+    let mut plant = PLANT.to_vec();
+    plant.extend(["cmd_fx_body_n", "cmd_fy_body_n", "cmd_tz_body_nm"]);
+    let worst_plant = assert_columns_close(&bridged, &local, &plant, WIRE_TOL);
+    let worst_control = assert_columns_close(&node, &local, &CONTROL, WIRE_TOL);
     println!("largest relative differences: plant {worst_plant:e}, controller {worst_control:e}");
+}
+
+#[test]
+fn control_ros_publishing_valves_against_the_bridge_in_lockstep_is_the_in_process_run() {
+    // The node runs the scenario's PWM and sends each tick's 20 valve states (5 ms steps
+    // of the 0.1 s tick, one PWM period); the bridge turns them into the duties that its
+    // own PWM fires as the same steps. So the plant is the in-process run's (same valve
+    // steps, same physics), within the wire's rounding as with thrusts.
+    let tmp = tempfile::tempdir().unwrap();
+    let [bridged, node, local] = control_against_bridge(tmp.path(), 66, "valves");
+    let worst_plant = assert_columns_close(&bridged, &local, &PLANT, WIRE_TOL);
+    // The node's decisions are the in-process run's, and so are its continuous thrusts
+    // before PWM; what it logs as delivered (T_max per open valve and step, averaged) is
+    // the in-process delivered thrust on its ideal valves.
+    let mut control = CONTROL.to_vec();
+    let thrusts: Vec<String> = (1..=8)
+        .flat_map(|l| [format!("cmd_thr{l}"), format!("thr{l}")])
+        .collect();
+    control.extend(thrusts.iter().map(String::as_str));
+    let worst_control = assert_columns_close(&node, &local, &control, WIRE_TOL);
+    // What the bridge was commanded is the duty of the pulses it got (n_on / 20 of
+    // T_max): the thrust the in-process valves delivered, not the continuous command.
+    let (rb, rl) = (log_rows(&bridged), log_rows(&local));
+    let mut partial = 0;
+    for (b, l) in rb.iter().zip(&rl) {
+        for k in 1..=8 {
+            let (cmd, delivered) = (num(b, &format!("cmd_thr{k}")), num(l, &format!("thr{k}")));
+            assert!(
+                (cmd - delivered).abs() <= WIRE_TOL,
+                "t = {}: bridge cmd_thr{k} = {cmd}, run thr{k} = {delivered}",
+                b["t_s"]
+            );
+            // a pulse shorter than the period: per-step timing crossed the wire
+            if delivered > 0.0 && delivered < 0.7 - 1e-12 {
+                partial += 1;
+            }
+        }
+    }
+    assert!(partial > 10, "only {partial} partial pulses in the run");
+    println!(
+        "largest relative differences: plant {worst_plant:e}, controller {worst_control:e}; {partial} partial pulses"
+    );
 }

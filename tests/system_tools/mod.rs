@@ -73,3 +73,33 @@ pub fn require_with(
          or set {ALLOW_MISSING_VAR}=1 to skip this test on purpose"
     );
 }
+
+/// True when `python3` is on `PATH` and imports `module`. When either is missing, panics
+/// naming it and `install` (for the module) or [`INSTALL`], or, with
+/// `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1`, prints `SKIPPED: <test>: ...` and returns false.
+/// The ROS 2 bridge tests and the bridge benchmark use it for `cyclonedds`.
+#[must_use]
+pub fn require_python_module(test: &str, module: &str, install: &str) -> bool {
+    if !require(test, &["python3"]) {
+        return false;
+    }
+    let imports = std::process::Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if imports {
+        return true;
+    }
+    if skips_allowed() {
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: {test}: python module {module} missing"
+        );
+        return false;
+    }
+    panic!(
+        "{test}: the python module {module} is missing: {install} (as scripts/test does), \
+         or set {ALLOW_MISSING_VAR}=1 to skip this test on purpose"
+    );
+}

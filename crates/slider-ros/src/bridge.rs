@@ -36,7 +36,7 @@ use slider_sim::session::{
 };
 use slider_sim::sim::{Pipeline, SimError};
 
-use crate::command::{self, Refusal};
+use crate::command::{self, Refusal, ValveTiming};
 use crate::dds::{self, Dds, DdsConfig, DdsError, Pub, Sub};
 
 /// How the bridge's ticks follow time.
@@ -169,6 +169,12 @@ pub struct BridgeOutcome {
     pub run: RunOutcome,
     /// The counters and figures (also in `bridge.json`).
     pub stats: BridgeStats,
+    /// Every latency sample of [`BridgeStats::latency_ms`] (ms), in tick order, for
+    /// percentiles over several runs (the bridge benchmark).
+    pub latencies_ms: Vec<f64>,
+    /// Wall time from the first pose published to the last tick run (s): the time of the
+    /// ticks, without the wait for a peer.
+    pub ticks_wall_s: f64,
 }
 
 /// The bridge's DDS endpoints.
@@ -209,7 +215,8 @@ impl Endpoints {
     }
 
     /// The next message of any reader (payload events first), checked.
-    fn take(&self, thrust_max_n: f64, payloads: &[&str]) -> Option<Incoming> {
+    fn take(&self, valve_timing: &ValveTiming, payloads: &[&str]) -> Option<Incoming> {
+        let thrust_max_n = valve_timing.thrust_max_n;
         fn undecodable(topic: &'static str, reason: String) -> Incoming {
             Incoming::Refused(Refusal::Undecodable { topic, reason })
         }
@@ -237,7 +244,7 @@ impl Endpoints {
         if let Some(m) = self.valves.take() {
             let t = self.valves.topic();
             return Some(match m {
-                Ok(m) => checked(command::valves(t, &m, thrust_max_n)),
+                Ok(m) => checked(command::valves(t, &m, valve_timing)),
                 Err(e) => undecodable(t, e),
             });
         }
@@ -279,11 +286,11 @@ impl Endpoints {
         self.odom.send(Odometry::planar(stamp, pose, vel))
     }
 
-    fn register(&mut self, poll: &dds::PollSet) -> std::io::Result<()> {
-        self.thrust.register(&poll.poll, 1)?;
-        self.valves.register(&poll.poll, 2)?;
-        self.wrench.register(&poll.poll, 3)?;
-        self.payload.register(&poll.poll, 4)
+    fn register(&mut self, polls: &dds::PollSet) -> Result<(), DdsError> {
+        self.thrust.register(polls, 1)?;
+        self.valves.register(polls, 2)?;
+        self.wrench.register(polls, 3)?;
+        self.payload.register(polls, 4)
     }
 }
 
@@ -300,7 +307,7 @@ struct Bridge<'a> {
     slot: CommandSlot,
     stats: BridgeStats,
     events: String,
-    thrust_max_n: f64,
+    valve_timing: ValveTiming,
     payload_names: Vec<String>,
     in_timeout: bool,
     latencies_ms: Vec<f64>,
@@ -409,19 +416,17 @@ pub fn run_bridge(
         });
     }
     let slot = CommandSlot::new(Command::ALL_OFF);
-    let pipeline = Pipeline::build(scenario)
-        .map_err(|e| SessionError::Sim(e.into()))?
-        .commanded(&slot, &scenario.platform);
+    let pipeline = Pipeline::build(scenario).map_err(|e| SessionError::Sim(e.into()))?;
+    let valve_timing = ValveTiming {
+        thrust_max_n: scenario.platform.thrust_max_n,
+        steps_per_tick: scenario.steps_per_tick(),
+        pwm_period_steps: pipeline.pwm.period_steps() as usize,
+    };
+    let pipeline = pipeline.commanded(&slot, &scenario.platform);
     let mut dds = Dds::new(cfg.dds, "twin")?;
     let mut ep = Endpoints::new(&mut dds)?;
-    let mut polls = dds::PollSet::new().map_err(|e| DdsError::Create {
-        what: "poll".into(),
-        reason: e.to_string(),
-    })?;
-    ep.register(&polls).map_err(|e| DdsError::Create {
-        what: "poll registration".into(),
-        reason: e.to_string(),
-    })?;
+    let mut polls = dds::PollSet::new()?;
+    ep.register(&polls)?;
     dds.wait_for_peer(
         &[topic::POSE, topic::ODOM],
         &[topic::THRUST_CMD, topic::VALVES, topic::WRENCH_CMD],
@@ -438,7 +443,7 @@ pub fn run_bridge(
             ..BridgeStats::default()
         },
         events: String::from("tick,t_s,event,detail\n"),
-        thrust_max_n: scenario.platform.thrust_max_n,
+        valve_timing,
         payload_names: scenario
             .file
             .payloads
@@ -463,6 +468,7 @@ pub fn run_bridge(
         session,
         stats,
         events,
+        latencies_ms,
         ..
     } = b;
     let run = session.finish()?;
@@ -476,7 +482,12 @@ pub fn run_bridge(
     let json = serde_json::to_string_pretty(&stats).expect("plain numbers and strings") + "\n";
     write("bridge.json", &json)?;
     write("bridge_events.csv", &events)?;
-    Ok(BridgeOutcome { run, stats })
+    Ok(BridgeOutcome {
+        run,
+        stats,
+        latencies_ms,
+        ticks_wall_s: wall_s,
+    })
 }
 
 /// The next message before `deadline` (`None`: none came).
@@ -488,7 +499,7 @@ fn next(
 ) -> Option<Incoming> {
     let names: Vec<&str> = b.payload_names.iter().map(String::as_str).collect();
     loop {
-        if let Some(m) = ep.take(b.thrust_max_n, &names) {
+        if let Some(m) = ep.take(&b.valve_timing, &names) {
             return Some(m);
         }
         if Instant::now() >= deadline {

@@ -3,8 +3,12 @@
 //! [`Command`] for one tick, a payload change) or a [`Refusal`] naming what was wrong and
 //! with which value; a refused message is counted and logged, never applied.
 //!
-//! Rules: eight thrusts, each finite and in `[0, T_max]`; eight valve states, each 0 or 1
-//! (`UInt8MultiArray`); a wrench with finite force x, y and torque z in frame `body` (or
+//! Rules: eight thrusts, each finite and in `[0, T_max]`; valve states 0 or 1
+//! (`UInt8MultiArray`), either eight (held for the tick) or eight per physics step of the
+//! tick (row-major, steps by valves), each valve a pulse from the start of every PWM
+//! period, the same in each period of the tick (the only shape the twin's PWM stage
+//! fires; it becomes the duty `n_on / period steps`, which that stage turns back into
+//! the same steps); a wrench with finite force x, y and torque z in frame `body` (or
 //! an empty frame id); a payload event `attach NAME` or `detach NAME` of a declared
 //! payload.
 
@@ -40,10 +44,37 @@ pub enum Refusal {
     Valve {
         /// The topic it came on.
         topic: &'static str,
-        /// 0-based valve.
+        /// 0-based element of the array (`step * 8 + valve` in a per-step sequence).
         index: usize,
         /// The value.
         value: u8,
+    },
+    /// A valve array of neither 8 nor 8 per physics step of the tick.
+    #[error(
+        "{topic}: {len} valve states (expected {N_THRUSTERS} for the tick, or {N_THRUSTERS} per physics step: {})",
+        N_THRUSTERS * steps_per_tick
+    )]
+    ValveLength {
+        /// The topic it came on.
+        topic: &'static str,
+        /// Its length.
+        len: usize,
+        /// Physics steps per control tick.
+        steps_per_tick: usize,
+    },
+    /// A per-step valve sequence the twin's PWM stage cannot fire: not a pulse from the
+    /// start of each PWM period, or not the same in every period of the tick, or PWM
+    /// periods that do not tile the tick.
+    #[error("{topic}: valve {valve} at step {step} of the tick: {why}")]
+    ValvePattern {
+        /// The topic it came on.
+        topic: &'static str,
+        /// 0-based valve.
+        valve: usize,
+        /// 0-based physics step within the tick.
+        step: usize,
+        /// What is wrong with it.
+        why: String,
     },
     /// A wrench component that is not finite.
     #[error("{topic}: {component} = {value} (finite)")]
@@ -90,6 +121,8 @@ impl Refusal {
             Refusal::Length { topic, .. }
             | Refusal::Thrust { topic, .. }
             | Refusal::Valve { topic, .. }
+            | Refusal::ValveLength { topic, .. }
+            | Refusal::ValvePattern { topic, .. }
             | Refusal::Wrench { topic, .. }
             | Refusal::Frame { topic, .. }
             | Refusal::Payload { topic, .. }
@@ -126,20 +159,35 @@ pub fn thrusts(
     Ok(Command::ThrustN(t))
 }
 
-/// Eight valve states (0 closed, 1 open for the whole tick: thrust `T_max`).
+/// What turns valve states into a tick's command: `T_max` and the step counts of the
+/// scenario's timing and PWM.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ValveTiming {
+    /// `T_max` (N): the thrust of an open valve.
+    pub thrust_max_n: f64,
+    /// Physics steps per control tick.
+    pub steps_per_tick: usize,
+    /// Physics steps per PWM period.
+    pub pwm_period_steps: usize,
+}
+
+/// Valve states for the tick: eight (0 closed, 1 open for the whole tick: thrust `T_max`)
+/// or eight per physics step (`steps_per_tick` rows of eight, row-major), which become
+/// the duties `n_on / pwm_period_steps` (see the module doc for the shape required).
 pub fn valves(
     topic: &'static str,
     msg: &UInt8MultiArray,
-    thrust_max_n: f64,
+    timing: &ValveTiming,
 ) -> Result<Command, Refusal> {
-    let v: [u8; N_THRUSTERS] = msg
-        .data
-        .as_slice()
-        .try_into()
-        .map_err(|_| Refusal::Length {
+    let v = &msg.data;
+    let n = timing.steps_per_tick;
+    if v.len() != N_THRUSTERS && v.len() != N_THRUSTERS * n {
+        return Err(Refusal::ValveLength {
             topic,
-            len: msg.data.len(),
-        })?;
+            len: v.len(),
+            steps_per_tick: n,
+        });
+    }
     if let Some(index) = v.iter().position(|x| *x > 1) {
         return Err(Refusal::Valve {
             topic,
@@ -147,7 +195,46 @@ pub fn valves(
             value: v[index],
         });
     }
-    Ok(Command::ThrustN(v.map(|x| f64::from(x) * thrust_max_n)))
+    if v.len() == N_THRUSTERS {
+        return Ok(Command::ThrustN(std::array::from_fn(|l| {
+            f64::from(v[l]) * timing.thrust_max_n
+        })));
+    }
+    let p = timing.pwm_period_steps;
+    let pattern = |valve: usize, step: usize, why: String| Refusal::ValvePattern {
+        topic,
+        valve,
+        step,
+        why,
+    };
+    if p == 0 || !n.is_multiple_of(p) {
+        return Err(pattern(
+            0,
+            0,
+            format!("the PWM period of {p} steps does not tile the tick of {n} steps"),
+        ));
+    }
+    let mut duty = [0.0; N_THRUSTERS];
+    for (l, d) in duty.iter_mut().enumerate() {
+        let open = |j: usize| v[j * N_THRUSTERS + l] == 1;
+        // the first period's pulse: open from its start for n_on steps
+        let n_on = (0..p).take_while(|&j| open(j)).count();
+        for j in 0..n {
+            if open(j) != (j % p < n_on) {
+                return Err(pattern(
+                    l,
+                    j,
+                    format!(
+                        "{} where a PWM pulse of {n_on} of {p} steps from each period's start is {}",
+                        if open(j) { "open" } else { "closed" },
+                        if open(j) { "closed" } else { "open" }
+                    ),
+                ));
+            }
+        }
+        *d = n_on as f64 / p as f64;
+    }
+    Ok(Command::Duties(duty))
 }
 
 /// A body wrench: force x, y (N) and torque z (N m), finite, frame `body` or empty.
@@ -243,28 +330,139 @@ mod tests {
         assert!(thrusts("t", &f64s(neg.to_vec()), 0.7).is_err());
     }
 
-    #[test]
-    fn valve_states_become_full_or_no_thrust() {
-        let m = |data: Vec<u8>| UInt8MultiArray {
+    fn u8s(data: Vec<u8>) -> UInt8MultiArray {
+        UInt8MultiArray {
             layout: MultiArrayLayout::one("valves", data.len()),
             data,
-        };
+        }
+    }
+
+    /// 0.1 s ticks of 5 ms steps, a PWM period of 10 steps (two per tick).
+    const TIMING: ValveTiming = ValveTiming {
+        thrust_max_n: 0.7,
+        steps_per_tick: 20,
+        pwm_period_steps: 10,
+    };
+
+    #[test]
+    fn valve_states_become_full_or_no_thrust() {
         assert_eq!(
-            valves("v", &m(vec![1, 0, 0, 1, 0, 0, 0, 1]), 0.7),
+            valves("v", &u8s(vec![1, 0, 0, 1, 0, 0, 0, 1]), &TIMING),
             Ok(Command::ThrustN([0.7, 0.0, 0.0, 0.7, 0.0, 0.0, 0.0, 0.7]))
         );
         assert_eq!(
-            valves("v", &m(vec![0, 0, 2, 0, 0, 0, 0, 0]), 0.7),
+            valves("v", &u8s(vec![0, 0, 2, 0, 0, 0, 0, 0]), &TIMING),
             Err(Refusal::Valve {
                 topic: "v",
                 index: 2,
                 value: 2
             })
         );
-        assert!(matches!(
-            valves("v", &m(vec![1; 9]), 0.7),
-            Err(Refusal::Length { len: 9, .. })
-        ));
+        let e = valves("v", &u8s(vec![1; 9]), &TIMING).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "v: 9 valve states (expected 8 for the tick, or 8 per physics step: 160)"
+        );
+    }
+
+    /// A tick's per-step sequence: valve `l` open for the first `on[l]` steps of each
+    /// PWM period.
+    fn sequence(on: [usize; 8]) -> Vec<u8> {
+        let mut v = Vec::new();
+        for j in 0..TIMING.steps_per_tick {
+            for n in on {
+                v.push(u8::from(j % TIMING.pwm_period_steps < n));
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn a_per_step_sequence_of_pwm_pulses_becomes_their_duties() {
+        let on = [0, 3, 10, 0, 1, 0, 7, 0];
+        assert_eq!(
+            valves("v", &u8s(sequence(on)), &TIMING),
+            Ok(Command::Duties([0.0, 0.3, 1.0, 0.0, 0.1, 0.0, 0.7, 0.0]))
+        );
+    }
+
+    #[test]
+    fn a_sequence_the_pwm_cannot_fire_is_refused_naming_valve_and_step() {
+        // valve 1 opens one step late (step 0 closed, 1-3 open)
+        let mut late = sequence([0, 4, 0, 0, 0, 0, 0, 0]);
+        late[1] = 0; // step 0, valve 1
+        let e = valves("v", &u8s(late), &TIMING).unwrap_err();
+        assert_eq!(
+            e,
+            Refusal::ValvePattern {
+                topic: "v",
+                valve: 1,
+                step: 1,
+                why: "open where a PWM pulse of 0 of 10 steps from each period's start is closed"
+                    .into()
+            }
+        );
+        // valve 5: 4 steps in the first period, 2 in the second
+        let mut two = sequence([0, 0, 0, 0, 0, 4, 0, 0]);
+        for j in 12..14 {
+            two[j * N_THRUSTERS + 5] = 0;
+        }
+        let e = valves("v", &u8s(two), &TIMING).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Refusal::ValvePattern {
+                    valve: 5,
+                    step: 12,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // PWM periods of 15 steps do not tile a 20-step tick
+        let odd = ValveTiming {
+            pwm_period_steps: 15,
+            ..TIMING
+        };
+        let e = valves("v", &u8s(sequence([0; 8])), &odd).unwrap_err();
+        assert!(e.to_string().contains("does not tile"), "{e}");
+    }
+
+    #[test]
+    fn the_duties_of_a_pwm_sequence_fire_the_same_steps_in_the_twins_pwm() {
+        use slider_core::actuation::pwm::{MinOnPolicy, Pwm, PwmConfig};
+        use slider_core::msg::{AllocPath, ThrustCmd, ValveState};
+        let cmd = |thrust_n: [f64; N_THRUSTERS]| ThrustCmd {
+            thrust_n,
+            wrench_achieved_in_body: Vec3::new(0.0, 0.0, 0.0),
+            saturated: false,
+            path: AllocPath::User,
+            solver_failures: 0,
+        };
+        // short, rounded, stretched, full and empty pulses, two PWM periods per tick
+        let thrusts = [0.0, 0.013, 0.035, 0.1, 0.3333, 0.5, 0.69, 0.7];
+        for min_on_policy in [
+            MinOnPolicy::Drop,
+            MinOnPolicy::Stretch,
+            MinOnPolicy::Nearest,
+        ] {
+            let cfg = PwmConfig {
+                period_s: 0.05,
+                min_on_time_s: 0.01,
+                min_on_policy,
+            };
+            let mut sender = Pwm::new(&cfg, 0.005, 0.7).unwrap();
+            let sent: Vec<ValveState> = (0..20).map(|_| sender.step(&cmd(thrusts))).collect();
+            let data = sent.iter().flatten().map(|&o| u8::from(o)).collect();
+            let Ok(Command::Duties(d)) = valves("v", &u8s(data), &TIMING) else {
+                panic!("{min_on_policy:?}: a PWM's own sequence refused");
+            };
+            let mut twin = Pwm::new(&cfg, 0.005, 0.7).unwrap();
+            let fired: Vec<ValveState> = (0..20)
+                .map(|_| twin.step(&cmd(d.map(|x| x * 0.7))))
+                .collect();
+            assert_eq!(fired, sent, "{min_on_policy:?}: duties {d:?}");
+        }
     }
 
     #[test]

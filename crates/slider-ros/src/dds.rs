@@ -240,25 +240,27 @@ impl<M: DeserializeOwned + 'static> Sub<M> {
             Err(e) => Some(Err(e.to_string())),
         }
     }
-    /// Registers the reader with `poll` (readable), to wake a wait.
-    pub fn register(&mut self, poll: &Poll, token: usize) -> std::io::Result<()> {
-        poll.registry()
+    /// Registers the reader with `polls` (readable), to wake a [`PollSet::wait`].
+    pub fn register(&mut self, polls: &PollSet, token: usize) -> Result<(), DdsError> {
+        polls
+            .poll
+            .registry()
             .register(&mut self.s, Token(token), Interest::READABLE)
+            .map_err(|e| create(format!("poll registration of {}", self.topic), e))
     }
 }
 
 /// A poll over registered readers, to sleep until one has data.
 pub struct PollSet {
-    /// The poll readers register with ([`Sub::register`]).
-    pub poll: Poll,
+    poll: Poll,
     events: Events,
 }
 
 impl PollSet {
     /// A new poll.
-    pub fn new() -> std::io::Result<Self> {
+    pub fn new() -> Result<Self, DdsError> {
         Ok(Self {
-            poll: Poll::new()?,
+            poll: Poll::new().map_err(|e| create("poll", e))?,
             events: Events::with_capacity(16),
         })
     }

@@ -3,39 +3,75 @@
 //! takes the measured odometry (`/slider/odom`: pose and body-frame twist), forms the
 //! reference, bounds and error of the scenario at the tick's time, runs the controller
 //! and the allocation ([`slider_sim::sim::decide`], the loop's own code) and publishes
-//! the eight thrusts on `/slider/thrust_cmd` (reliable); the table's (or bridge's) PWM
-//! turns them into valve pulses.
+//! (reliable) either the eight thrusts on `/slider/thrust_cmd` ([`Publish::Thrusts`]:
+//! the table's or bridge's PWM makes the pulses) or, [`Publish::Valves`], the valve
+//! states of the scenario's own PWM stage ([`slider_core::actuation::pwm::Pwm`]) on
+//! `/slider/valves`, one per physics step of the tick.
 //!
 //! Ticks: [`ClockMode::Lockstep`] runs one tick per odometry message (against `bridge
 //! --clock lockstep`), [`ClockMode::Realtime`] one tick per control period of wall time on
-//! the latest odometry (a motion capture faster than the control rate). It ends after
-//! the scenario's ticks, or when no odometry came for the pose timeout (then the run is
-//! incomplete). Output: a run directory as an imported recording has it: `log.csv`
-//! (through the one log writer) whose true-state and measured columns both hold what
-//! the node measured, and whose delivered thrusts are the commanded ones (the node cannot
-//! see the valves); `metrics.json`, `scenario.toml`. Limits: thrusts only (valve states
-//! would need the PWM's per-step timing on the wire); the payload stays unknown
-//! (`payloads` is `none`, the mass the nominal platform's).
+//! the latest odometry (a motion capture faster than the control rate). Valve states go
+//! out in lockstep as one message per tick holding the tick's steps (rows of eight,
+//! steps by valves), in real time as eight states per message, each sent at its step's
+//! wall time (`tick time + j dt`) and valid until the next. It ends after the scenario's
+//! ticks, or when no odometry came for the pose timeout (then the run is incomplete).
+//! Output: a run directory as an imported recording has it: `log.csv` (through the one
+//! log writer) whose true-state and measured columns both hold what the node measured,
+//! and whose delivered thrusts are the commanded ones (thrusts; the node cannot see the
+//! valves) or the average of the valve states it sent at `T_max` per open valve
+//! (valves: the valve model of the table is not the node's); `metrics.json`,
+//! `scenario.toml`. Limits: the payload stays unknown (`payloads` is `none`, the mass
+//! the nominal platform's).
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use slider_core::log::{LogError, LogRow, LogWriter};
 use slider_core::metrics::Metrics;
-use slider_core::msg::{Delivered, Measurement, PlantState, Vec3};
+use slider_core::msg::{Delivered, Measurement, N_THRUSTERS, PlantState, ValveState, Vec3};
 use slider_core::scenario::Scenario;
-use slider_record::ros::{Float64MultiArray, MultiArrayLayout, Odometry, topic, type_name as ty};
+use slider_record::ros::{
+    Float64MultiArray, MultiArrayDimension, MultiArrayLayout, Odometry, UInt8MultiArray, topic,
+    type_name as ty,
+};
 use slider_sim::session::Interrupt;
 use slider_sim::sim::{Pipeline, SimError, control_input, decide};
 
 use crate::bridge::ClockMode;
 use crate::dds::{self, Dds, DdsConfig, DdsError, Pub, Sub};
 
+/// What the node publishes each tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Publish {
+    /// The allocated thrusts on `/slider/thrust_cmd` (the receiver's PWM makes pulses).
+    Thrusts,
+    /// The valve states of the scenario's PWM on `/slider/valves`, one per physics step.
+    Valves,
+}
+
+impl Publish {
+    /// `thrusts` / `valves`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Publish::Thrusts => "thrusts",
+            Publish::Valves => "valves",
+        }
+    }
+}
+
+/// The node's command writer.
+enum Output {
+    Thrusts(Pub<Float64MultiArray>),
+    Valves(Pub<UInt8MultiArray>),
+}
+
 /// The node's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NodeConfig {
     /// One tick per odometry message, or per control period.
     pub clock: ClockMode,
+    /// Thrusts or valve states.
+    pub publish: Publish,
     /// Domain ID and network.
     pub dds: DdsConfig,
     /// How long to wait for the table (a publisher of `/slider/odom`) before the first
@@ -94,23 +130,29 @@ pub fn run_control(
     let Pipeline {
         mut controller,
         mut allocator,
+        mut pwm,
         ..
     } = Pipeline::build(scenario).map_err(SimError::from)?;
     let mut dds = Dds::new(cfg.dds, "control")?;
     let mut odom: Sub<Odometry> = dds.subscription(topic::ODOM, ty::ODOMETRY, dds::sensor_qos())?;
-    let thrust: Pub<Float64MultiArray> =
-        dds.publisher(topic::THRUST_CMD, ty::FLOAT64_ARRAY, dds::command_qos())?;
-    let mut polls = dds::PollSet::new().map_err(|e| DdsError::Create {
-        what: "poll".into(),
-        reason: e.to_string(),
-    })?;
-    odom.register(&polls.poll, 1)
-        .map_err(|e| DdsError::Create {
-            what: "poll registration".into(),
-            reason: e.to_string(),
-        })?;
+    let (output, command_topic) = match cfg.publish {
+        Publish::Thrusts => (
+            Output::Thrusts(dds.publisher(
+                topic::THRUST_CMD,
+                ty::FLOAT64_ARRAY,
+                dds::command_qos(),
+            )?),
+            topic::THRUST_CMD,
+        ),
+        Publish::Valves => (
+            Output::Valves(dds.publisher(topic::VALVES, ty::UINT8_ARRAY, dds::command_qos())?),
+            topic::VALVES,
+        ),
+    };
+    let mut polls = dds::PollSet::new()?;
+    odom.register(&polls, 1)?;
     dds.wait_for_peer(
-        &[topic::THRUST_CMD],
+        &[command_topic],
         &[topic::ODOM],
         Duration::from_secs_f64(cfg.wait_peer_s.max(0.0)),
         Duration::from_millis(200),
@@ -124,6 +166,8 @@ pub fn run_control(
     let mut log = LogWriter::create(&out.join("log.csv"))?;
     let f = &scenario.file;
     let tc = f.timing.control_period_s;
+    let dt = f.timing.physics_dt_s;
+    let steps_per_tick = scenario.steps_per_tick();
     let n_ticks = scenario.n_ticks();
     let p = &scenario.platform;
     let pose_timeout = Duration::from_secs_f64(cfg.pose_timeout_s.max(0.0));
@@ -192,10 +236,36 @@ pub fn run_control(
                 break;
             }
         };
-        thrust.send(Float64MultiArray {
-            layout: MultiArrayLayout::one("thrusters", 8),
-            data: cmd.thrust_n.to_vec(),
-        })?;
+        let delivered = match &output {
+            Output::Thrusts(w) => {
+                w.send(Float64MultiArray {
+                    layout: MultiArrayLayout::one("thrusters", N_THRUSTERS),
+                    data: cmd.thrust_n.to_vec(),
+                })?;
+                Delivered {
+                    thrust_n: cmd.thrust_n,
+                    wrench_in_body: cmd.wrench_achieved_in_body,
+                }
+            }
+            Output::Valves(w) => {
+                let steps: Vec<ValveState> = (0..steps_per_tick).map(|_| pwm.step(&cmd)).collect();
+                match due {
+                    None => w.send(valve_rows(&steps))?,
+                    Some(tick_due) => {
+                        for (j, v) in steps.iter().enumerate() {
+                            let at = tick_due + Duration::from_secs_f64(dt * j as f64);
+                            std::thread::sleep(at.saturating_duration_since(Instant::now()));
+                            w.send(valve_rows(std::slice::from_ref(v)))?;
+                        }
+                    }
+                }
+                let thrust_n = open_average_n(&steps, p.thrust_max_n);
+                Delivered {
+                    thrust_n,
+                    wrench_in_body: p.wrench_in_body(&thrust_n),
+                }
+            }
+        };
         let row = LogRow {
             t_s: input.t_s,
             state: PlantState {
@@ -212,10 +282,7 @@ pub fn run_control(
             bounds: input.bounds,
             control,
             cmd,
-            delivered: Delivered {
-                thrust_n: cmd.thrust_n,
-                wrench_in_body: cmd.wrench_achieved_in_body,
-            },
+            delivered,
             payloads: "none".into(),
         };
         if let Some(column) = row.first_non_finite() {
@@ -242,6 +309,40 @@ pub fn run_control(
     })
 }
 
+/// Valve states as `/slider/valves` carries them: eight 0/1 per step, steps by valves
+/// (one step: the plain eight-element form).
+fn valve_rows(steps: &[ValveState]) -> UInt8MultiArray {
+    let n = steps.len();
+    let layout = if n == 1 {
+        MultiArrayLayout::one("valves", N_THRUSTERS)
+    } else {
+        let dim = |label: &str, size: usize, stride: usize| MultiArrayDimension {
+            label: label.into(),
+            size: size as u32,
+            stride: stride as u32,
+        };
+        MultiArrayLayout {
+            dim: vec![
+                dim("steps", n, n * N_THRUSTERS),
+                dim("valves", N_THRUSTERS, N_THRUSTERS),
+            ],
+            data_offset: 0,
+        }
+    };
+    UInt8MultiArray {
+        layout,
+        data: steps.iter().flatten().map(|&o| u8::from(o)).collect(),
+    }
+}
+
+/// The thrust of `steps` averaged over them (N): `T_max` per open valve and step.
+fn open_average_n(steps: &[ValveState], thrust_max_n: f64) -> [f64; N_THRUSTERS] {
+    std::array::from_fn(|l| {
+        let open = steps.iter().filter(|v| v[l]).count();
+        open as f64 * thrust_max_n / steps.len() as f64
+    })
+}
+
 /// The measurement an odometry message carries (stamp, pose, world velocity); `None`
 /// when a value is not finite.
 fn measurement(o: &Odometry) -> Option<Measurement> {
@@ -253,4 +354,39 @@ fn measurement(o: &Odometry) -> Option<Measurement> {
         pose_in_world: Vec3::new(p[0], p[1], p[2]),
         vel_in_world: Vec3::new(v[0], v[1], v[2]),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn valve_rows_are_steps_by_valves_and_their_average_counts_open_steps() {
+        let mut a = [false; N_THRUSTERS];
+        a[2] = true;
+        let steps = [a, [true; N_THRUSTERS], [false; N_THRUSTERS], a];
+        let m = valve_rows(&steps);
+        assert_eq!(&m.data[..8], &[0, 0, 1, 0, 0, 0, 0, 0]);
+        assert_eq!(&m.data[8..16], &[1; 8]);
+        assert_eq!(&m.data[16..24], &[0; 8]);
+        assert_eq!(m.data.len(), 32);
+        let d = &m.layout.dim;
+        assert_eq!(
+            (d[0].label.as_str(), d[0].size, d[0].stride),
+            ("steps", 4, 32)
+        );
+        assert_eq!(
+            (d[1].label.as_str(), d[1].size, d[1].stride),
+            ("valves", 8, 8)
+        );
+        // one step: the plain eight states
+        assert_eq!(
+            valve_rows(&steps[..1]).layout,
+            MultiArrayLayout::one("valves", 8)
+        );
+        // valve 2 open 3 of 4 steps, the others 1 of 4, at 0.7 N
+        let avg = open_average_n(&steps, 0.7);
+        assert_eq!(avg[2], 0.7 * 3.0 / 4.0);
+        assert_eq!(avg[0], 0.7 / 4.0);
+    }
 }
