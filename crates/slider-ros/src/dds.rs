@@ -9,8 +9,8 @@
 
 use std::time::{Duration, Instant};
 
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
 use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -125,6 +125,14 @@ impl Dds {
         })
     }
 
+    /// The DDS topic of ROS 2 topic `topic` (`rt/...`) and type `type_name`.
+    fn topic(&self, topic: &str, type_name: &str, qos: &QosProfile) -> Result<Topic, DdsError> {
+        let name = Name::parse(topic).map_err(|e| create(format!("topic name {topic}"), e))?;
+        self.node
+            .create_topic(&name, message_type(type_name), qos)
+            .map_err(|e| create(format!("topic {topic}"), e))
+    }
+
     /// A publisher on `topic` of ROS 2 type `type_name` (`pkg/msg/Name`).
     pub fn publisher<M: Serialize>(
         &mut self,
@@ -132,11 +140,7 @@ impl Dds {
         type_name: &str,
         qos: QosProfile,
     ) -> Result<Pub<M>, DdsError> {
-        let name = Name::parse(topic).map_err(|e| create(format!("topic name {topic}"), e))?;
-        let t = self
-            .node
-            .create_topic(&name, message_type(type_name), &qos)
-            .map_err(|e| create(format!("topic {topic}"), e))?;
+        let t = self.topic(topic, type_name, &qos)?;
         let p = self
             .node
             .create_publisher(&t, Some(qos))
@@ -151,11 +155,7 @@ impl Dds {
         type_name: &str,
         qos: QosProfile,
     ) -> Result<Sub<M>, DdsError> {
-        let name = Name::parse(topic).map_err(|e| create(format!("topic name {topic}"), e))?;
-        let t = self
-            .node
-            .create_topic(&name, message_type(type_name), &qos)
-            .map_err(|e| create(format!("topic {topic}"), e))?;
+        let t = self.topic(topic, type_name, &qos)?;
         let s = self
             .node
             .create_subscription(&t, Some(qos))
