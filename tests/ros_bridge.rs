@@ -492,3 +492,61 @@ fn control_ros_publishing_valves_against_the_bridge_in_lockstep_is_the_in_proces
         "largest relative differences: plant {worst_plant:e}, controller {worst_control:e}; {partial} partial pulses"
     );
 }
+
+#[test]
+fn control_ros_publishing_valves_in_real_time_drives_a_real_time_bridge() {
+    // Both on the wall clock: the node sends each tick's valve sequence as one message,
+    // and the bridge plays it in its next tick. Over the run, the thrust the bridge
+    // delivered is the thrust the node sent (the sum of T_max x open steps), within the
+    // few ticks at the start and end that one side ran without the other's latest
+    // message. A bridge that applied only one step's states of each tick would deliver
+    // about 1/20 of it.
+    let tmp = tempfile::tempdir().unwrap();
+    let scen = scenario(tmp.path(), 3.0);
+    let (bridged, node) = (tmp.path().join("bridge"), tmp.path().join("control"));
+    let domain = 67u16;
+    let b = bridge(&scen, &bridged, domain, "realtime", &[]);
+    let c = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .arg("control")
+        .arg(&scen)
+        .args([
+            "--ros",
+            "--clock",
+            "realtime",
+            "--loopback",
+            "--publish",
+            "valves",
+        ])
+        .args(["--domain-id", &domain.to_string()])
+        .args(["--wait-peer-s", "20", "--out"])
+        .arg(&node)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let bo = bounded("bridge", b, Duration::from_secs(40));
+    let co = bounded("control", c, Duration::from_secs(40));
+    ok("bridge", &bo);
+    ok("control --ros", &co);
+    let total = |dir: &Path| -> f64 {
+        log_rows(dir)
+            .iter()
+            .map(|r| (1..=8).map(|k| num(r, &format!("thr{k}"))).sum::<f64>())
+            .sum()
+    };
+    let (sent, delivered) = (total(&node), total(&bridged));
+    // the hold's start needs thrust: enough ticks with pulses to judge
+    assert!(sent > 1.0, "the node sent {sent} N ticks in all");
+    let rows = log_rows(&node);
+    let per_tick_max = rows
+        .iter()
+        .map(|r| (1..=8).map(|k| num(r, &format!("thr{k}"))).sum::<f64>())
+        .fold(0.0, f64::max);
+    // at most three ticks of the largest tick's thrust lost or gained at the ends
+    assert!(
+        (sent - delivered).abs() <= 3.0 * per_tick_max,
+        "the node sent {sent} N ticks, the bridge delivered {delivered} (largest tick {per_tick_max})"
+    );
+    let s = json(&bridged.join("bridge.json"));
+    assert_eq!(s["refused"], serde_json::json!({}), "{s}");
+}

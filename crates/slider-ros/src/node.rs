@@ -6,14 +6,15 @@
 //! (reliable) either the eight thrusts on `/slider/thrust_cmd` ([`Publish::Thrusts`]:
 //! the table's or bridge's PWM makes the pulses) or, [`Publish::Valves`], the valve
 //! states of the scenario's own PWM stage ([`slider_core::actuation::pwm::Pwm`]) on
-//! `/slider/valves`, one per physics step of the tick.
+//! `/slider/valves`, eight per physics step of the tick.
 //!
 //! Ticks: [`ClockMode::Lockstep`] runs one tick per odometry message (against `bridge
 //! --clock lockstep`), [`ClockMode::Realtime`] one tick per control period of wall time on
 //! the latest odometry (a motion capture faster than the control rate). Valve states go
-//! out in lockstep as one message per tick holding the tick's steps (rows of eight,
-//! steps by valves), in real time as eight states per message, each sent at its step's
-//! wall time (`tick time + j dt`) and valid until the next. It ends after the scenario's
+//! out as one message per tick holding the tick's steps (rows of eight, steps by valves)
+//! with either clock: the receiver plays them at its physics step, as the bridge does
+//! (eight states sent one per step at wall time would leave the bridge holding the last
+//! of them for its whole tick). It ends after the scenario's
 //! ticks, or when no odometry came for the pose timeout (then the run is incomplete).
 //! Output: a run directory as an imported recording has it: `log.csv` (through the one
 //! log writer) whose true-state and measured columns both hold what the node measured,
@@ -45,7 +46,8 @@ use crate::dds::{self, Dds, DdsConfig, DdsError, Pub, Sub};
 pub enum Publish {
     /// The allocated thrusts on `/slider/thrust_cmd` (the receiver's PWM makes pulses).
     Thrusts,
-    /// The valve states of the scenario's PWM on `/slider/valves`, one per physics step.
+    /// The valve states of the scenario's PWM on `/slider/valves`: one message per tick,
+    /// eight states per physics step.
     Valves,
 }
 
@@ -166,7 +168,6 @@ pub fn run_control(
     let mut log = LogWriter::create(&out.join("log.csv"))?;
     let f = &scenario.file;
     let tc = f.timing.control_period_s;
-    let dt = f.timing.physics_dt_s;
     let steps_per_tick = scenario.steps_per_tick();
     let n_ticks = scenario.n_ticks();
     let p = &scenario.platform;
@@ -249,16 +250,7 @@ pub fn run_control(
             }
             Output::Valves(w) => {
                 let steps: Vec<ValveState> = (0..steps_per_tick).map(|_| pwm.step(&cmd)).collect();
-                match due {
-                    None => w.send(valve_rows(&steps))?,
-                    Some(tick_due) => {
-                        for (j, v) in steps.iter().enumerate() {
-                            let at = tick_due + Duration::from_secs_f64(dt * j as f64);
-                            std::thread::sleep(at.saturating_duration_since(Instant::now()));
-                            w.send(valve_rows(std::slice::from_ref(v)))?;
-                        }
-                    }
-                }
+                w.send(valve_rows(&steps))?;
                 let thrust_n = open_average_n(&steps, p.thrust_max_n);
                 Delivered {
                     thrust_n,
