@@ -17,7 +17,7 @@
 //!
 //! - `viewer_window_1280x720`: the window viewer itself (`slider-twin view`, this
 //!   build's binary) in the `scene+scopes` layout under Xvfb, playing the same run at
-//!   speed 40 for 4 s (0 to 160 s), `--no-vsync` and with vsync: each criterion sample is one
+//!   speed 25 for 6 s (0 to 150 s), `--no-vsync` and with vsync: each criterion sample is one
 //!   viewer session, its time per frame the mean interval its `--fps-report` measured
 //!   (which the bench feeds to criterion through `iter_custom`), and the bench prints the
 //!   frames per second of every session. Needs Xvfb (`apt-get install xvfb`): without it
@@ -169,20 +169,19 @@ fn bench_render(c: &mut Criterion) {
     g.finish();
 }
 
-/// One viewer session of `run_dir` on `x`: (frame intervals measured, mean interval s).
-fn viewer_session(x: &Xvfb, run_dir: &Path, vsync: bool) -> (usize, f64) {
+/// One viewer session of `run_dir` on `x`: (frame intervals measured, mean interval s,
+/// median interval ms).
+fn viewer_session(x: &Xvfb, run_dir: &Path, vsync: bool) -> (usize, f64, f64) {
     let runtime = std::env::temp_dir().join("slider-twin-xdg");
     std::fs::create_dir_all(&runtime).unwrap();
     let mut args = vec![
         "view",
         run_dir.to_str().unwrap(),
-        "--time",
-        "150",
         "--speed",
-        "1",
+        "25",
         "--fps-report",
         "--script",
-        "at 0 play\nat 4 quit",
+        "at 6 quit",
     ];
     if !vsync {
         args.push("--no-vsync");
@@ -209,7 +208,10 @@ fn viewer_session(x: &Xvfb, run_dir: &Path, vsync: bool) -> (usize, f64) {
     let words: Vec<&str> = line.split_whitespace().collect();
     let fps: f64 = words[1].parse().unwrap();
     let n: usize = words[5].parse().unwrap();
-    (n, 1.0 / fps)
+    let median_ms: f64 = words[words.iter().position(|w| *w == "median").unwrap() + 1]
+        .parse()
+        .unwrap();
+    (n, 1.0 / fps, median_ms)
 }
 
 fn bench_viewer(c: &mut Criterion) {
@@ -237,20 +239,29 @@ fn bench_viewer(c: &mut Criterion) {
             });
             let run_dir = tmp.path().join("run");
             b.iter_custom(|iters| {
-                let (frames, interval_s) = viewer_session(x, &run_dir, vsync);
-                fps.push((frames, 1.0 / interval_s));
+                let (frames, interval_s, median_ms) = viewer_session(x, &run_dir, vsync);
+                fps.push((frames, 1.0 / interval_s, median_ms));
                 std::time::Duration::from_secs_f64(interval_s * iters as f64)
             })
         });
         if !fps.is_empty() {
             let mut v: Vec<f64> = fps.iter().map(|f| f.1).collect();
             v.sort_by(f64::total_cmp);
+            let mut m: Vec<f64> = fps.iter().map(|f| f.2).collect();
+            m.sort_by(f64::total_cmp);
             println!(
-                "viewer scene+scopes 1280x720 {name}: {} sessions, frames/s median {:.1}, range {:.1}-{:.1}",
+                "viewer scene+scopes 1280x720 {name}: {} sessions of {}-{} frame intervals; \
+                 mean frames/s per session: median {:.1}, range {:.1}-{:.1}; \
+                 median frame interval per session: median {:.1} ms, range {:.1}-{:.1} ms",
                 v.len(),
+                fps.iter().map(|f| f.0).min().unwrap(),
+                fps.iter().map(|f| f.0).max().unwrap(),
                 v[v.len() / 2],
                 v[0],
-                v[v.len() - 1]
+                v[v.len() - 1],
+                m[m.len() / 2],
+                m[0],
+                m[m.len() - 1]
             );
         }
     }
