@@ -81,8 +81,8 @@ struct UiGfx {
     /// The surface takes copies and has the panels' format (`Bgra8Unorm` or
     /// `Rgba8Unorm`), so the panel frame is made in it and copied in, not blitted.
     copy_frame: bool,
-    /// Samples of the panel frame's scene (4 where the adapter can: the panel's scene has
-    /// the static cache, so 4x costs only the changing part).
+    /// Samples of the panel frame's scene (`--msaa`; `auto`: 4 on a GPU, 1 on a software
+    /// adapter).
     panel_samples: u32,
     events: Vec<egui::Event>,
     inspector: bool,
@@ -409,8 +409,12 @@ impl Gfx {
             panels: None,
             blit: Blit::new(&device, format),
             copy_frame,
+            // `--msaa`'s rule for the window, applied to the panel frame's scene: `auto` is
+            // 4 on a GPU and 1 on a software adapter, where the multisampled changing part
+            // (the whole trail late in a run) costs a fifth of the frame rate.
             panel_samples: match cfg.msaa {
                 Msaa::Samples(1) => 1,
+                Msaa::Auto if software => 1,
                 _ if gpu.msaa4 => 4,
                 _ => 1,
             },
@@ -577,6 +581,40 @@ impl Gfx {
         t_s: f64,
         clean: bool,
     ) -> Result<(u32, u32, Vec<u8>), ScreenshotError> {
+        // Screenshots are 4x, like the off-screen renderer's pictures: a window that draws
+        // its panel frame with 1x (`auto` on a software adapter) takes them with a 4x panel
+        // renderer of the same size, format and time axis, made for the shot.
+        let ui = self.ui.as_mut().expect("the scene+scopes layout");
+        let window_panels = if ui.panel_samples == 1 && self.gpu.msaa4 {
+            let p = ui.panels.as_ref().ok_or(ScreenshotError::NoFrame)?;
+            let all: Vec<&Replay> = std::iter::once(replay).chain(others).collect();
+            let opts = RenderOptions {
+                width: p.layout.width_px,
+                height: p.layout.height_px,
+                samples: 4,
+                ..RenderOptions::default()
+            };
+            let mut shot = PanelRenderer::with_format(&self.gpu, &opts, &all, p.format())?;
+            (shot.scopes.t0_s, shot.scopes.t1_s) = (p.scopes.t0_s, p.scopes.t1_s);
+            Some(std::mem::replace(&mut ui.panels, Some(shot)))
+        } else {
+            None
+        };
+        let r = self.capture_panels_as_drawn(replay, others, t_s, clean);
+        if let Some(p) = window_panels {
+            self.ui.as_mut().expect("the scene+scopes layout").panels = p;
+        }
+        r
+    }
+
+    /// [`Self::capture_panels`] with the panel renderer the window has now.
+    fn capture_panels_as_drawn(
+        &mut self,
+        replay: &Replay,
+        others: &[Replay],
+        t_s: f64,
+        clean: bool,
+    ) -> Result<(u32, u32, Vec<u8>), ScreenshotError> {
         let ui = self.ui.as_mut().expect("the scene+scopes layout");
         if clean {
             let p = ui.panels.as_mut().ok_or(ScreenshotError::NoFrame)?;
@@ -623,6 +661,10 @@ impl Gfx {
             });
         let (prims, screen) = (prims.clone(), *screen);
         let win = ui.win.clone().ok_or(ScreenshotError::NoFrame)?;
+        if let Some(p) = ui.panels.as_mut() {
+            let all: Vec<&Replay> = std::iter::once(replay).chain(others).collect();
+            p.encode_frame(&self.gpu, &mut encoder, &all, t_s)?;
+        }
         compose_window(
             ui,
             &self.device,
