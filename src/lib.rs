@@ -17,7 +17,7 @@
 
 pub use slider_core::{
     actuation, config, contact, control, disturbance, limits, log, metrics, mocap, msg, paper,
-    payload, platform, random, scenario,
+    payload, platform, random, rundir, scenario,
 };
 pub use slider_ident as ident;
 pub use slider_plant as plant;

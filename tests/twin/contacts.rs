@@ -61,6 +61,79 @@ fn the_dock_carry_scenario_picks_up_carries_and_releases_the_box() {
 }
 
 #[test]
+fn payloads_csv_holds_each_free_payload_at_each_tick_and_reads_back_bit_for_bit() {
+    use slider_twin::contact::DockState;
+    let s = dock_carry();
+    let d = tempfile::tempdir().unwrap();
+    let mut session = slider_twin::session::RunSession::to_dir(&s, d.path()).unwrap();
+    session.run_to_end().unwrap();
+    let out = session.finish().unwrap();
+    let run = slider_twin::rundir::read_run_dir(d.path()).unwrap();
+    assert_eq!(run.payload_poses.len(), out.rows.len());
+    assert_eq!(run.events, out.contact_events);
+    let (capture, latch, release) = (
+        out.contact_events[0].t_s,
+        out.contact_events[1].t_s,
+        out.contact_events[2].t_s,
+    );
+    let mut rel_latched: Option<[f64; 3]> = None;
+    for ((row, back), wrote) in out
+        .rows
+        .iter()
+        .zip(&run.payload_poses)
+        .zip(&out.payload_poses)
+    {
+        // Every field as written, bit for bit.
+        assert_eq!(back.t_s.to_bits(), row.t_s.to_bits());
+        assert_eq!(back.poses.len(), 1);
+        let (b, w) = (&back.poses[0], &wrote.poses[0]);
+        assert_eq!((b.name.as_str(), b.state), (w.name.as_str(), w.state));
+        for i in 0..3 {
+            assert_eq!(b.pose_in_world[i].to_bits(), w.pose_in_world[i].to_bits());
+        }
+        let t = row.t_s;
+        // The state from the events: a tick's state is its start's, so a tick that
+        // starts after the capture step is capturing, after the lock latched, after the
+        // release (at its step, 70 s: the tick's first step) free again.
+        let want = if t < capture - 1e-9 || t >= release - 1e-9 {
+            DockState::Free
+        } else if t < latch - 1e-9 {
+            DockState::Capturing
+        } else {
+            DockState::Latched
+        };
+        assert_eq!(b.state, want, "at {t}");
+        let [x, y, th] = b.pose_in_world;
+        if t < capture - 1.0 {
+            // Resting on its air bearing, untouched: exactly where the scenario put it.
+            assert_eq!([x, y, th], [0.5, 0.0, 0.0], "at {t}");
+        }
+        if b.state == DockState::Latched {
+            // Rigidly on the Slider: the same pose in its body frame every tick.
+            let p = row.state.pose_in_world;
+            let (sn, cs) = p.z.sin_cos();
+            let (dx, dy) = (x - p.x, y - p.y);
+            let rel = [cs * dx + sn * dy, -sn * dx + cs * dy, th - p.z];
+            let first = *rel_latched.get_or_insert(rel);
+            for i in 0..3 {
+                assert!(
+                    (rel[i] - first[i]).abs() < 1e-9,
+                    "{rel:?} vs {first:?} at {t}"
+                );
+            }
+        }
+    }
+    // Docked in front of the face: its centre 0.2 m + half its 0.12 m side ahead.
+    let rel = rel_latched.expect("latched ticks");
+    assert!((rel[0] - 0.26).abs() < 5e-3, "{rel:?}");
+    // A directory written before payloads.csv existed still reads, without poses.
+    std::fs::remove_file(d.path().join("payloads.csv")).unwrap();
+    let old = slider_twin::rundir::read_run_dir(d.path()).unwrap();
+    assert!(old.payload_poses.is_empty());
+    assert_eq!(old.records.len(), out.rows.len());
+}
+
+#[test]
 fn the_same_contact_scenario_gives_the_same_bytes() {
     let mut s = dock_carry();
     // To the first seconds after the capture (about 27 s).
@@ -70,7 +143,13 @@ fn the_same_contact_scenario_gives_the_same_bytes() {
     for d in [&a, &b] {
         slider_twin::run::run_to_dir(&s, d.path(), |_, _| {}).unwrap();
     }
-    for f in ["log.csv", "events.csv", "metrics.json", "scenario.toml"] {
+    for f in [
+        "log.csv",
+        "events.csv",
+        "payloads.csv",
+        "metrics.json",
+        "scenario.toml",
+    ] {
         let (x, y) = (
             std::fs::read(a.path().join(f)).unwrap(),
             std::fs::read(b.path().join(f)).unwrap(),
@@ -100,8 +179,10 @@ fn a_run_without_contacts_has_no_events_file_and_no_contacts_in_its_metrics() {
     s.file.metrics.peak_after_s = 0.0;
     let d = tempfile::tempdir().unwrap();
     std::fs::write(d.path().join("events.csv"), "stale").unwrap();
+    std::fs::write(d.path().join("payloads.csv"), "stale").unwrap();
     slider_twin::run::run_to_dir(&s, d.path(), |_, _| {}).unwrap();
     assert!(!d.path().join("events.csv").exists());
+    assert!(!d.path().join("payloads.csv").exists());
     let m = std::fs::read_to_string(d.path().join("metrics.json")).unwrap();
     assert!(!m.contains("contacts"), "{m}");
 }

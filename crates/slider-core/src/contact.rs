@@ -30,6 +30,12 @@ pub const MAX_CAPTURE_DISTANCE_M: f64 = 0.4;
 pub const MAX_CAPTURE_SPEED_MPS: f64 = MAX_SPEED_MPS;
 /// Longest latch closing time (s): a relay-driven latch closes in well under a second.
 pub const MAX_LATCH_TIME_S: f64 = 10.0;
+/// Largest stiffness of a compliant capture (N/m): 1e6 N/m moves 0.7 kg by a micrometre
+/// under its own 0.7 N thrust, as rigid as a steel latch; beyond it the joint is fixed.
+pub const MAX_CAPTURE_STIFFNESS_N_PER_M: f64 = 1e6;
+/// Largest damping of a compliant capture (N s/m): critical damping of a 100 kg payload
+/// on the stiffest spring is 2e4 N s/m.
+pub const MAX_CAPTURE_DAMPING_N_S_PER_M: f64 = 1e5;
 /// The Slider's name in `events.csv`.
 pub const SLIDER_NAME: &str = "slider";
 
@@ -161,6 +167,15 @@ pub struct DockingSpec {
     /// once.
     #[serde(default)]
     pub latch_time_s: f64,
+    /// A compliant capture: while the latch closes (`latch_time_s`, which must then be
+    /// positive) the payload is held by a spring of this stiffness (N/m) on each axis at
+    /// its captured place instead of a fixed joint (rotation stays locked); fixed once
+    /// locked. Absent (default): the fixed joint. Needs `capture_damping_n_s_per_m`.
+    #[serde(default)]
+    pub capture_stiffness_n_per_m: Option<f64>,
+    /// The damping (N s/m) of the compliant capture's spring on each axis.
+    #[serde(default)]
+    pub capture_damping_n_s_per_m: Option<f64>,
 }
 
 impl DockingSpec {
@@ -207,7 +222,53 @@ impl DockingSpec {
             0.0,
             MAX_LATCH_TIME_S,
             "s",
-        )
+        )?;
+        match (
+            self.capture_stiffness_n_per_m,
+            self.capture_damping_n_s_per_m,
+        ) {
+            (None, None) => Ok(()),
+            (Some(k), Some(c)) => {
+                check::positive_at_most(
+                    "docking.capture_stiffness_n_per_m",
+                    k,
+                    MAX_CAPTURE_STIFFNESS_N_PER_M,
+                    "N/m",
+                )?;
+                check::within(
+                    "docking.capture_damping_n_s_per_m",
+                    c,
+                    0.0,
+                    MAX_CAPTURE_DAMPING_N_S_PER_M,
+                    "N s/m",
+                )?;
+                if self.latch_time_s > 0.0 {
+                    Ok(())
+                } else {
+                    Err(ConfigError::number(
+                        "docking.latch_time_s",
+                        self.latch_time_s,
+                        "positive with a compliant capture (capture_stiffness_n_per_m)",
+                    ))
+                }
+            }
+            (Some(k), None) => Err(ConfigError::number(
+                "docking.capture_damping_n_s_per_m",
+                k,
+                "given with capture_stiffness_n_per_m (absent; the stiffness is shown)",
+            )),
+            (None, Some(c)) => Err(ConfigError::number(
+                "docking.capture_stiffness_n_per_m",
+                c,
+                "given with capture_damping_n_s_per_m (absent; the damping is shown)",
+            )),
+        }
+    }
+
+    /// The compliant capture's `(stiffness N/m, damping N s/m)`, if it has one.
+    pub fn compliance(&self) -> Option<(f64, f64)> {
+        self.capture_stiffness_n_per_m
+            .zip(self.capture_damping_n_s_per_m)
     }
 
     /// The interface's unit direction, body frame.
@@ -233,6 +294,10 @@ impl DockingSpec {
         t.insert("capture_angle_deg".into(), V::Float(self.capture_angle_deg));
         t.insert("capture_speed_mps".into(), V::Float(self.capture_speed_mps));
         t.insert("latch_time_s".into(), V::Float(self.latch_time_s));
+        if let Some((k, c)) = self.compliance() {
+            t.insert("capture_stiffness_n_per_m".into(), V::Float(k));
+            t.insert("capture_damping_n_s_per_m".into(), V::Float(c));
+        }
         t
     }
 }
@@ -346,6 +411,284 @@ pub fn events_csv(events: &[ContactEvent]) -> String {
     s
 }
 
+/// Where a free payload is, as `payloads.csv` writes it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DockState {
+    /// A body of its own on the table.
+    Free,
+    /// Captured, held by the latch's joint, not yet locked.
+    Capturing,
+    /// Locked: part of the Slider's body.
+    Latched,
+}
+
+impl DockState {
+    /// Its name in `payloads.csv`: `free`, `capturing`, `latched`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            DockState::Free => "free",
+            DockState::Capturing => "capturing",
+            DockState::Latched => "latched",
+        }
+    }
+
+    /// The state named `s` in `payloads.csv`.
+    pub fn parse(s: &str) -> Option<DockState> {
+        match s {
+            "free" => Some(DockState::Free),
+            "capturing" => Some(DockState::Capturing),
+            "latched" => Some(DockState::Latched),
+            _ => None,
+        }
+    }
+
+    /// Held by the docking interface (capturing or latched).
+    pub fn docked(&self) -> bool {
+        !matches!(self, DockState::Free)
+    }
+}
+
+/// The pose and state of one free payload at one time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FreePayloadPose {
+    /// Its name (`[[free_payloads]]`).
+    pub name: String,
+    /// `[x m, y m, theta rad]` of its centre, world frame.
+    pub pose_in_world: [f64; 3],
+    /// Free, capturing or latched.
+    pub state: DockState,
+}
+
+impl FreePayloadPose {
+    /// Held by the docking interface (capturing or latched).
+    pub fn docked(&self) -> bool {
+        self.state.docked()
+    }
+}
+
+/// The free payloads at the start of one control tick (one `log.csv` row).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PayloadPoses {
+    /// The tick's time (s), the `t_s` of its `log.csv` row.
+    pub t_s: f64,
+    /// Every free payload, in `[[free_payloads]]` order.
+    pub poses: Vec<FreePayloadPose>,
+}
+
+/// The header of `payloads.csv`, version 1. Later versions may only append columns, so a
+/// reader of version 1 reads them (it ignores further columns).
+pub const PAYLOADS_HEADER: &str = "t_s,payload,x_m,y_m,theta_rad,state";
+
+/// `payloads.csv` (version 1): header, then per control tick one line per free payload
+/// (in `[[free_payloads]]` order) with its pose at the tick's start and its state.
+/// Numbers in Rust's shortest round-trip form, as `log.csv`'s.
+pub fn payloads_csv(ticks: &[PayloadPoses]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(64 * ticks.len().max(1));
+    out.extend_from_slice(PAYLOADS_HEADER.as_bytes());
+    out.push(b'\n');
+    for t in ticks {
+        for p in &t.poses {
+            crate::log::push_f64(&mut out, t.t_s);
+            out.push(b',');
+            out.extend_from_slice(p.name.as_bytes());
+            for v in p.pose_in_world {
+                out.push(b',');
+                crate::log::push_f64(&mut out, v);
+            }
+            out.push(b',');
+            out.extend_from_slice(p.state.as_str().as_bytes());
+            out.push(b'\n');
+        }
+    }
+    out
+}
+
+/// What is wrong with a `payloads.csv` or an `events.csv`.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ContactFileError {
+    /// The file cannot be read.
+    #[error("cannot read {path}: {reason}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The system's message.
+        reason: String,
+    },
+    /// The header is not the one this version writes (or one it extends).
+    #[error("{path}: header {found:?} is not {expected:?} (or that followed by further columns)")]
+    Header {
+        /// The file.
+        path: String,
+        /// The header found.
+        found: String,
+        /// The header expected.
+        expected: &'static str,
+    },
+    /// A cell is missing, not a number, out of range or not a known name.
+    #[error("{path}, line {line}: column `{column}` = {value:?} must be {what}")]
+    BadValue {
+        /// The file.
+        path: String,
+        /// The line (1-based, the header is line 1).
+        line: u64,
+        /// The column's name.
+        column: &'static str,
+        /// The cell as written.
+        value: String,
+        /// What it must be.
+        what: String,
+    },
+}
+
+/// Reads a `payloads.csv` ([`payloads_csv`]): lines of one time make one
+/// [`PayloadPoses`]; times must not decrease; positions within
+/// [`crate::log::MAX_LOG_POSITION_M`], headings within [`crate::log::MAX_LOG_ANGLE_RAD`],
+/// states `free`, `capturing` or `latched`. `path` names the file in errors.
+pub fn read_payloads_csv(text: &str, path: &str) -> Result<Vec<PayloadPoses>, ContactFileError> {
+    use crate::log::{MAX_LOG_ANGLE_RAD, MAX_LOG_DURATION_S, MAX_LOG_POSITION_M};
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or("");
+    check_header(header, PAYLOADS_HEADER, path)?;
+    let mut out: Vec<PayloadPoses> = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let line_no = i as u64 + 2;
+        let cells: Vec<&str> = line.split(',').collect();
+        let cell = |c: usize, column: &'static str| -> Result<&str, ContactFileError> {
+            cells
+                .get(c)
+                .copied()
+                .ok_or_else(|| ContactFileError::BadValue {
+                    path: path.into(),
+                    line: line_no,
+                    column,
+                    value: String::new(),
+                    what: "present".into(),
+                })
+        };
+        let num = |c: usize, column: &'static str, max: f64, unit: &str| {
+            let v = cell(c, column)?;
+            match v.parse::<f64>() {
+                Ok(x) if x.is_finite() && x.abs() <= max => Ok(x),
+                _ => Err(ContactFileError::BadValue {
+                    path: path.into(),
+                    line: line_no,
+                    column,
+                    value: v.into(),
+                    what: format!("a number within [-{max}, {max}] {unit}"),
+                }),
+            }
+        };
+        let t_s = num(0, "t_s", MAX_LOG_DURATION_S, "s")?;
+        let name = cell(1, "payload")?;
+        let pose_in_world = [
+            num(2, "x_m", MAX_LOG_POSITION_M, "m")?,
+            num(3, "y_m", MAX_LOG_POSITION_M, "m")?,
+            num(4, "theta_rad", MAX_LOG_ANGLE_RAD, "rad")?,
+        ];
+        let st = cell(5, "state")?;
+        let state = DockState::parse(st).ok_or_else(|| ContactFileError::BadValue {
+            path: path.into(),
+            line: line_no,
+            column: "state",
+            value: st.into(),
+            what: "free, capturing or latched".into(),
+        })?;
+        let pose = FreePayloadPose {
+            name: name.to_string(),
+            pose_in_world,
+            state,
+        };
+        match out.last_mut() {
+            Some(last) if last.t_s == t_s => last.poses.push(pose),
+            Some(last) if t_s < last.t_s => {
+                return Err(ContactFileError::BadValue {
+                    path: path.into(),
+                    line: line_no,
+                    column: "t_s",
+                    value: cells[0].into(),
+                    what: format!("at least the previous line's {}", last.t_s),
+                });
+            }
+            _ => out.push(PayloadPoses {
+                t_s,
+                poses: vec![pose],
+            }),
+        }
+    }
+    Ok(out)
+}
+
+fn check_header(found: &str, expected: &'static str, path: &str) -> Result<(), ContactFileError> {
+    let ok = found == expected
+        || found
+            .strip_prefix(expected)
+            .is_some_and(|rest| rest.starts_with(','));
+    if ok {
+        Ok(())
+    } else {
+        Err(ContactFileError::Header {
+            path: path.into(),
+            found: found.into(),
+            expected,
+        })
+    }
+}
+
+/// Reads an `events.csv` ([`events_csv`]); the `detail` cell is the rest of the line.
+/// `path` names the file in errors.
+pub fn read_events_csv(text: &str, path: &str) -> Result<Vec<ContactEvent>, ContactFileError> {
+    use crate::log::MAX_LOG_DURATION_S;
+    const KINDS: [ContactKind; 8] = [
+        ContactKind::Contact,
+        ContactKind::Capture,
+        ContactKind::CaptureFailed,
+        ContactKind::Latch,
+        ContactKind::Release,
+        ContactKind::ReleaseIgnored,
+        ContactKind::EdgeHit,
+        ContactKind::LeaveTable,
+    ];
+    let mut lines = text.lines();
+    check_header(lines.next().unwrap_or(""), EVENTS_HEADER, path)?;
+    let mut out = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let line_no = i as u64 + 2;
+        let cells: Vec<&str> = line.splitn(7, ',').collect();
+        let bad = |column: &'static str, value: &str, what: &str| ContactFileError::BadValue {
+            path: path.into(),
+            line: line_no,
+            column,
+            value: value.into(),
+            what: what.into(),
+        };
+        if cells.len() < 7 {
+            return Err(bad("detail", line, "present (7 cells)"));
+        }
+        let num = |c: usize, column: &'static str, max: f64| match cells[c].parse::<f64>() {
+            Ok(x) if x.is_finite() && (0.0..=max).contains(&x) => Ok(x),
+            _ => Err(bad(
+                column,
+                cells[c],
+                &format!("a number within [0, {max}]"),
+            )),
+        };
+        let kind = KINDS
+            .into_iter()
+            .find(|k| k.as_str() == cells[1])
+            .ok_or_else(|| bad("event", cells[1], "an event kind of events.csv"))?;
+        out.push(ContactEvent {
+            t_s: num(0, "t_s", MAX_LOG_DURATION_S)?,
+            kind,
+            body: cells[2].to_string(),
+            other: cells[3].to_string(),
+            speed_mps: num(4, "speed_mps", crate::log::MAX_LOG_SPEED_MPS)?,
+            impulse_n_s: num(5, "impulse_n_s", 1e6)?,
+            detail: cells[6].to_string(),
+        });
+    }
+    Ok(out)
+}
+
 /// The tracking errors in the second after one capture.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct AfterCapture {
@@ -446,6 +789,149 @@ mod tests {
         );
     }
 
+    fn poses_fixture() -> Vec<PayloadPoses> {
+        let pose = |name: &str, p: [f64; 3], state| FreePayloadPose {
+            name: name.into(),
+            pose_in_world: p,
+            state,
+        };
+        vec![
+            PayloadPoses {
+                t_s: 0.0,
+                poses: vec![
+                    pose("box", [0.5, -0.0, 1e-300], DockState::Free),
+                    pose("disk", [-1.0, -1.0, -7.25], DockState::Free),
+                ],
+            },
+            PayloadPoses {
+                t_s: 0.1,
+                poses: vec![
+                    pose(
+                        "box",
+                        [0.1 + 0.2, 2.0f64.sqrt(), 6.5e9 / 1e10],
+                        DockState::Capturing,
+                    ),
+                    pose("disk", [-999.9999999999999, 1e-7, 3.0], DockState::Latched),
+                ],
+            },
+        ]
+    }
+
+    #[test]
+    fn payloads_csv_round_trips_every_field_bit_for_bit() {
+        let ticks = poses_fixture();
+        let text = String::from_utf8(payloads_csv(&ticks)).unwrap();
+        assert!(text.starts_with("t_s,payload,x_m,y_m,theta_rad,state\n0,box,0.5,-0,0.000"));
+        assert_eq!(text.lines().count(), 1 + 4);
+        let back = read_payloads_csv(&text, "payloads.csv").unwrap();
+        assert_eq!(back.len(), 2);
+        for (a, b) in ticks.iter().zip(&back) {
+            assert_eq!(a.t_s.to_bits(), b.t_s.to_bits());
+            for (p, q) in a.poses.iter().zip(&b.poses) {
+                assert_eq!(p.name, q.name);
+                assert_eq!(p.state, q.state);
+                for i in 0..3 {
+                    assert_eq!(p.pose_in_world[i].to_bits(), q.pose_in_world[i].to_bits());
+                }
+            }
+        }
+        assert_eq!(back, ticks);
+        // A later version's appended column is ignored.
+        let extended = text.replacen("state\n", "state,v_mps\n", 1);
+        assert_eq!(read_payloads_csv(&extended, "p").unwrap(), ticks);
+    }
+
+    #[test]
+    fn bad_payloads_and_events_files_name_line_column_and_value() {
+        let e = read_payloads_csv("t_s,name\n", "p.csv").unwrap_err();
+        assert!(matches!(e, ContactFileError::Header { .. }), "{e}");
+        let e = read_payloads_csv(&format!("{PAYLOADS_HEADER}\n0,box,1,2,3,docked\n"), "p.csv")
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "p.csv, line 2: column `state` = \"docked\" must be free, capturing or latched"
+        );
+        let e = read_payloads_csv(&format!("{PAYLOADS_HEADER}\n0,box,NaN,2,3,free\n"), "p.csv")
+            .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ContactFileError::BadValue {
+                    column: "x_m",
+                    line: 2,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = read_payloads_csv(
+            &format!("{PAYLOADS_HEADER}\n1,box,0,0,0,free\n0.5,box,0,0,0,free\n"),
+            "p.csv",
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ContactFileError::BadValue {
+                    column: "t_s",
+                    line: 3,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = read_events_csv(
+            &format!("{EVENTS_HEADER}\n1,hug,box,slider,0,0,\n"),
+            "e.csv",
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ContactFileError::BadValue {
+                    column: "event",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn events_csv_reads_back_what_it_wrote() {
+        let events = vec![
+            ContactEvent {
+                t_s: 24.255,
+                kind: ContactKind::Capture,
+                body: "box".into(),
+                other: SLIDER_NAME.into(),
+                speed_mps: 0.02009717314487633,
+                impulse_n_s: 0.0,
+                detail: String::new(),
+            },
+            ContactEvent {
+                t_s: 30.0,
+                kind: ContactKind::CaptureFailed,
+                body: "disk".into(),
+                other: SLIDER_NAME.into(),
+                speed_mps: 0.5,
+                impulse_n_s: 0.125,
+                detail: "angle 50.000 deg > 45 deg; speed 0.5000 m/s > 0.1 m/s".into(),
+            },
+            ContactEvent {
+                t_s: 31.5,
+                kind: ContactKind::EdgeHit,
+                body: SLIDER_NAME.into(),
+                other: "edge_west".into(),
+                speed_mps: 0.2,
+                impulse_n_s: 1.1,
+                detail: String::new(),
+            },
+        ];
+        let back = read_events_csv(&events_csv(&events), "events.csv").unwrap();
+        assert_eq!(back, events);
+    }
+
     #[test]
     fn table_and_docking_ranges_name_the_key() {
         let t = TableConfig {
@@ -461,9 +947,58 @@ mod tests {
             capture_angle_deg: 20.0,
             capture_speed_mps: 0.0,
             latch_time_s: 0.1,
+            capture_stiffness_n_per_m: None,
+            capture_damping_n_s_per_m: None,
         };
         let e = d.validate().unwrap_err();
         assert_eq!(e.key, "docking.capture_speed_mps");
         assert_eq!(e.value, "0.0");
+        let ok = DockingSpec {
+            capture_speed_mps: 0.1,
+            ..d
+        };
+        ok.validate().unwrap();
+        let compliant = |k: Option<f64>, c: Option<f64>, latch: f64| DockingSpec {
+            capture_stiffness_n_per_m: k,
+            capture_damping_n_s_per_m: c,
+            latch_time_s: latch,
+            ..ok.clone()
+        };
+        compliant(Some(200.0), Some(5.0), 0.5).validate().unwrap();
+        for (spec, key, value) in [
+            (
+                compliant(Some(-1.0), Some(5.0), 0.5),
+                "docking.capture_stiffness_n_per_m",
+                "-1.0",
+            ),
+            (
+                compliant(Some(2e6), Some(5.0), 0.5),
+                "docking.capture_stiffness_n_per_m",
+                "2000000.0",
+            ),
+            (
+                compliant(Some(200.0), Some(-2.0), 0.5),
+                "docking.capture_damping_n_s_per_m",
+                "-2.0",
+            ),
+            (
+                compliant(Some(200.0), None, 0.5),
+                "docking.capture_damping_n_s_per_m",
+                "200.0",
+            ),
+            (
+                compliant(None, Some(5.0), 0.5),
+                "docking.capture_stiffness_n_per_m",
+                "5.0",
+            ),
+            (
+                compliant(Some(200.0), Some(5.0), 0.0),
+                "docking.latch_time_s",
+                "0.0",
+            ),
+        ] {
+            let e = spec.validate().unwrap_err();
+            assert_eq!((e.key.as_str(), e.value.as_str()), (key, value), "{e}");
+        }
     }
 }

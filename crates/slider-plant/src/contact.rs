@@ -20,7 +20,9 @@
 //!   `capture_angle_deg` of the interface's direction and its speed relative to the
 //!   Slider's velocity field at its centre, *just before the step*, is at most
 //!   `capture_speed_mps`: a `capture` event, and a rapier fixed joint (contacts between
-//!   the two disabled) holds it where it is. Otherwise a `capture_failed` event naming
+//!   the two disabled) holds it where it is; with a compliant capture
+//!   ([`DockingSpec::compliance`]) a joint with rotation locked and a spring-damper
+//!   (rapier's force-based position motor) on each axis pulling it back to that place. Otherwise a `capture_failed` event naming
 //!   the tolerance(s) broken, and the contact solver bounces it (its restitution). One
 //!   docking interface holds one payload; attempts while it is busy are plain contacts.
 //! - `latch_time_s` after the capture (rounded up to whole steps; 0: in the same step) the
@@ -45,17 +47,16 @@
 //! fall off an open edge. Walls are [`WALL_THICKNESS_M`] thick: no body crosses one in a
 //! step at the scenario's speeds and steps (10 m/s x 0.1 s).
 
-use std::collections::BTreeMap;
-
 use rapier2d::parry::query;
 use rapier2d::prelude::{
-    ColliderBuilder, ColliderHandle, FixedJointBuilder, PhysicsWorld, Pose, RigidBodyBuilder,
-    RigidBodyHandle, Vector,
+    ColliderBuilder, ColliderHandle, FixedJointBuilder, GenericJointBuilder, JointAxesMask,
+    JointAxis, MotorModel, PhysicsWorld, Pose, RigidBodyBuilder, RigidBodyHandle, Vector,
 };
 
 use slider_core::config::ConfigError;
 use slider_core::contact::{
-    ContactEvent, ContactKind, DockingSpec, FreePayloadSpec, SLIDER_NAME, TableConfig, TableEdges,
+    ContactEvent, ContactKind, DockState, DockingSpec, FreePayloadPose, FreePayloadSpec,
+    SLIDER_NAME, TableConfig, TableEdges,
 };
 use slider_core::disturbance::STANDARD_GRAVITY_MPS2;
 use slider_core::payload::PayloadShape;
@@ -93,6 +94,28 @@ enum FreeState {
     Latched { collider: ColliderHandle },
 }
 
+/// One side of a watched pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Who {
+    /// The Slider's body (every collider on it).
+    Slider,
+    /// Free payload `k` (its own collider).
+    Free(usize),
+    /// Wall `k` of [`WALL_NAMES`].
+    Wall(usize),
+}
+
+impl Who {
+    /// Dense index: the Slider 0, free payloads 1..=n, then the walls.
+    fn id(self, n_free: usize) -> usize {
+        match self {
+            Who::Slider => 0,
+            Who::Free(k) => 1 + k,
+            Who::Wall(k) => 1 + n_free + k,
+        }
+    }
+}
+
 /// One free payload.
 #[derive(Debug, Clone)]
 struct FreeBody {
@@ -114,25 +137,35 @@ pub(crate) struct ContactWorld {
     walls: Vec<ColliderHandle>,
     docking: Option<DockingSpec>,
     free: Vec<FreeBody>,
-    /// Touching now, per pair of names.
-    touching: BTreeMap<(String, String), bool>,
-    /// Centre of mass off the table, per body name.
-    off_table: BTreeMap<String, bool>,
+    /// Touching now, per pair of bodies: `touching[a * n_ids + b]` ([`Who::id`]).
+    touching: Vec<bool>,
+    /// Centre of mass off the table, per body: the Slider, then each free payload.
+    off_table: Vec<bool>,
+    /// The pairs to watch this step (a buffer kept to spare an allocation per step).
+    pairs: Vec<(Who, Who)>,
+    /// The Slider's colliders when the pairs were collected.
+    slider_colliders: Vec<ColliderHandle>,
     /// Before the step: the Slider's, then each free body's (None when latched).
     pre_slider: Option<Pre>,
     pre_free: Vec<Option<Pre>>,
     events: Vec<ContactEvent>,
 }
 
-/// The pose and state of one free payload now, for drawing.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FreePayloadPose {
-    /// Its name.
-    pub name: String,
-    /// `[x m, y m, theta rad]` of its centre, world frame.
-    pub pose_in_world: [f64; 3],
-    /// Held by the docking interface (capturing or latched).
-    pub docked: bool,
+impl ContactWorld {
+    /// Index of the pair `(a, b)` in `touching`.
+    fn pair_index(&self, a: Who, b: Who) -> usize {
+        let (n_free, n_ids) = (self.free.len(), 1 + self.free.len() + WALL_NAMES.len());
+        a.id(n_free) * n_ids + b.id(n_free)
+    }
+
+    /// The name of a body in `events.csv`.
+    fn name(&self, w: Who) -> &str {
+        match w {
+            Who::Slider => SLIDER_NAME,
+            Who::Free(k) => &self.free[k].spec.name,
+            Who::Wall(k) => WALL_NAMES[k],
+        }
+    }
 }
 
 fn free_body_builder(pose: Pose, v: Vector, omega: f64) -> RigidBodyBuilder {
@@ -161,29 +194,12 @@ fn collider_pose(world: &PhysicsWorld, h: ColliderHandle) -> Pose {
     }
 }
 
-fn distance(world: &PhysicsWorld, a: ColliderHandle, b: ColliderHandle) -> f64 {
-    let (pa, pb) = (collider_pose(world, a), collider_pose(world, b));
-    query::distance(
-        &pa,
-        world.colliders[a].shape(),
-        &pb,
-        world.colliders[b].shape(),
-    )
-    .map(|d| d.distance)
-    // Every pair here is of cuboids and balls, which parry supports.
-    .expect("parry measures cuboids and balls")
-}
-
 /// Effective friction radius (m) of a uniform shape in pure spin on the table.
 fn friction_radius_m(shape: &PayloadShape) -> f64 {
     match shape {
         PayloadShape::Disk { radius_m } => 2.0 * radius_m / 3.0,
         PayloadShape::Box { size_m: [a, b] } => 2.0 * (a * b / std::f64::consts::PI).sqrt() / 3.0,
     }
-}
-
-fn pair_key(a: &str, b: &str) -> (String, String) {
-    (a.to_string(), b.to_string())
 }
 
 impl Plant {
@@ -238,14 +254,18 @@ impl Plant {
                 state: FreeState::Free { body, collider },
             });
         }
+        let n_free = bodies.len();
+        let n_ids = 1 + n_free + WALL_NAMES.len();
         let mut cw = ContactWorld {
             table: table.cloned(),
             walls,
             docking: docking.cloned(),
             pre_free: vec![None; bodies.len()],
             free: bodies,
-            touching: BTreeMap::new(),
-            off_table: BTreeMap::new(),
+            touching: vec![false; n_ids * n_ids],
+            off_table: vec![false; 1 + n_free],
+            pairs: Vec::new(),
+            slider_colliders: Vec::new(),
             pre_slider: None,
             events: Vec::new(),
         };
@@ -253,19 +273,20 @@ impl Plant {
         let world = &self.world;
         if let Some(t) = &cw.table {
             let c = world.bodies[self.body].center_of_mass();
-            cw.off_table
-                .insert(SLIDER_NAME.into(), !t.contains([c.x, c.y]));
-            for f in &cw.free {
+            cw.off_table[0] = !t.contains([c.x, c.y]);
+            for (k, f) in cw.free.iter().enumerate() {
                 if let FreeState::Free { body, .. } = f.state {
                     let c = world.bodies[body].center_of_mass();
-                    cw.off_table
-                        .insert(f.spec.name.clone(), !t.contains([c.x, c.y]));
+                    cw.off_table[1 + k] = !t.contains([c.x, c.y]);
                 }
             }
         }
-        for (a, b, ca, cb) in self.pairs(&cw) {
-            let d = self.min_distance(&ca, &cb);
-            cw.touching.insert(pair_key(&a, &b), d <= TOUCH_M);
+        self.collect_pairs(&mut cw);
+        for i in 0..cw.pairs.len() {
+            let (a, b) = cw.pairs[i];
+            let touching = self.within(&cw, a, b, TOUCH_M);
+            let key = cw.pair_index(a, b);
+            cw.touching[key] = touching;
         }
         self.contacts = Some(Box::new(cw));
         Ok(self)
@@ -279,7 +300,8 @@ impl Plant {
             .unwrap_or_default()
     }
 
-    /// The free payloads now: pose and whether docked (empty without contacts).
+    /// The free payloads now, in `[[free_payloads]]` order: pose and state (empty without
+    /// contacts).
     pub fn free_payload_poses(&self) -> Vec<FreePayloadPose> {
         let Some(cw) = &self.contacts else {
             return Vec::new();
@@ -287,17 +309,17 @@ impl Plant {
         cw.free
             .iter()
             .map(|f| {
-                let (h, docked) = match f.state {
-                    FreeState::Free { collider, .. } => (collider, false),
-                    FreeState::Capturing { collider, .. } => (collider, true),
-                    FreeState::Latched { collider } => (collider, true),
+                let (h, state) = match f.state {
+                    FreeState::Free { collider, .. } => (collider, DockState::Free),
+                    FreeState::Capturing { collider, .. } => (collider, DockState::Capturing),
+                    FreeState::Latched { collider } => (collider, DockState::Latched),
                 };
                 let p = collider_pose(&self.world, h);
                 let th = p.rotation.angle();
                 FreePayloadPose {
                     name: f.spec.name.clone(),
                     pose_in_world: [p.translation.x, p.translation.y, th],
-                    docked,
+                    state,
                 }
             })
             .collect()
@@ -333,6 +355,39 @@ impl Plant {
             .filter(|f| !matches!(f.state, FreeState::Free { .. }))
             .map(|f| f.spec.name.as_str())
             .collect()
+    }
+
+    /// An external impulse (N s, world) at a world point (m) on free payload `k` (a push
+    /// by hand): on its own body when it is free or in the latch's joint, on the
+    /// Slider's body (which then holds it) when latched. `false` if there is no such
+    /// payload or a value is not finite.
+    pub fn push_free_payload(
+        &mut self,
+        k: usize,
+        impulse_n_s: [f64; 2],
+        point_in_world_m: [f64; 2],
+    ) -> bool {
+        if impulse_n_s
+            .iter()
+            .chain(&point_in_world_m)
+            .any(|v| !v.is_finite())
+        {
+            return false;
+        }
+        let Some(f) = self.contacts.as_ref().and_then(|c| c.free.get(k)) else {
+            return false;
+        };
+        match f.state {
+            FreeState::Free { body, .. } | FreeState::Capturing { body, .. } => {
+                self.world.bodies[body].apply_impulse_at_point(
+                    Vector::from(impulse_n_s),
+                    Vector::from(point_in_world_m),
+                    true,
+                );
+            }
+            FreeState::Latched { .. } => self.apply_impulse_in_world(impulse_n_s, point_in_world_m),
+        }
+        true
     }
 
     /// Opens the latch holding free payload `k` (scenario order of `[[free_payloads]]`):
@@ -387,7 +442,8 @@ impl Plant {
             free_collider(&spec).build(),
         );
         cw.free[k].state = FreeState::Free { body, collider };
-        cw.touching.insert(pair_key(SLIDER_NAME, &spec.name), true);
+        let key = cw.pair_index(Who::Slider, Who::Free(k));
+        cw.touching[key] = true;
         cw.events.push(ContactEvent {
             t_s,
             kind: ContactKind::Release,
@@ -464,41 +520,43 @@ impl Plant {
                 self.lock(&mut cw, k);
             }
         }
-        for (a, b, ca, cb) in self.pairs(&cw) {
+        self.collect_pairs(&mut cw);
+        for i in 0..cw.pairs.len() {
+            let (a, b) = cw.pairs[i];
             // A lock earlier in this loop may have removed a payload's own collider.
-            if ca
-                .iter()
-                .chain(&cb)
-                .any(|h| self.world.colliders.get(*h).is_none())
-            {
+            if [a, b].iter().any(|w| {
+                matches!(*w, Who::Free(k) if !matches!(cw.free[k].state, FreeState::Free { .. } | FreeState::Capturing { .. }))
+            }) {
                 continue;
             }
-            let d = self.min_distance(&ca, &cb);
-            let key = pair_key(&a, &b);
-            let was = cw.touching.get(&key).copied().unwrap_or(false);
-            let now = if was { d <= APART_M } else { d <= TOUCH_M };
-            cw.touching.insert(key, now);
+            let key = cw.pair_index(a, b);
+            let was = cw.touching[key];
+            let now = self.within(&cw, a, b, if was { APART_M } else { TOUCH_M });
+            cw.touching[key] = now;
             if now && !was {
-                self.on_touch(&mut cw, &a, &b);
+                let (na, nb) = (cw.name(a).to_string(), cw.name(b).to_string());
+                self.on_touch(&mut cw, &na, &nb);
             }
         }
-        if let Some(t) = cw.table.clone() {
+        if let Some(t) = &cw.table {
             let t_s = self.t_s();
-            let mut bodies = vec![(SLIDER_NAME.to_string(), self.body)];
-            for f in &cw.free {
-                match f.state {
-                    FreeState::Free { body, .. } | FreeState::Capturing { body, .. } => {
-                        bodies.push((f.spec.name.clone(), body))
-                    }
-                    FreeState::Latched { .. } => {}
-                }
-            }
-            for (name, body) in bodies {
+            for id in 0..=cw.free.len() {
+                let body = match id {
+                    0 => self.body,
+                    _ => match cw.free[id - 1].state {
+                        FreeState::Free { body, .. } | FreeState::Capturing { body, .. } => body,
+                        FreeState::Latched { .. } => continue,
+                    },
+                };
                 let rb = &self.world.bodies[body];
                 let c = rb.center_of_mass();
                 let off = !t.contains([c.x, c.y]);
-                let was = cw.off_table.insert(name.clone(), off).unwrap_or(false);
+                let was = std::mem::replace(&mut cw.off_table[id], off);
                 if off && !was {
+                    let name = match id {
+                        0 => SLIDER_NAME.to_string(),
+                        _ => cw.free[id - 1].spec.name.clone(),
+                    };
                     cw.events.push(ContactEvent {
                         t_s,
                         kind: ContactKind::LeaveTable,
@@ -514,63 +572,83 @@ impl Plant {
         self.contacts = Some(cw);
     }
 
-    /// The pairs to watch now, in a fixed order, each with the colliders of either side:
-    /// Slider-payload, payload-payload, body-wall.
-    #[allow(clippy::type_complexity)]
-    fn pairs(
-        &self,
-        cw: &ContactWorld,
-    ) -> Vec<(String, String, Vec<ColliderHandle>, Vec<ColliderHandle>)> {
-        let slider: Vec<ColliderHandle> = self.world.bodies[self.body].colliders().to_vec();
-        let mut own: Vec<(String, ColliderHandle, bool)> = Vec::new();
-        for f in &cw.free {
-            match f.state {
-                FreeState::Free { collider, .. } => own.push((f.spec.name.clone(), collider, true)),
-                FreeState::Capturing { collider, .. } => {
-                    own.push((f.spec.name.clone(), collider, false))
-                }
-                FreeState::Latched { .. } => {}
+    /// The pairs to watch now into `cw.pairs`, in a fixed order: Slider-payload (free
+    /// ones: a payload in its joint touches the Slider by construction), payload-payload,
+    /// then per wall the Slider and each payload not latched.
+    fn collect_pairs(&self, cw: &mut ContactWorld) {
+        let mut pairs = std::mem::take(&mut cw.pairs);
+        pairs.clear();
+        let own = |k: &usize| !matches!(cw.free[*k].state, FreeState::Latched { .. });
+        let n = cw.free.len();
+        for k in (0..n).filter(own) {
+            if matches!(cw.free[k].state, FreeState::Free { .. }) {
+                pairs.push((Who::Slider, Who::Free(k)));
             }
         }
-        let mut out = Vec::new();
-        for (n, c, free) in &own {
-            // A payload in its joint touches the Slider by construction.
-            if *free {
-                out.push((SLIDER_NAME.to_string(), n.clone(), slider.clone(), vec![*c]));
+        for i in (0..n).filter(own) {
+            for j in (i + 1..n).filter(own) {
+                pairs.push((Who::Free(i), Who::Free(j)));
             }
         }
-        for i in 0..own.len() {
-            for j in i + 1..own.len() {
-                out.push((
-                    own[i].0.clone(),
-                    own[j].0.clone(),
-                    vec![own[i].1],
-                    vec![own[j].1],
-                ));
+        for w in 0..cw.walls.len() {
+            pairs.push((Who::Slider, Who::Wall(w)));
+            for k in (0..n).filter(own) {
+                pairs.push((Who::Free(k), Who::Wall(w)));
             }
         }
-        for (w, name) in cw.walls.iter().zip(WALL_NAMES) {
-            out.push((
-                SLIDER_NAME.to_string(),
-                name.to_string(),
-                slider.clone(),
-                vec![*w],
-            ));
-            for (n, c, _) in &own {
-                out.push((n.clone(), name.to_string(), vec![*c], vec![*w]));
-            }
-        }
-        out
+        cw.pairs = pairs;
+        cw.slider_colliders.clear();
+        let slider = self.world.bodies[self.body].colliders();
+        cw.slider_colliders.extend_from_slice(slider);
     }
 
-    fn min_distance(&self, a: &[ColliderHandle], b: &[ColliderHandle]) -> f64 {
+    /// The colliders of one side of a pair: the Slider's as they were when the pairs
+    /// were collected, a payload's own, a wall.
+    fn side(cw: &ContactWorld, w: Who) -> &[ColliderHandle] {
+        match w {
+            Who::Slider => &cw.slider_colliders,
+            Who::Free(k) => match &cw.free[k].state {
+                FreeState::Free { collider, .. }
+                | FreeState::Capturing { collider, .. }
+                | FreeState::Latched { collider } => std::slice::from_ref(collider),
+            },
+            Who::Wall(k) => std::slice::from_ref(&cw.walls[k]),
+        }
+    }
+
+    /// Whether the shapes of `a` and `b` are at most `limit_m` apart (parry's distance
+    /// between the closest pair of their colliders). A pair of colliders whose bounding
+    /// boxes are farther apart than that is not measured: the boxes hold the shapes, so
+    /// the answer is the same.
+    fn within(&self, cw: &ContactWorld, a: Who, b: Who, limit_m: f64) -> bool {
+        // Boxes widened by far more than their rounding error.
+        let margin = limit_m + 1e-9;
         let mut d = f64::INFINITY;
-        for &ca in a {
-            for &cb in b {
-                d = d.min(distance(&self.world, ca, cb));
+        for &x in Self::side(cw, a) {
+            let (px, sx) = (
+                collider_pose(&self.world, x),
+                self.world.colliders[x].shape(),
+            );
+            let bx = sx.compute_aabb(&px);
+            for &y in Self::side(cw, b) {
+                let (py, sy) = (
+                    collider_pose(&self.world, y),
+                    self.world.colliders[y].shape(),
+                );
+                let by = sy.compute_aabb(&py);
+                let gap_x = (bx.mins.x - by.maxs.x).max(by.mins.x - bx.maxs.x);
+                let gap_y = (bx.mins.y - by.maxs.y).max(by.mins.y - bx.maxs.y);
+                if gap_x > margin || gap_y > margin {
+                    continue;
+                }
+                let dxy = query::distance(&px, sx, &py, sy)
+                    .map(|d| d.distance)
+                    // Every pair here is of cuboids and balls, which parry supports.
+                    .expect("parry measures cuboids and balls");
+                d = d.min(dxy);
             }
         }
-        d
+        d <= limit_m
     }
 
     /// The pre-step state of a body by name, its body handle and mass.
@@ -684,12 +762,30 @@ impl Plant {
                     ..event(ContactKind::Capture, speed, impulse_b, String::new())
                 });
                 let rel = slider_pose.inv_mul(&pose);
-                let joint = FixedJointBuilder::new()
-                    .local_frame1(rel)
-                    .local_frame2(Pose::IDENTITY)
-                    .contacts_enabled(false);
                 // Removed with the payload's body when the latch locks.
-                self.world.insert_impulse_joint(self.body, body, joint);
+                match d.compliance() {
+                    None => {
+                        let joint = FixedJointBuilder::new()
+                            .local_frame1(rel)
+                            .local_frame2(Pose::IDENTITY)
+                            .contacts_enabled(false);
+                        self.world.insert_impulse_joint(self.body, body, joint);
+                    }
+                    Some((k, c)) => {
+                        // Rotation locked; each axis a spring-damper (absolute forces:
+                        // rapier's force-based motor model) to the captured place.
+                        let mut joint = GenericJointBuilder::new(JointAxesMask::ANG_X)
+                            .local_frame1(rel)
+                            .local_frame2(Pose::IDENTITY)
+                            .contacts_enabled(false);
+                        for axis in [JointAxis::LinX, JointAxis::LinY] {
+                            joint = joint
+                                .motor_model(axis, MotorModel::ForceBased)
+                                .motor_position(axis, 0.0, k, c);
+                        }
+                        self.world.insert_impulse_joint(self.body, body, joint);
+                    }
+                }
                 let steps = (d.latch_time_s / self.dt_s - 1e-9).ceil().max(0.0) as u64;
                 cw.free[k].state = FreeState::Capturing {
                     body,

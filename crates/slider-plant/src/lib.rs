@@ -119,7 +119,8 @@
 #![allow(clippy::needless_range_loop)]
 
 mod contact;
-pub use contact::{APART_M, FreePayloadPose, TOUCH_M, WALL_NAMES, WALL_THICKNESS_M};
+pub use contact::{APART_M, TOUCH_M, WALL_NAMES, WALL_THICKNESS_M};
+pub use slider_core::contact::FreePayloadPose;
 
 use rapier2d::prelude::{
     ColliderBuilder, ColliderHandle, IntegrationParameters, MassProperties, PhysicsWorld, Pose,

@@ -31,6 +31,8 @@ fn dock(latch_time_s: f64) -> DockingSpec {
         capture_angle_deg: 45.0,
         capture_speed_mps: 0.1,
         latch_time_s,
+        capture_stiffness_n_per_m: None,
+        capture_damping_n_s_per_m: None,
     }
 }
 
@@ -139,7 +141,7 @@ fn a_capture_too_fast_bounces_is_counted_and_does_not_latch() {
     let (p, _) = plant.momentum_in_world();
     assert!((p[0] - M_S * v).abs() < 1e-9 * M_S * v, "{p:?}");
     let poses = plant.free_payload_poses();
-    assert!(!poses[0].docked);
+    assert!(!poses[0].docked());
 }
 
 #[test]
@@ -175,7 +177,7 @@ fn the_latched_mass_properties_equal_the_scheduled_attachment_at_the_same_place(
     assert_eq!(of(&events, ContactKind::Latch).len(), 1, "{events:?}");
     let s = plant.state();
     let pose = &plant.free_payload_poses()[0];
-    assert!(pose.docked);
+    assert!(pose.docked());
     // The box's pose in the body frame.
     let (o, th) = (s.pose_in_world, s.pose_in_world.z);
     let [px, py, pth] = pose.pose_in_world;
@@ -322,4 +324,71 @@ fn table_friction_stops_a_sliding_payload_at_the_coulomb_distance() {
     let d = 0.3 * 0.3 / (2.0 * a);
     let x = plant.free_payload_poses()[0].pose_in_world[0];
     assert!(((x - 1.0) - d).abs() < 0.3 * DT, "{} vs {d}", x - 1.0);
+}
+
+/// The largest momentum change of the box in one step over `seconds` (N s), from its
+/// positions alone: `m |x(n+1) - 2 x(n) + x(n-1)| / dt`.
+fn peak_step_impulse(plant: &mut Plant, seconds: f64) -> (f64, Vec<ContactEvent>) {
+    let mut events = Vec::new();
+    let mut xs: Vec<[f64; 2]> = Vec::new();
+    for _ in 0..(seconds / DT).round() as usize {
+        let p = plant.free_payload_poses()[0].pose_in_world;
+        xs.push([p[0], p[1]]);
+        plant.step_free();
+        events.extend(plant.take_contact_events());
+    }
+    let peak = xs
+        .windows(3)
+        .map(|w| {
+            let a = [
+                w[2][0] - 2.0 * w[1][0] + w[0][0],
+                w[2][1] - 2.0 * w[1][1] + w[0][1],
+            ];
+            M_P * a[0].hypot(a[1]) / DT
+        })
+        .fold(0.0, f64::max);
+    (peak, events)
+}
+
+#[test]
+fn a_compliant_capture_spreads_the_impulse_and_conserves_linear_momentum() {
+    let v = 0.05;
+    let rigid_peak = peak_step_impulse(&mut approach(v, 0.5), 2.0).0;
+    // 50 N/m and 5 N s/m on the 0.61 kg reduced mass: 9 rad/s, damping ratio 0.45.
+    let compliant = DockingSpec {
+        capture_stiffness_n_per_m: Some(50.0),
+        capture_damping_n_s_per_m: Some(5.0),
+        ..dock(0.5)
+    };
+    let init = InitialState {
+        pose: [0.0, Y0, 0.0],
+        velocity: [v, 0.0, 0.0],
+    };
+    let mut plant = Plant::new(&Platform::ltu_slider(), &[], &init, DT)
+        .unwrap()
+        .with_contacts(None, &[free_box()], Some(&compliant))
+        .unwrap();
+    let (p0, l0) = plant.momentum_in_world();
+    let (peak, events) = peak_step_impulse(&mut plant, 2.0);
+    assert_eq!(of(&events, ContactKind::Capture).len(), 1, "{events:?}");
+    assert_eq!(of(&events, ContactKind::Latch).len(), 1, "{events:?}");
+    // The whole momentum exchange, m_p times the box's change of velocity to the common
+    // one (4.528 / 5.228 of 0.05 m/s: 0.030 N s), in one step when rigid.
+    let exchange = M_P * v * M_S / (M_S + M_P);
+    eprintln!(
+        "peak impulse in one step: rigid {rigid_peak:e}, compliant {peak:e} N s; exchange {exchange:e}"
+    );
+    assert!(rigid_peak > 0.5 * exchange, "{rigid_peak:e}");
+    assert!(peak < 0.2 * rigid_peak, "{peak:e} vs {rigid_peak:e}");
+    let (p1, l1) = plant.momentum_in_world();
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    assert!(rel(p1[0], p0[0]) < 1e-9, "{p1:?} vs {p0:?}");
+    assert!(p1[1].abs() < 1e-9 * p0[0], "{p1:?}");
+    // Angular momentum about the origin, to the rigid capture's tolerance (its test
+    // above): the spring's equal and opposite impulses act at the two anchors, which
+    // separate by the spring's stretch (millimetres), and the locked rotation's couple
+    // takes up the difference, so it is conserved but for rounding. Measured: 5.3e-11.
+    let err = (l1 - l0).abs();
+    eprintln!("angular momentum: before {l0}, after {l1}, error {err:e} N m s");
+    assert!(err < 1e-9, "{err:e}");
 }

@@ -20,7 +20,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
-use slider_core::contact::{ContactEvent, ContactMetrics, contact_metrics, events_csv};
+use slider_core::contact::{
+    ContactEvent, ContactMetrics, PayloadPoses, contact_metrics, events_csv, payloads_csv,
+};
 use slider_core::log::{LOG_FLUSH_INTERVAL, LogError, LogRow, LogWriter};
 use slider_core::metrics::Metrics;
 use slider_core::scenario::Scenario;
@@ -45,6 +47,17 @@ pub enum ManualKind {
         /// Where it acts, world frame (m).
         point_in_world_m: [f64; 2],
     },
+    /// An impulse applied at a point of free payload `payload` (`[[free_payloads]]` order).
+    PushFree {
+        /// The free payload.
+        payload: usize,
+        /// World frame (N s).
+        impulse_n_s: [f64; 2],
+        /// Where it acts, world frame (m).
+        point_in_world_m: [f64; 2],
+    },
+    /// The latch holding free payload `k` opened by hand.
+    Release(usize),
 }
 
 /// A manual input and the control tick it acted before.
@@ -58,12 +71,15 @@ pub struct ManualInput {
     pub kind: ManualKind,
 }
 
-/// `inputs.csv`: one row per manual input, header first.
-pub fn inputs_csv(inputs: &[ManualInput], payload_names: &[&str]) -> String {
+/// `inputs.csv`: one row per manual input, header first; `payload_names` are the
+/// scheduled payloads', `free_names` the free payloads' (a push on a free payload names
+/// it, a push on the Slider has no name).
+pub fn inputs_csv(inputs: &[ManualInput], payload_names: &[&str], free_names: &[&str]) -> String {
     let mut s =
         String::from("t_s,tick,action,payload,impulse_x_ns,impulse_y_ns,point_x_m,point_y_m\n");
     for i in inputs {
         let name = |k: usize| payload_names.get(k).copied().unwrap_or("?").to_string();
+        let free_name = |k: usize| free_names.get(k).copied().unwrap_or("?").to_string();
         let line = match i.kind {
             ManualKind::Attach(k) => format!("{},{},attach,{},,,,", i.t_s, i.tick, name(k)),
             ManualKind::Detach(k) => format!("{},{},detach,{},,,,", i.t_s, i.tick, name(k)),
@@ -71,6 +87,17 @@ pub fn inputs_csv(inputs: &[ManualInput], payload_names: &[&str]) -> String {
                 impulse_n_s: [ix, iy],
                 point_in_world_m: [px, py],
             } => format!("{},{},push,,{ix},{iy},{px},{py}", i.t_s, i.tick),
+            ManualKind::PushFree {
+                payload,
+                impulse_n_s: [ix, iy],
+                point_in_world_m: [px, py],
+            } => format!(
+                "{},{},push,{},{ix},{iy},{px},{py}",
+                i.t_s,
+                i.tick,
+                free_name(payload)
+            ),
+            ManualKind::Release(k) => format!("{},{},release,{},,,,", i.t_s, i.tick, free_name(k)),
         };
         s.push_str(&line);
         s.push('\n');
@@ -237,6 +264,8 @@ pub struct RunOutcome {
     pub contact_events: Vec<ContactEvent>,
     /// The `contacts` object of `metrics.json`, for a run with a table or free payloads.
     pub contacts: Option<ContactMetrics>,
+    /// The free payloads at each tick's start (`payloads.csv`), empty without them.
+    pub payload_poses: Vec<PayloadPoses>,
 }
 
 /// One run of one scenario, from the first tick to its files.
@@ -244,6 +273,8 @@ pub struct RunSession<'a> {
     scenario: Scenario,
     sim: Sim,
     rows: Vec<LogRow>,
+    /// Per row, the free payloads at its tick's start (none without free payloads).
+    payload_poses: Vec<PayloadPoses>,
     inputs: Vec<ManualInput>,
     stop: Option<Stop>,
     out: Option<RunDirOut>,
@@ -267,6 +298,7 @@ impl<'a> RunSession<'a> {
             scenario: scenario.clone(),
             sim: Sim::with(scenario, pipeline),
             rows: Vec::new(),
+            payload_poses: Vec::new(),
             inputs: Vec::new(),
             stop: None,
             out: None,
@@ -294,7 +326,7 @@ impl<'a> RunSession<'a> {
         std::fs::create_dir_all(dir).map_err(|e| io_error("create", dir, e))?;
         let scen = dir.join("scenario.toml");
         std::fs::write(&scen, scenario.resolved_toml()).map_err(|e| io_error("write", &scen, e))?;
-        for stale in ["metrics.json", "inputs.csv", "events.csv"] {
+        for stale in ["metrics.json", "inputs.csv", "events.csv", "payloads.csv"] {
             let p = dir.join(stale);
             if p.exists() {
                 std::fs::remove_file(&p).map_err(|e| io_error("remove stale", &p, e))?;
@@ -406,6 +438,12 @@ impl<'a> RunSession<'a> {
             done: tick + 1,
             total: self.sim.n_ticks(),
         };
+        if !self.scenario.file.free_payloads.is_empty() {
+            self.payload_poses.push(PayloadPoses {
+                t_s: row.t_s,
+                poses: self.sim.tick_free_payloads().to_vec(),
+            });
+        }
         self.rows.push(row);
         let row = self.rows.last().expect("just pushed");
         for o in &mut self.observers {
@@ -460,7 +498,13 @@ impl<'a> RunSession<'a> {
             .then(|| contact_metrics(self.sim.contact_events(), &self.rows))
     }
 
-    /// Writes (or, for a run without contacts, removes a stale) `events.csv` in `dir`.
+    /// The free payloads at each tick's start so far (`payloads.csv`).
+    pub fn payload_poses(&self) -> &[PayloadPoses] {
+        &self.payload_poses
+    }
+
+    /// Writes `events.csv` (with contacts) and `payloads.csv` (with free payloads) in
+    /// `dir`, or removes a stale one of a run without them.
     fn write_events(&self, dir: &Path) -> Result<(), SessionError> {
         let epath = dir.join("events.csv");
         if self.scenario.has_contacts() {
@@ -468,6 +512,13 @@ impl<'a> RunSession<'a> {
                 .map_err(|e| io_error("write", &epath, e))?;
         } else if epath.exists() {
             std::fs::remove_file(&epath).map_err(|e| io_error("remove stale", &epath, e))?;
+        }
+        let ppath = dir.join("payloads.csv");
+        if !self.scenario.file.free_payloads.is_empty() {
+            std::fs::write(&ppath, payloads_csv(&self.payload_poses))
+                .map_err(|e| io_error("write", &ppath, e))?;
+        } else if ppath.exists() {
+            std::fs::remove_file(&ppath).map_err(|e| io_error("remove stale", &ppath, e))?;
         }
         Ok(())
     }
@@ -489,6 +540,9 @@ impl<'a> RunSession<'a> {
             .iter()
             .map(|p| p.name.clone())
             .collect();
+        let free: Vec<String> = (self.scenario.file.free_payloads.iter())
+            .map(|p| p.name.clone())
+            .collect();
         let Some(out) = self.out.as_mut() else {
             return Ok(());
         };
@@ -503,7 +557,8 @@ impl<'a> RunSession<'a> {
             }
         } else {
             let names: Vec<&str> = names.iter().map(String::as_str).collect();
-            std::fs::write(&ipath, inputs_csv(&self.inputs, &names))
+            let free_names: Vec<&str> = free.iter().map(String::as_str).collect();
+            std::fs::write(&ipath, inputs_csv(&self.inputs, &names, &free_names))
                 .map_err(|e| io_error("write", &ipath, e))?;
         }
         Ok(())
@@ -534,7 +589,10 @@ impl<'a> RunSession<'a> {
             let names: Vec<&str> = (self.scenario.file.payloads.iter())
                 .map(|p| p.name.as_str())
                 .collect();
-            std::fs::write(&ipath, inputs_csv(&self.inputs, &names))
+            let free_names: Vec<&str> = (self.scenario.file.free_payloads.iter())
+                .map(|p| p.name.as_str())
+                .collect();
+            std::fs::write(&ipath, inputs_csv(&self.inputs, &names, &free_names))
                 .map_err(|e| io_error("write", &ipath, e))?;
         }
         Ok(())
@@ -554,6 +612,7 @@ impl<'a> RunSession<'a> {
         Ok(RunOutcome {
             contacts: self.contact_metrics(),
             contact_events: self.sim.contact_events().to_vec(),
+            payload_poses: std::mem::take(&mut self.payload_poses),
             metrics: self.metrics(),
             rows: self.rows,
             stop: self.stop,
@@ -728,7 +787,7 @@ mod tests {
             },
         ];
         assert_eq!(
-            inputs_csv(&inputs, &["a", "b"]),
+            inputs_csv(&inputs, &["a", "b"], &[]),
             "t_s,tick,action,payload,impulse_x_ns,impulse_y_ns,point_x_m,point_y_m\n\
              0.3,3,attach,b,,,,\n\
              0.5,5,push,,0.25,-0.5,1,2\n"

@@ -21,7 +21,7 @@ use slider_core::actuation::allocation::{AllocError, Allocator, ThrustAllocator}
 use slider_core::actuation::pwm::Pwm;
 use slider_core::actuation::thrusters::Actuators;
 use slider_core::config::ConfigError;
-use slider_core::contact::ContactEvent;
+use slider_core::contact::{ContactEvent, FreePayloadPose};
 use slider_core::control::asmc::Asmc;
 use slider_core::control::blf::Blf;
 use slider_core::control::pd::Pd;
@@ -80,6 +80,10 @@ pub struct Sim {
     next_release: usize,
     /// Contact events so far ([`slider_core::contact`]).
     contact_events: Vec<ContactEvent>,
+    /// The free payloads when the next tick was measured, and at the start of the last
+    /// tick done (`payloads.csv`); empty without free payloads.
+    free_at_measure: Vec<FreePayloadPose>,
+    free_at_tick: Vec<FreePayloadPose>,
 }
 
 /// Why a run stopped early.
@@ -347,6 +351,8 @@ impl Sim {
             releases,
             next_release: 0,
             contact_events: Vec::new(),
+            free_at_measure: Vec::new(),
+            free_at_tick: Vec::new(),
             pending: None,
             tick: 0,
             n_ticks: scenario.n_ticks(),
@@ -415,8 +421,28 @@ impl Sim {
     }
 
     /// The free payloads now (pose, docked), for drawing; empty without any.
-    pub fn free_payloads(&self) -> Vec<slider_plant::FreePayloadPose> {
+    pub fn free_payloads(&self) -> Vec<FreePayloadPose> {
         self.plant.free_payload_poses()
+    }
+
+    /// The free payloads at the start of the last tick [`Sim::tick`] returned (when its
+    /// row's state was measured), in `[[free_payloads]]` order: a `payloads.csv` line
+    /// each. Empty before the first tick and without free payloads.
+    pub fn tick_free_payloads(&self) -> &[FreePayloadPose] {
+        &self.free_at_tick
+    }
+
+    /// Pushes free payload `k` (order of `[[free_payloads]]`) with an impulse (N s,
+    /// world) at a world point (m) before the next step (a push by hand in the viewer);
+    /// `false` if there is no such payload or a value is not finite.
+    pub fn push_free_payload(
+        &mut self,
+        k: usize,
+        impulse_n_s: [f64; 2],
+        point_in_world_m: [f64; 2],
+    ) -> bool {
+        self.plant
+            .push_free_payload(k, impulse_n_s, point_in_world_m)
     }
 
     /// The contact events so far (`events.csv`), in the order they happened.
@@ -462,6 +488,7 @@ impl Sim {
         // Events due at this tick's first step happen before it is measured.
         self.apply_events(first_step);
         let payloads = self.attached_names();
+        self.free_at_measure = self.plant.free_payload_poses();
         // measure: the motion-capture model, or the true body-origin state now
         let state = self.plant.state();
         let measurement = match self.mocap.as_mut() {
@@ -574,6 +601,7 @@ impl Sim {
             });
         }
         self.tick += 1;
+        self.free_at_tick = std::mem::take(&mut self.free_at_measure);
         Ok(row)
     }
 
