@@ -7,6 +7,7 @@ mod system_tools;
 
 mod render {
     mod render_cache;
+    mod render_contacts;
     mod render_golden;
     mod render_pixels;
     mod render_scopes;

@@ -61,6 +61,7 @@ fn frame(pose: [f64; 3], desired: [f64; 3], thrust_n: [f64; 8]) -> FrameDesc {
         thrust_n: thrust_n.to_vec(),
         attached_payloads: Vec::new(),
         hud_lines: Vec::new(),
+        contact: Default::default(),
     }
 }
 

@@ -107,6 +107,7 @@ pub fn scene() -> SceneStatic {
         controller_name: "BLF".into(),
         scenario_name: "tracking with payloads".into(),
         thrust_max_n: THRUST_MAX_N,
+        contact: Default::default(),
     }
 }
 
@@ -162,6 +163,7 @@ pub fn frame_at(t_s: f64, thrust_n: [f64; 8], push_out: bool) -> FrameDesc {
             format!("heading err = {:+.3} rad", pose[2] - des[2]),
             format!("thrust = {:.1} N", thrust_n.iter().sum::<f64>()),
         ],
+        contact: Default::default(),
     }
 }
 

@@ -100,6 +100,86 @@ pub struct SceneStatic {
     /// Thrust of a fully open thruster (N); plume length and opacity are
     /// `thrust / thrust_max_n`.
     pub thrust_max_n: f64,
+    /// The table's walls, free payloads and docking interface (default: none of them).
+    pub contact: ContactScene,
+}
+
+/// The Slider's docking interface as drawn: a point on the body and the way it faces.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DockingGeom {
+    /// The interface's point, body frame (m).
+    pub point_in_body_m: [f64; 2],
+    /// The direction it faces, body frame; normalised by the renderer, must not be zero.
+    pub direction_in_body: [f64; 2],
+}
+
+/// What a run with contacts adds to the scene.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ContactScene {
+    /// The table's edges are walls (`[table] edges = "walls"`): drawn as a dark band just
+    /// outside [`SceneStatic::table_size_m`].
+    pub walls: bool,
+    /// Payloads resting on the table as bodies of their own (their `pos_in_body_m` and
+    /// `angle_in_body_rad` are unused: [`ContactFrame::free_payloads`] places them).
+    pub free_payloads: Vec<PayloadGeom>,
+    /// The docking interface, drawn on the Slider.
+    pub docking: Option<DockingGeom>,
+}
+
+/// Whether a free payload is held, as drawn (its outline).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LatchDraw {
+    /// On the table by itself: a thin dark outline.
+    Free,
+    /// In the latch's joint, not yet locked: a thick amber outline.
+    Capturing,
+    /// Locked to the Slider: a thick outline in the docking interface's magenta.
+    Latched,
+}
+
+/// One free payload in one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FreePayloadDraw {
+    /// Index into [`ContactScene::free_payloads`].
+    pub index: usize,
+    /// `[x m, y m, theta rad]` of its centre, world frame.
+    pub pose_in_world: [f64; 3],
+    /// Its latch state.
+    pub latch: LatchDraw,
+}
+
+/// What a contact event marker shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MarkerKind {
+    /// A capture or the latch locking: green.
+    Capture,
+    /// A failed capture: red.
+    CaptureFailed,
+    /// Two bodies touching, or a body hitting a wall: orange.
+    Contact,
+    /// A release: blue.
+    Release,
+}
+
+/// A contact event shown for a short time after it happened: a ring that grows and fades.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactMarker {
+    /// Where (world, m): the docking point for captures and releases, the point between
+    /// the two bodies for contacts, the wall below the body for edge hits.
+    pub pos_in_world_m: [f64; 2],
+    /// What happened.
+    pub kind: MarkerKind,
+    /// Its age as a share of the time it is shown, in [0, 1]: 0 just happened.
+    pub age: f64,
+}
+
+/// What a run with contacts adds to a frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ContactFrame {
+    /// The free payloads now.
+    pub free_payloads: Vec<FreePayloadDraw>,
+    /// The events of the last moments.
+    pub markers: Vec<ContactMarker>,
 }
 
 /// One point of the actual path, tagged with the load phase it was driven in.
@@ -139,6 +219,8 @@ pub struct FrameDesc {
     /// Extra text lines for the HUD (top-left), below the scenario, controller and time.
     /// ASCII, Latin-1 and Greek letters are drawn; other characters show as `?`.
     pub hud_lines: Vec<String>,
+    /// Free payloads and contact markers (default: none).
+    pub contact: ContactFrame,
 }
 
 /// Which parts of the picture to draw. Table outline, desired path, Slider, thruster
@@ -404,6 +486,32 @@ impl SceneStatic {
                 }
             }
         }
+        for (k, p) in self.contact.free_payloads.iter().enumerate() {
+            match p.shape {
+                PayloadShape::Box { size_m } => {
+                    for (i, v) in size_m.iter().enumerate() {
+                        positive(
+                            || format!("scene.contact.free_payloads[{k}].shape.size_m[{i}]"),
+                            *v,
+                        )?;
+                    }
+                }
+                PayloadShape::Disk { radius_m } => {
+                    positive(
+                        || format!("scene.contact.free_payloads[{k}].shape.radius_m"),
+                        radius_m,
+                    )?;
+                }
+            }
+        }
+        if let Some(d) = &self.contact.docking {
+            finite_all("scene.contact.docking.point_in_body_m", &d.point_in_body_m)?;
+            let field = "scene.contact.docking.direction_in_body".to_string();
+            finite_all(&field, &d.direction_in_body)?;
+            if d.direction_in_body[0].hypot(d.direction_in_body[1]) < 1e-9 {
+                return Err(InputError::ZeroDirection { field });
+            }
+        }
         for (i, p) in self.desired_path_m.iter().enumerate() {
             finite_all(&format!("scene.desired_path_m[{i}]"), p)?;
         }
@@ -447,6 +555,26 @@ impl FrameDesc {
                     count: scene.payloads.len(),
                 });
             }
+        }
+        for (i, p) in self.contact.free_payloads.iter().enumerate() {
+            if p.index >= scene.contact.free_payloads.len() {
+                return Err(InputError::NoSuchPayload {
+                    field: format!("frame.contact.free_payloads[{i}].index"),
+                    index: p.index,
+                    count: scene.contact.free_payloads.len(),
+                });
+            }
+            finite_all(
+                &format!("frame.contact.free_payloads[{i}].pose_in_world"),
+                &p.pose_in_world,
+            )?;
+        }
+        for (i, m) in self.contact.markers.iter().enumerate() {
+            finite_all(
+                &format!("frame.contact.markers[{i}].pos_in_world_m"),
+                &m.pos_in_world_m,
+            )?;
+            finite(|| format!("frame.contact.markers[{i}].age"), m.age)?;
         }
         Ok(())
     }
@@ -692,6 +820,7 @@ mod tests {
             controller_name: String::new(),
             scenario_name: String::new(),
             thrust_max_n: 0.7,
+            contact: Default::default(),
         }
     }
 
@@ -761,6 +890,7 @@ mod tests {
             thrust_n: vec![0.0],
             attached_payloads: Vec::new(),
             hud_lines: Vec::new(),
+            contact: Default::default(),
         };
         let e = f.validate(&scene()).unwrap_err().to_string();
         assert!(e.contains("frame.desired_pose_in_world[1]"), "{e}");

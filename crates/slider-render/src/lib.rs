@@ -46,9 +46,10 @@ pub use device::{
     read_texture, request_gpu,
 };
 pub use frame::{
-    Camera, Colours, FrameDesc, InputError, Layers, Overlay, OverlayLine, OverlayRect, OverlayText,
-    PHASE_COLOURS, PayloadGeom, PayloadShape, RenderOptions, Rgba8, SceneStatic, ThrusterGeom,
-    TrailPoint, View, body_to_world, phase_colour,
+    Camera, Colours, ContactFrame, ContactMarker, ContactScene, DockingGeom, FrameDesc,
+    FreePayloadDraw, InputError, LatchDraw, Layers, MarkerKind, Overlay, OverlayLine, OverlayRect,
+    OverlayText, PHASE_COLOURS, PayloadGeom, PayloadShape, RenderOptions, Rgba8, SceneStatic,
+    ThrusterGeom, TrailPoint, View, body_to_world, phase_colour,
 };
 pub use gpu::{DrawStats, RenderError, Renderer, SCENE_WGSL, TEXT_WGSL};
 pub use layered::{COMPOSITE_WGSL, TileMask};

@@ -9,12 +9,25 @@
 //! smoothly; thrusts, bounds and payloads are the row's (they are constant over a tick).
 //! The desired path is the log's own `x_des_m, y_des_m`, so a converted log of a real
 //! experiment replays without the trajectory generator.
+//!
+//! With contacts (`[table]`, `[[free_payloads]]`): the table is drawn at `[table]`'s size
+//! with its walls, the free payloads at their `payloads.csv` poses (interpolated as the
+//! Slider's, latch state of the tick), the docking interface on the Slider, and each
+//! `events.csv` event as a marker for [`MARKER_S`] after it, placed from the tick at or
+//! before the event (so within one control period of where it happened). A held free
+//! payload in the log's `payloads` column colours the trail as a scheduled one does.
 
 use std::path::{Path, PathBuf};
 
-use crate::frame::{FrameDesc, PayloadGeom, PayloadShape, SceneStatic, ThrusterGeom, TrailPoint};
+use crate::frame::{
+    ContactFrame, ContactMarker, ContactScene, DockingGeom, FrameDesc, FreePayloadDraw, LatchDraw,
+    MarkerKind, PayloadGeom, PayloadShape, SceneStatic, ThrusterGeom, TrailPoint,
+};
 use crate::offscreen::{Offscreen, OffscreenError};
 use crate::video::{BackgroundSink, FrameSink, VideoError, VideoFormat, open_sink, write_png};
+use slider_core::contact::{
+    ContactEvent, ContactKind, DockState, PayloadPoses, SLIDER_NAME, TableEdges,
+};
 use slider_core::control::wrap_angle;
 use slider_core::log::{LogRecord, LogRow};
 use slider_core::rundir::{RunDir, RunDirError, RunInfo, read_run_dir};
@@ -31,6 +44,9 @@ pub const OVERVIEW_CONVERGED: f64 = 1.1;
 
 /// Table size drawn when nothing else is said (m): the LTU table is a few metres across.
 pub const DEFAULT_TABLE_SIZE_M: [f64; 2] = [4.0, 4.0];
+
+/// How long a contact event's marker is shown after it (s).
+pub const MARKER_S: f64 = 1.0;
 
 /// Why a run directory cannot be replayed.
 #[derive(Debug, thiserror::Error)]
@@ -65,7 +81,18 @@ pub struct Replay {
     phase: Vec<u8>,
     /// Per record: delta-V spent before the record's tick (m/s).
     delta_v_before: Vec<f64>,
+    /// The scheduled payloads' names, then the free payloads'.
     payload_names: Vec<String>,
+    /// How many of `payload_names` are scheduled payloads.
+    n_scheduled: usize,
+    /// The free payloads at each tick's start (`payloads.csv`), in time order.
+    free_poses: Vec<PayloadPoses>,
+    /// Contact event markers: time (s), place (world, m), kind.
+    markers: Vec<(f64, [f64; 2], MarkerKind)>,
+    /// The docking interface (point and unit direction, body frame).
+    docking: Option<DockingGeom>,
+    /// Half the table's size (m), for placing wall hits.
+    table_half_m: [f64; 2],
     /// Mass for logs without `mass_kg` (kg), and the nominal tick for the last row (s).
     platform_mass_kg: f64,
     tick_s: f64,
@@ -77,7 +104,8 @@ impl Replay {
         Self::of_run(read_run_dir(dir)?)
     }
 
-    /// A replay of rows read back, drawing the log's own desired path.
+    /// A replay of rows read back, drawing the log's own desired path, with the run's
+    /// free payload poses and contact events.
     pub fn of_run(run: RunDir) -> Result<Self, ReplayError> {
         let path = run
             .records
@@ -85,13 +113,20 @@ impl Replay {
             .map(|r| [r.pose_des[0], r.pose_des[1]])
             .collect();
         let mut replay = Self::empty(&run.info, path, DEFAULT_TABLE_SIZE_M);
+        let mut poses = run.payload_poses.into_iter().peekable();
         for r in run.records {
+            let t = r.t_s;
             replay.push(r)?;
+            while let Some(p) = poses.next_if(|p| p.t_s <= t) {
+                replay.push_free_payloads(p);
+            }
         }
+        replay.push_events(&run.events);
         Ok(replay)
     }
 
-    /// A replay with no rows yet, for a run, drawing `desired_path_m` as the path.
+    /// A replay with no rows yet, for a run, drawing `desired_path_m` as the path; the
+    /// table is `info.table`'s size when the scenario has one, else `table_size_m`.
     pub fn empty(info: &RunInfo, desired_path_m: Vec<[f64; 2]>, table_size_m: [f64; 2]) -> Self {
         let p = &info.platform;
         let thrusters = (0..p.thrusters.len())
@@ -119,6 +154,46 @@ impl Replay {
                 colour_index: (k + 1).min(u8::MAX as usize) as u8,
             })
             .collect();
+        let geom =
+            |name: String, shape: slider_core::payload::PayloadShape, colour: usize| PayloadGeom {
+                name,
+                shape: match shape {
+                    slider_core::payload::PayloadShape::Box { size_m } => {
+                        PayloadShape::Box { size_m }
+                    }
+                    slider_core::payload::PayloadShape::Disk { radius_m } => {
+                        PayloadShape::Disk { radius_m }
+                    }
+                },
+                pos_in_body_m: [0.0; 2],
+                angle_in_body_rad: 0.0,
+                colour_index: colour.min(u8::MAX as usize) as u8,
+            };
+        let n_scheduled = info.payloads.len();
+        let docking = info.docking.as_ref().map(|d| DockingGeom {
+            point_in_body_m: d.point_in_body_m,
+            direction_in_body: d.direction_in_body(),
+        });
+        let contact = ContactScene {
+            walls: info
+                .table
+                .as_ref()
+                .is_some_and(|t| t.edges == TableEdges::Walls),
+            free_payloads: info
+                .free_payloads
+                .iter()
+                .enumerate()
+                .map(|(k, q)| {
+                    geom(
+                        format!("{} ({} kg, free)", q.name, q.mass_kg),
+                        q.shape.clone(),
+                        n_scheduled + k + 1,
+                    )
+                })
+                .collect(),
+            docking,
+        };
+        let table_size_m = info.table.as_ref().map_or(table_size_m, |t| t.size_m);
         let scene = SceneStatic {
             table_size_m,
             footprint_m: p.footprint_m,
@@ -129,6 +204,7 @@ impl Replay {
             controller_name: info.controller_name.clone(),
             scenario_name: info.scenario_name.clone(),
             thrust_max_n: p.thrust_max_n,
+            contact,
         };
         Replay {
             scene,
@@ -136,7 +212,14 @@ impl Replay {
             attached: Vec::new(),
             phase: Vec::new(),
             delta_v_before: Vec::new(),
-            payload_names: info.payloads.iter().map(|q| q.name.clone()).collect(),
+            payload_names: (info.payloads.iter().map(|q| q.name.clone()))
+                .chain(info.free_payloads.iter().map(|q| q.name.clone()))
+                .collect(),
+            n_scheduled,
+            free_poses: Vec::new(),
+            markers: Vec::new(),
+            docking,
+            table_half_m: table_size_m.map(|v| v / 2.0),
             platform_mass_kg: p.mass_kg,
             tick_s: info.control_period_s,
         }
@@ -179,6 +262,135 @@ impl Replay {
         Ok(())
     }
 
+    /// Appends the free payloads at one tick's start (a `payloads.csv` tick); times must
+    /// not decrease. Names not of the scenario's free payloads are not drawn (the run
+    /// directory reader refuses them).
+    pub fn push_free_payloads(&mut self, poses: PayloadPoses) {
+        if self.free_poses.last().is_some_and(|l| poses.t_s < l.t_s) {
+            return;
+        }
+        self.free_poses.push(poses);
+    }
+
+    /// Adds markers for contact events (an `events.csv`'s, or a live run's new ones),
+    /// placed from the tick at or before each (module doc); `release_ignored` has none.
+    pub fn push_events(&mut self, events: &[ContactEvent]) {
+        for e in events {
+            let kind = match e.kind {
+                ContactKind::Capture | ContactKind::Latch => MarkerKind::Capture,
+                ContactKind::CaptureFailed => MarkerKind::CaptureFailed,
+                ContactKind::Contact | ContactKind::EdgeHit | ContactKind::LeaveTable => {
+                    MarkerKind::Contact
+                }
+                ContactKind::Release => MarkerKind::Release,
+                ContactKind::ReleaseIgnored => continue,
+            };
+            if let Some(at) = self.event_place(e)
+                && at.iter().all(|v| v.is_finite())
+            {
+                self.markers.push((e.t_s, at, kind));
+            }
+        }
+    }
+
+    /// Where an event is drawn (module doc), from the tick at or before it.
+    fn event_place(&self, e: &ContactEvent) -> Option<[f64; 2]> {
+        let r = self.records.get(self.index_at(e.t_s))?;
+        let slider = r.pose;
+        let centre = |name: &str| -> Option<[f64; 2]> {
+            if name == SLIDER_NAME {
+                return Some([slider[0], slider[1]]);
+            }
+            let j = self
+                .free_poses
+                .partition_point(|p| p.t_s <= e.t_s)
+                .saturating_sub(1);
+            let p = self
+                .free_poses
+                .get(j)?
+                .poses
+                .iter()
+                .find(|p| p.name == name)?;
+            Some([p.pose_in_world[0], p.pose_in_world[1]])
+        };
+        let dock = || {
+            self.docking
+                .map(|d| crate::frame::body_to_world(slider, d.point_in_body_m))
+        };
+        match e.kind {
+            ContactKind::Capture
+            | ContactKind::CaptureFailed
+            | ContactKind::Latch
+            | ContactKind::Release
+            | ContactKind::ReleaseIgnored => dock().or_else(|| centre(&e.body)),
+            ContactKind::Contact => {
+                let (a, b) = (centre(&e.body)?, centre(&e.other)?);
+                Some([(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0])
+            }
+            ContactKind::EdgeHit => {
+                let c = centre(&e.body)?;
+                let [a, b] = self.table_half_m;
+                Some(match e.other.as_str() {
+                    "edge_east" => [a, c[1]],
+                    "edge_west" => [-a, c[1]],
+                    "edge_north" => [c[0], b],
+                    "edge_south" => [c[0], -b],
+                    _ => c,
+                })
+            }
+            ContactKind::LeaveTable => centre(&e.body),
+        }
+    }
+
+    /// The free payloads and the markers at time `t_s`.
+    fn contact_at(&self, t_s: f64) -> ContactFrame {
+        let mut out = ContactFrame::default();
+        if !self.free_poses.is_empty() {
+            let j = self
+                .free_poses
+                .partition_point(|p| p.t_s <= t_s)
+                .saturating_sub(1);
+            let now = &self.free_poses[j];
+            let next = self.free_poses.get(j + 1).filter(|n| n.t_s > now.t_s);
+            for p in &now.poses {
+                let Some(index) = self.payload_names[self.n_scheduled..]
+                    .iter()
+                    .position(|n| *n == p.name)
+                else {
+                    continue;
+                };
+                let pose = match next.and_then(|n| n.poses.iter().find(|q| q.name == p.name)) {
+                    Some(q) if t_s > now.t_s => {
+                        let u = ((t_s - now.t_s) / (next.expect("found").t_s - now.t_s))
+                            .clamp(0.0, 1.0);
+                        lerp_pose(p.pose_in_world, q.pose_in_world, u)
+                    }
+                    _ => p.pose_in_world,
+                };
+                out.free_payloads.push(FreePayloadDraw {
+                    index,
+                    pose_in_world: pose,
+                    latch: match p.state {
+                        DockState::Free => LatchDraw::Free,
+                        DockState::Capturing => LatchDraw::Capturing,
+                        DockState::Latched => LatchDraw::Latched,
+                    },
+                });
+            }
+        }
+        for &(t_e, at, kind) in &self.markers {
+            let age = (t_s - t_e) / MARKER_S;
+            if (0.0..=1.0).contains(&age) {
+                out.markers.push(ContactMarker {
+                    pos_in_world_m: at,
+                    kind,
+                    age,
+                });
+            }
+        }
+        out
+    }
+
     /// Delta-V spent over the whole log (m/s).
     pub fn delta_v_total(&self) -> f64 {
         match self.records.last() {
@@ -213,7 +425,9 @@ impl Replay {
         self.delta_v_before[k] + r.thrust_n.iter().sum::<f64>() * (t - r.t_s).min(tick) / mass
     }
 
-    /// The scenario's payload names, in declaration order (payload k is load phase k + 1).
+    /// The scenario's payload names, in declaration order (payload k is load phase k + 1):
+    /// the scheduled payloads', then the free payloads' (a held free payload is in the
+    /// log's `payloads` column).
     pub fn payload_names(&self) -> &[String] {
         &self.payload_names
     }
@@ -352,8 +566,12 @@ impl Replay {
             bound_violated: violated,
             rho_ss_centres_in_world_m: Vec::new(),
             thrust_n: r.thrust_n.to_vec(),
-            attached_payloads: self.attached[k].clone(),
+            // A held free payload is drawn at its own logged pose, not at a mount.
+            attached_payloads: (self.attached[k].iter().copied())
+                .filter(|i| *i < self.n_scheduled)
+                .collect(),
             hud_lines,
+            contact: self.contact_at(t),
         })
     }
 

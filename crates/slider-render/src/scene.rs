@@ -17,8 +17,8 @@
 //! same with and without multisampling.
 
 use super::frame::{
-    FrameDesc, Overlay, PayloadShape, RenderOptions, Rgba8, SceneStatic, View, body_to_world,
-    phase_colour,
+    FrameDesc, LatchDraw, MarkerKind, Overlay, PayloadShape, RenderOptions, Rgba8, SceneStatic,
+    View, body_to_world, phase_colour,
 };
 use super::mesh::{Mesh, P, circle_points};
 use super::text::{GLYPH_PX, draw_text, text_size_px};
@@ -44,6 +44,19 @@ mod ink {
     pub const HALO: Rgba8 = [255, 255, 255, 120];
     pub const PANEL: Rgba8 = [250, 251, 253, 255];
     pub const PANEL_EDGE: Rgba8 = [150, 156, 168, 255];
+    /// The table's walls.
+    pub const WALL: Rgba8 = [60, 64, 76, 255];
+    /// The docking interface, and the outline of a latched payload.
+    pub const DOCK: Rgba8 = [200, 20, 160, 255];
+    /// The outline of a payload in the latch's joint, not yet locked.
+    pub const CAPTURING: Rgba8 = [245, 160, 0, 255];
+    /// The outline of a free payload.
+    pub const FREE_EDGE: Rgba8 = [40, 44, 56, 255];
+    /// Contact event markers.
+    pub const MARK_CAPTURE: [u8; 3] = [20, 170, 60];
+    pub const MARK_FAILED: [u8; 3] = [225, 30, 30];
+    pub const MARK_CONTACT: [u8; 3] = [240, 120, 0];
+    pub const MARK_RELEASE: [u8; 3] = [30, 100, 230];
 }
 
 /// Sizes in pixels.
@@ -60,6 +73,18 @@ mod px {
     pub const MARKER_TICK: f32 = 26.0;
     /// Trail points closer than this to the last kept one are skipped.
     pub const TRAIL_MIN_STEP: f64 = 0.75;
+    /// Width of a wall band outside the table's edge.
+    pub const WALL: f32 = 6.0;
+    /// Outline of a free payload, and of a held one.
+    pub const FREE_EDGE: f32 = 1.5;
+    pub const HELD_EDGE: f32 = 3.5;
+    /// The docking interface: its bar across the direction, and its tick along it.
+    pub const DOCK_BAR: f32 = 4.0;
+    pub const DOCK_TICK: f32 = 12.0;
+    /// A contact marker's ring: radius when new and when it fades out, and its width.
+    pub const MARK_R0: f32 = 6.0;
+    pub const MARK_R1: f32 = 22.0;
+    pub const MARK_W: f32 = 3.0;
 }
 
 /// Sizes on the platform in metres.
@@ -139,6 +164,22 @@ pub fn build_under(mesh: &mut Mesh, scene: &SceneStatic, opts: &RenderOptions, v
         grid(mesh, view, tw, th);
     }
     mesh.polyline(&corners, px::TABLE_EDGE, true, |_| ink::TABLE_EDGE);
+    if scene.contact.walls {
+        // A band just outside each edge, its inner side on the edge.
+        let w = px::WALL;
+        let [x0, y0] = [
+            corners[0][0].min(corners[2][0]),
+            corners[0][1].min(corners[2][1]),
+        ];
+        let [x1, y1] = [
+            corners[0][0].max(corners[2][0]),
+            corners[0][1].max(corners[2][1]),
+        ];
+        mesh.rect([x0 - w, y0 - w], [x1 + w, y0], ink::WALL);
+        mesh.rect([x0 - w, y1], [x1 + w, y1 + w], ink::WALL);
+        mesh.rect([x0 - w, y0], [x0, y1], ink::WALL);
+        mesh.rect([x1, y0], [x1 + w, y1], ink::WALL);
+    }
 
     // Desired path, whole.
     if scene.desired_path_m.len() >= 2 {
@@ -199,6 +240,8 @@ pub fn build_moving(
     }
 
     slider(mesh, scene, frame, opts, view);
+    free_payloads(mesh, scene, frame, view);
+    contact_markers(mesh, frame, view);
 
     // Bounds and the desired pose go over the Slider so they stay visible when the
     // error is small (the bound is then smaller than the footprint).
@@ -398,6 +441,24 @@ fn slider(
     }
     mesh.polyline(&body, px::BODY_EDGE, true, |_| ink::BODY_EDGE);
 
+    // The docking interface: a bar across its direction at its point, and a tick along it.
+    if let Some(d) = &scene.contact.docking {
+        let l = d.direction_in_body[0].hypot(d.direction_in_body[1]);
+        let u = [d.direction_in_body[0] / l, d.direction_in_body[1] / l];
+        let n = [-u[1], u[0]];
+        let s = view.px_per_m().max(1e-9);
+        let half_bar = 0.5 * f64::from(px::DOCK_TICK) / s;
+        let tick = f64::from(px::DOCK_TICK) / s;
+        let pt = d.point_in_body_m;
+        mesh.line(
+            b2p(add(pt, mul(n, half_bar))),
+            b2p(add(pt, mul(n, -half_bar))),
+            px::DOCK_BAR,
+            ink::DOCK,
+        );
+        mesh.line(b2p(pt), b2p(add(pt, mul(u, tick))), 2.0, ink::DOCK);
+    }
+
     // Nozzles: short dark blocks pointing the way the gas leaves.
     for t in &scene.thrusters {
         let (e, n) = exhaust_axes(t.force_dir_in_body);
@@ -428,6 +489,57 @@ fn slider(
         ink::HEADING,
     );
     mesh.disk(b2p([0.0, 0.0]), 3.5, ink::HEADING);
+}
+
+/// The outline of a payload shape centred at `c_in_world_m` and turned by `theta_rad`, in
+/// pixels.
+fn shape_outline(shape: PayloadShape, pose_in_world: [f64; 3], view: &View) -> Vec<P> {
+    let w2p = |p: [f64; 2]| f(view.world_to_px(body_to_world(pose_in_world, p)));
+    match shape {
+        PayloadShape::Box { size_m } => {
+            let [a, b] = [size_m[0] * 0.5, size_m[1] * 0.5];
+            [[-a, -b], [a, -b], [a, b], [-a, b]].map(w2p).to_vec()
+        }
+        PayloadShape::Disk { radius_m } => circle_points(
+            w2p([0.0, 0.0]),
+            (radius_m * view.px_per_m()) as f32,
+            0.0,
+            std::f32::consts::TAU,
+        ),
+    }
+}
+
+/// The free payloads at their poses, in their colour; the outline tells the latch state.
+fn free_payloads(mesh: &mut Mesh, scene: &SceneStatic, frame: &FrameDesc, view: &View) {
+    for d in &frame.contact.free_payloads {
+        let p = &scene.contact.free_payloads[d.index];
+        let outline = shape_outline(p.shape, d.pose_in_world, view);
+        mesh.convex(&outline, phase_colour(p.colour_index));
+        let (width, edge) = match d.latch {
+            LatchDraw::Free => (px::FREE_EDGE, ink::FREE_EDGE),
+            LatchDraw::Capturing => (px::HELD_EDGE, ink::CAPTURING),
+            LatchDraw::Latched => (px::HELD_EDGE, ink::DOCK),
+        };
+        mesh.polyline(&outline, width, true, |_| edge);
+    }
+}
+
+/// A ring per recent contact event, growing and fading with its age.
+fn contact_markers(mesh: &mut Mesh, frame: &FrameDesc, view: &View) {
+    for m in &frame.contact.markers {
+        let age = m.age.clamp(0.0, 1.0) as f32;
+        let rgb = match m.kind {
+            MarkerKind::Capture => ink::MARK_CAPTURE,
+            MarkerKind::CaptureFailed => ink::MARK_FAILED,
+            MarkerKind::Contact => ink::MARK_CONTACT,
+            MarkerKind::Release => ink::MARK_RELEASE,
+        };
+        let a = (255.0 * (1.0 - 0.7 * age)).round() as u8;
+        let r = px::MARK_R0 + (px::MARK_R1 - px::MARK_R0) * age;
+        let c = f(view.world_to_px(m.pos_in_world_m));
+        mesh.circle(c, r, px::MARK_W + 2.0, ink::HALO);
+        mesh.circle(c, r, px::MARK_W, [rgb[0], rgb[1], rgb[2], a]);
+    }
 }
 
 /// Unit exhaust direction (opposite to the force) and its left normal, body frame.
@@ -557,10 +669,20 @@ fn legend(mesh: &mut Mesh, scene: &SceneStatic, opts: &RenderOptions, view: &Vie
         ),
         (Swatch::Line(phase_colour(0), px::TRAIL), "unloaded".into()),
     ];
-    for p in &scene.payloads {
+    for p in scene.payloads.iter().chain(&scene.contact.free_payloads) {
         rows.push((
             Swatch::Line(phase_colour(p.colour_index), px::TRAIL),
             p.name.clone(),
+        ));
+    }
+    if scene.contact.docking.is_some() {
+        rows.push((
+            Swatch::Line(ink::DOCK, px::DOCK_BAR),
+            "docking / latched".into(),
+        ));
+        rows.push((
+            Swatch::Line(ink::CAPTURING, px::HELD_EDGE),
+            "capturing".into(),
         ));
     }
     if opts.layers.bounds {
@@ -697,6 +819,7 @@ mod tests {
             controller_name: "BLF".into(),
             scenario_name: "test".into(),
             thrust_max_n: 0.7,
+            contact: Default::default(),
         }
     }
 
@@ -720,6 +843,7 @@ mod tests {
             thrust_n: vec![-3.0],
             attached_payloads: vec![0, 0],
             hud_lines: vec!["\u{1F600} unknown glyph".into()],
+            contact: Default::default(),
         };
         for camera in [
             Camera::default(),
@@ -790,6 +914,7 @@ mod tests {
             thrust_n: vec![0.0],
             attached_payloads: Vec::new(),
             hud_lines: vec!["extra".into()],
+            contact: Default::default(),
         };
         let lines = hud_text(&scene(), &frame);
         assert_eq!(lines, ["test", "controller: BLF", "t = 12.35 s", "extra"]);

@@ -27,7 +27,9 @@ use slider_render::device::{
 };
 use slider_render::egui;
 use slider_render::egui_wgpu;
-use slider_render::frame::{Colours, FrameDesc, Layers, Overlay, RenderOptions};
+use slider_render::frame::{
+    Colours, FrameDesc, Layers, Overlay, PayloadShape, RenderOptions, SceneStatic, body_to_world,
+};
 use slider_render::gpu::Renderer;
 use slider_render::layered::Blit;
 use slider_render::panels::{self, PanelRenderer, PanelsError};
@@ -170,6 +172,12 @@ enum Drag {
     Push {
         from_px: [f64; 2],
         point_in_body_m: [f64; 2],
+    },
+    /// A push on free payload `k`, from a point of it (m, its own frame).
+    PushFree {
+        from_px: [f64; 2],
+        k: usize,
+        point_in_payload_m: [f64; 2],
     },
 }
 
@@ -798,6 +806,29 @@ enum ScreenshotError {
     NoFrame,
 }
 
+/// The free payload drawn under the world point `p` (m) in `frame`, with `p` in its own
+/// frame (m); within [`PUSH_GRACE_M`] of its outline counts.
+fn free_payload_at(
+    scene: &SceneStatic,
+    frame: &FrameDesc,
+    p: [f64; 2],
+) -> Option<(usize, [f64; 2])> {
+    frame.contact.free_payloads.iter().find_map(|d| {
+        let [x, y, th] = d.pose_in_world;
+        let (s, c) = th.sin_cos();
+        let v = [p[0] - x, p[1] - y];
+        let local = [c * v[0] + s * v[1], -s * v[0] + c * v[1]];
+        let inside = match scene.contact.free_payloads[d.index].shape {
+            PayloadShape::Box { size_m } => {
+                local[0].abs() <= 0.5 * size_m[0] + PUSH_GRACE_M
+                    && local[1].abs() <= 0.5 * size_m[1] + PUSH_GRACE_M
+            }
+            PayloadShape::Disk { radius_m } => local[0].hypot(local[1]) <= radius_m + PUSH_GRACE_M,
+        };
+        inside.then_some((d.index, local))
+    })
+}
+
 fn key_of(key: &WKey) -> Option<Key> {
     Some(match key {
         WKey::Named(n) => match n {
@@ -927,6 +958,10 @@ impl App<'_> {
                 Ok(m) => self.say(m, false),
                 Err(e) => self.say(e.to_string(), true),
             },
+            Command::ReleaseLatch => match self.playback.release_latch() {
+                Ok(m) => self.say(m, false),
+                Err(e) => self.say(e.to_string(), true),
+            },
             Command::Quit => {
                 self.quit = true;
                 if self.pending_shots.is_empty() {
@@ -972,7 +1007,7 @@ impl App<'_> {
                 let span = self.playback.span();
                 self.playback.seek(tl.time_at(p[0], span));
             }
-            Some(Drag::Push { .. } | Drag::Seek { .. }) => {}
+            Some(Drag::Push { .. } | Drag::PushFree { .. } | Drag::Seek { .. }) => {}
             None => return,
         }
         self.redraw();
@@ -1072,7 +1107,14 @@ impl App<'_> {
                 let d = [p[0] - pose[0], p[1] - pose[1]];
                 let body = [c * d[0] + s * d[1], -s * d[0] + c * d[1]];
                 let [hx, hy] = [0.5 * scene.footprint_m[0], 0.5 * scene.footprint_m[1]];
-                if body[0].abs() <= hx + PUSH_GRACE_M && body[1].abs() <= hy + PUSH_GRACE_M {
+                // A free payload under the cursor is pushed rather than the Slider.
+                if let Some((k, local)) = free_payload_at(&scene, &frame, p) {
+                    self.drag = Some(Drag::PushFree {
+                        from_px: self.cursor_px,
+                        k,
+                        point_in_payload_m: local,
+                    });
+                } else if body[0].abs() <= hx + PUSH_GRACE_M && body[1].abs() <= hy + PUSH_GRACE_M {
                     self.drag = Some(Drag::Push {
                         from_px: self.cursor_px,
                         point_in_body_m: body,
@@ -1081,19 +1123,34 @@ impl App<'_> {
                     self.say("right-drag from a point of the Slider to push it", true);
                 }
             }
-            (Button::Right, false) => {
-                if let Some(Drag::Push {
+            (Button::Right, false) => match self.drag.take() {
+                Some(Drag::Push {
                     from_px,
                     point_in_body_m,
-                }) = self.drag.take()
-                {
+                }) => {
                     let impulse = push_impulse(self.drag_in_world(from_px));
                     match self.playback.push(impulse, point_in_body_m) {
                         Ok(m) => self.say(m, false),
                         Err(e) => self.say(e.to_string(), true),
                     }
                 }
-            }
+                Some(Drag::PushFree {
+                    from_px,
+                    k,
+                    point_in_payload_m,
+                }) => {
+                    let impulse = push_impulse(self.drag_in_world(from_px));
+                    let Some(pose) = self.playback.free_payload_now(k) else {
+                        return;
+                    };
+                    let at = body_to_world(pose, point_in_payload_m);
+                    match self.playback.push_free_payload(k, impulse, at) {
+                        Ok(m) => self.say(m, false),
+                        Err(e) => self.say(e.to_string(), true),
+                    }
+                }
+                other => self.drag = other,
+            },
         }
         self.redraw();
     }
@@ -1227,11 +1284,12 @@ impl App<'_> {
             playing: status.playing,
             speed_label: chrome::speed_label(status.speed),
             live_payloads: if live {
-                replay.payload_names().to_vec()
+                replay.payload_names()[..replay.scene.payloads.len()].to_vec()
             } else {
                 Vec::new()
             },
             live,
+            live_docking: live && replay.scene.contact.docking.is_some(),
             help: self.help,
             message: self.message.as_ref().map(|(m, w, _)| (m.clone(), *w)),
             inspector: if inspector {
@@ -1282,6 +1340,7 @@ impl App<'_> {
                 UiAction::Faster => self.command(Command::Faster, event_loop),
                 UiAction::Slower => self.command(Command::Slower, event_loop),
                 UiAction::TogglePayload(i) => self.command(Command::TogglePayload(i), event_loop),
+                UiAction::Release => self.command(Command::ReleaseLatch, event_loop),
                 UiAction::Push => match self.playback.push(PANEL_PUSH_N_S, [0.0, 0.0]) {
                     Ok(m) => self.say(m, false),
                     Err(e) => self.say(e.to_string(), true),
@@ -1369,7 +1428,7 @@ impl App<'_> {
         };
         let status = self.playback.status();
         let push = match self.drag {
-            Some(Drag::Push { from_px, .. }) => {
+            Some(Drag::Push { from_px, .. } | Drag::PushFree { from_px, .. }) => {
                 let i = push_impulse(self.drag_in_world(from_px));
                 Some((from_px, self.cursor_px, i[0].hypot(i[1])))
             }

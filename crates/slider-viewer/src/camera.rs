@@ -291,6 +291,7 @@ mod tests {
             controller_name: String::new(),
             scenario_name: String::new(),
             thrust_max_n: 0.7,
+            contact: Default::default(),
         }
     }
 

@@ -91,6 +91,8 @@ pub enum Command {
     },
     /// Live runs: attach the payload (0-based) if it is off, detach it if it is on.
     TogglePayload(usize),
+    /// Live runs: open the docking latch holding a free payload (`l`).
+    ReleaseLatch,
     /// Close the viewer (`q`, Escape, Ctrl+Q, Ctrl+W).
     Quit,
 }
@@ -131,6 +133,7 @@ pub fn command_for(k: KeyPress) -> Option<Command> {
             'g' | 'G' => C::ToggleGrid,
             'u' | 'U' => C::ToggleHud,
             'f' | 'F' => C::ToggleFollow,
+            'l' | 'L' => C::ReleaseLatch,
             'c' | 'C' => C::FitCamera,
             's' if !k.shift => C::Screenshot { clean: false },
             's' | 'S' => C::Screenshot { clean: true },
@@ -157,7 +160,8 @@ pub const HELP: &[(&str, &str)] = &[
     ("f  c", "follow, fit table"),
     ("s  S", "screenshot, frame only"),
     ("1 2 ..", "live: payload on/off"),
-    ("right drag", "live: push Slider"),
+    ("right drag", "live: push Slider/payload"),
+    ("l", "live: release the latch"),
     ("h", "this help"),
     ("q esc", "quit"),
 ];
@@ -203,6 +207,7 @@ mod tests {
         );
         assert_eq!(command_for(k(Key::Char('h'))), Some(Command::ToggleHelp));
         assert_eq!(command_for(k(Key::Char('f'))), Some(Command::ToggleFollow));
+        assert_eq!(command_for(k(Key::Char('l'))), Some(Command::ReleaseLatch));
         for (c, cmd) in [
             ('t', Command::ToggleTrail),
             ('b', Command::ToggleBounds),

@@ -53,6 +53,8 @@ struct Live {
     /// `metrics.json` and `inputs.csv` hold the run as it is now.
     saved: bool,
     out_dir: PathBuf,
+    /// Contact events already handed to the replay.
+    events_seen: usize,
 }
 
 impl Live {
@@ -137,6 +139,7 @@ impl Playback {
                 session,
                 saved: false,
                 out_dir,
+                events_seen: 0,
             }),
             t_s: 0.0,
             playing: true,
@@ -260,11 +263,17 @@ impl Playback {
             self.notices.push(format!("error: {e}"));
         }
         l.saved = false;
-        if let Some(row) = l.session.rows().get(before)
-            && let Err(e) = self.replay.push(record_of(row))
-        {
-            l.session.end(e.to_string());
+        if let Some(row) = l.session.rows().get(before) {
+            if let Err(e) = self.replay.push(record_of(row)) {
+                l.session.end(e.to_string());
+            }
+            if let Some(p) = l.session.payload_poses().get(before) {
+                self.replay.push_free_payloads(p.clone());
+            }
         }
+        let events = l.session.sim().contact_events();
+        self.replay.push_events(&events[l.events_seen..]);
+        l.events_seen = events.len();
         let ended = l.session.ended();
         if let Some(why) = l.stopped() {
             self.notices.push(format!("simulation stopped: {why}"));
@@ -457,6 +466,12 @@ pub enum Refused {
     /// The push's impulse is not finite.
     #[error("push ignored: not a finite impulse")]
     NotFinite,
+    /// A release in a replay.
+    #[error("releases act on live runs only (this is a replay)")]
+    ReleaseInReplay,
+    /// Nothing is latched.
+    #[error("no free payload is held by the docking interface")]
+    NothingLatched,
 }
 
 impl Playback {
@@ -496,6 +511,103 @@ impl Playback {
             "{name} {} by hand at t = {t_s:.2} s",
             if on { "attached" } else { "detached" }
         ))
+    }
+
+    /// Live runs: opens the latch holding a free payload (the one docked now), as a
+    /// `[[releases]]` entry does, at the simulation's present; recorded in `inputs.csv`.
+    pub fn release_latch(&mut self) -> Result<String, Refused> {
+        let Some(l) = self.live.as_mut() else {
+            return Err(Refused::ReleaseInReplay);
+        };
+        if l.session.ended() {
+            return Err(Refused::Ended);
+        }
+        let Some(k) = l
+            .session
+            .sim()
+            .free_payloads()
+            .iter()
+            .position(|p| p.docked())
+        else {
+            return Err(Refused::NothingLatched);
+        };
+        l.session.sim_mut().release(k);
+        let tick = l.session.rows().len();
+        let t_s = tick as f64 * l.session.scenario().file.timing.control_period_s;
+        l.session.record_input(ManualInput {
+            tick,
+            t_s,
+            kind: ManualKind::Release(k),
+        });
+        l.saved = false;
+        let name = l.session.scenario().file.free_payloads[k].name.clone();
+        let events = l.session.sim().contact_events();
+        self.replay.push_events(&events[l.events_seen..]);
+        l.events_seen = events.len();
+        self.t_s = self.known_until();
+        Ok(format!("{name} released by hand at t = {t_s:.2} s"))
+    }
+
+    /// Live runs: an impulse (N s, world frame) at a point of free payload `k` (m, world
+    /// frame, where the payload is at the simulation's present), before the next tick.
+    pub fn push_free_payload(
+        &mut self,
+        k: usize,
+        impulse_n_s: [f64; 2],
+        point_in_world_m: [f64; 2],
+    ) -> Result<String, Refused> {
+        let Some(l) = self.live.as_mut() else {
+            return Err(Refused::PushInReplay);
+        };
+        if l.session.ended() {
+            return Err(Refused::Ended);
+        }
+        if !impulse_n_s
+            .iter()
+            .chain(&point_in_world_m)
+            .all(|v| v.is_finite())
+        {
+            return Err(Refused::NotFinite);
+        }
+        if !l
+            .session
+            .sim_mut()
+            .push_free_payload(k, impulse_n_s, point_in_world_m)
+        {
+            return Err(Refused::NoPayload {
+                number: k + 1,
+                declared: l.session.scenario().file.free_payloads.len(),
+            });
+        }
+        let tick = l.session.rows().len();
+        let t_s = tick as f64 * l.session.scenario().file.timing.control_period_s;
+        l.session.record_input(ManualInput {
+            tick,
+            t_s,
+            kind: ManualKind::PushFree {
+                payload: k,
+                impulse_n_s,
+                point_in_world_m,
+            },
+        });
+        l.saved = false;
+        let name = l.session.scenario().file.free_payloads[k].name.clone();
+        self.t_s = self.known_until();
+        Ok(format!(
+            "push of ({:+.3}, {:+.3}) N s on {name} at t = {t_s:.2} s",
+            impulse_n_s[0], impulse_n_s[1]
+        ))
+    }
+
+    /// Live runs: where free payload `k` is at the simulation's present (world pose),
+    /// `None` in a replay or without it.
+    pub fn free_payload_now(&self, k: usize) -> Option<[f64; 3]> {
+        let l = self.live.as_ref()?;
+        l.session
+            .sim()
+            .free_payloads()
+            .get(k)
+            .map(|p| p.pose_in_world)
     }
 
     /// Live runs: an impulse (N s, world frame) at a point of the body (m, body frame),

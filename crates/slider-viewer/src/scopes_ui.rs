@@ -69,7 +69,7 @@ impl WindowLayout {
             + 3.0 * 34.0
             + 64.0
             + if live {
-                (payloads as f32 + 1.0) * 74.0
+                (payloads as f32 + 2.0) * 74.0
             } else {
                 0.0
             }
@@ -111,6 +111,8 @@ pub struct UiState {
     pub live_payloads: Vec<String>,
     /// A live run, not a replay.
     pub live: bool,
+    /// A live run whose Slider has a docking interface (the release button shows).
+    pub live_docking: bool,
     /// Show the help panel.
     pub help: bool,
     /// A message to show, and whether it is a warning.
@@ -134,6 +136,8 @@ pub enum UiAction {
     TogglePayload(usize),
     /// Live runs: push the Slider (a fixed impulse at the body origin).
     Push,
+    /// Live runs: open the docking latch holding a free payload.
+    Release,
     /// Show or hide the inspector.
     ToggleInspector,
     /// Show or hide the help panel.
@@ -284,6 +288,9 @@ pub fn window_ui(
             );
         }
         button(ui, 70.0, "push", UiAction::Push, &mut x);
+        if st.live_docking {
+            button(ui, 70.0, "release", UiAction::Release, &mut x);
+        }
     }
     button(ui, 86.0, "inspector", UiAction::ToggleInspector, &mut x);
     // timeline with events and the cursor
