@@ -912,3 +912,110 @@ fn offscreen_panel_frame(replays: &[&Replay], t_s: f64, fw: u32, fh: u32) -> ima
     p.render_rgba(&gpu, replays, t_s, &mut buf).unwrap();
     image::RgbaImage::from_raw(fw, fh, buf).unwrap()
 }
+
+/// `assets/contact/dock_carry.toml` cut to `duration_s`, without its release, written into
+/// `dir` with an absolute platform path.
+fn dock_scenario(dir: &Path, duration_s: f64) -> (PathBuf, Scenario) {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/assets/contact/dock_carry.toml"))
+        .unwrap()
+        .replace("duration_s = 100.0", &format!("duration_s = {duration_s}"))
+        .replace("[[releases]]\npayload = \"box\"\nat_s = 70.0\n", "")
+        .replace(
+            "../platform/slider_dock.toml",
+            &format!("{root}/assets/platform/slider_dock.toml"),
+        )
+        + "\n[metrics]\npeak_after_s = 0.5\n";
+    let path = dir.join("dock.toml");
+    std::fs::write(&path, text).unwrap();
+    let s = Scenario::load(&path).unwrap();
+    assert!(s.file.releases.is_empty());
+    (path, s)
+}
+
+#[test]
+fn live_a_right_drag_pushes_a_free_payload_and_the_l_key_releases_the_latch() {
+    let _lock = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(x) =
+        Xvfb::start("live_a_right_drag_pushes_a_free_payload_and_the_l_key_releases_the_latch")
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (scen, s) = dock_scenario(dir.path(), 2.0);
+    let reference = dir.path().join("reference");
+    run_to_dir(&s, &reference, |_, _| {}).unwrap();
+    // Paused at t = 0, a right-drag from the box 60 px north pushes it north.
+    let replay = Replay::load(&reference).unwrap();
+    let view = fit_view(&replay.scene, &Layout::new(1280, 720, 1.0));
+    let b = s.file.free_payloads[0].pose;
+    let p = view.world_to_px([b[0], b[1]]);
+    let script = format!(
+        "at 0.3 drag right {} {} {} {}; at 0.5 key space; at end quit; at 60 quit",
+        p[0],
+        p[1],
+        p[0],
+        p[1] - 60.0
+    );
+    let pushed = dir.path().join("pushed");
+    let out = x.viewer(
+        dir.path(),
+        "1",
+        &[
+            scen.to_str().unwrap(),
+            "--paused",
+            "--speed",
+            "20",
+            "--out",
+            pushed.to_str().unwrap(),
+            "--script",
+            &script,
+        ],
+    );
+    assert_ok(&out);
+    let inputs = std::fs::read_to_string(pushed.join("inputs.csv")).unwrap();
+    let row: Vec<&str> = inputs.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!((row[2], row[3]), ("push", "box"), "{inputs}");
+    let (ix, iy): (f64, f64) = (row[4].parse().unwrap(), row[5].parse().unwrap());
+    assert!(iy > 0.01 && ix.abs() < 1e-9, "{inputs}");
+    // The box moves north at iy / 0.7 kg; the Slider is untouched by it.
+    let poses = std::fs::read_to_string(pushed.join("payloads.csv")).unwrap();
+    let last: Vec<f64> = (poses.lines().last().unwrap().split(','))
+        .filter_map(|c| c.parse().ok())
+        .collect();
+    // From the push's time on (the tick it acted before, in inputs.csv).
+    let t_push: f64 = row[0].parse().unwrap();
+    let t = last[0];
+    assert!((last[2] - iy / 0.7 * (t - t_push)).abs() < 1e-6, "{poses}");
+    assert!((last[1] - b[0]).abs() < 1e-9);
+
+    // Latched at about 24.4 s; `l` at 0.9 s of wall time (50x: t near 45 s) releases it.
+    let (scen, _) = dock_scenario(dir.path(), 60.0);
+    let released = dir.path().join("released");
+    let out = x.viewer(
+        dir.path(),
+        "1",
+        &[
+            scen.to_str().unwrap(),
+            "--speed",
+            "50",
+            "--out",
+            released.to_str().unwrap(),
+            "--script",
+            "at 0.9 key l; at end quit; at 60 quit",
+        ],
+    );
+    assert_ok(&out);
+    let inputs = std::fs::read_to_string(released.join("inputs.csv")).unwrap();
+    let row: Vec<&str> = inputs.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!((row[2], row[3]), ("release", "box"), "{inputs}");
+    let events = std::fs::read_to_string(released.join("events.csv")).unwrap();
+    assert!(events.contains(",release,box,slider,"), "{events}");
+    let states: Vec<String> = (std::fs::read_to_string(released.join("payloads.csv")).unwrap())
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().to_string())
+        .collect();
+    assert_eq!(states.last().map(String::as_str), Some("free"));
+    assert!(states.iter().any(|s| s == "latched"));
+}
