@@ -776,9 +776,8 @@ fn scopes_window_frame_rate_at_1280x720() {
         .parse()
         .unwrap();
     println!("scene+scopes: {line}");
-    // The 60 frames/s target of issue 14 is not met: 49.6 frames/s paced by vsync, 58.6
-    // without, measured under Xvfb on llvmpipe on a quiet 2-core machine (26 at load 6; see
-    // the README's Speed section); frame rates are benchmark figures, not test assertions.
+    // Frame rates are benchmark figures, not test assertions: `cargo bench --bench render
+    // -- viewer_window` measures the 60 frames/s target (the README's Speed section).
     // The floor only catches a viewer that stalls (no frames while playing).
     assert!(fps >= 1.0, "scene+scopes: {fps} frames/s: {line}");
 }

@@ -1,4 +1,4 @@
-//! Pixel facts and a golden of a scene with contacts (issue 18), on the pinned software
+//! Pixel facts and a golden of a scene with contacts, on the pinned software
 //! adapter (GL, llvmpipe) with 4x MSAA: the walls lie just outside the table's edges at
 //! its size times the scale; a free payload's colour is at its pose and not elsewhere; the
 //! latch state is the outline's colour; the docking interface is on the Slider's face;

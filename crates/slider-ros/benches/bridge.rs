@@ -1,5 +1,6 @@
-//! The bridge's speed targets (issue 16), against the independent Python peer of the
-//! tests (`tests/ros_peer.py`, Cyclone DDS: `pip install cyclonedds`) on loopback:
+//! The bridge's speed targets (median 2 ms, p99 10 ms, 200 lockstep ticks/s), against
+//! the independent Python peer of the tests (`tests/ros_peer.py`, Cyclone DDS: `pip
+//! install cyclonedds`) on loopback:
 //!
 //! - lockstep: at least 200 control ticks per second. Criterion measures the time of 100
 //!   lockstep ticks (`iter_custom`: each call is one bridged run of the shipped
