@@ -550,3 +550,54 @@ fn control_ros_publishing_valves_in_real_time_drives_a_real_time_bridge() {
     let s = json(&bridged.join("bridge.json"));
     assert_eq!(s["refused"], serde_json::json!({}), "{s}");
 }
+
+#[test]
+fn a_release_on_the_payload_topic_reaches_the_latch_and_an_unknown_one_is_refused() {
+    // dock-carry cut to 2 s (without its release at 70 s): the box is still on the table when the peer sends `release
+    // box` (its 5th answer), so the plant logs `release_ignored` for the box at that tick;
+    // `release no_such` (a second peer run) is refused naming the free payloads.
+    let root = env!("CARGO_MANIFEST_DIR");
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(format!("{root}/assets/contact/dock_carry.toml"))
+        .unwrap()
+        .replace("duration_s = 100.0", "duration_s = 2.0")
+        .replace("[[releases]]\npayload = \"box\"\nat_s = 70.0\n", "")
+        .replace(
+            "platform = \"../platform/slider_dock.toml\"",
+            &format!("platform = \"{root}/assets/platform/slider_dock.toml\""),
+        );
+    let scen = tmp.path().join("dock.toml");
+    // peaks from the start: the default 15 s is past the end of a 2 s run
+    std::fs::write(&scen, text + "\n[metrics]\npeak_after_s = 0.0\n").unwrap();
+    for (domain, said, released) in [(68u16, "release box", true), (69, "release no_such", false)] {
+        let out = tmp.path().join(format!("run{domain}"));
+        let b = bridge(&scen, &out, domain, "lockstep", &[]);
+        let mut p = peer(
+            domain,
+            &["--mode", "pd", "--payload-text", said, "--payload-at", "5"],
+        );
+        let bo = bounded("bridge", b, Duration::from_secs(40));
+        if !bo.status.success() {
+            // not left answering the next run on this domain
+            let _ = p.kill();
+            let _ = p.wait();
+        }
+        ok("bridge", &bo);
+        let _ = bounded("peer", p, Duration::from_secs(40));
+        let s = json(&out.join("bridge.json"));
+        let events = std::fs::read_to_string(out.join("events.csv")).unwrap();
+        if released {
+            assert_eq!(s["payload_events"], 1, "{s}");
+            assert!(
+                events.lines().any(|l| l.contains(",release_ignored,box,")),
+                "{events}"
+            );
+        } else {
+            assert_eq!(s["payload_events"], 0, "{s}");
+            assert_eq!(s["refused"]["/slider/payload"], 1, "{s}");
+            let log = std::fs::read_to_string(out.join("bridge_events.csv")).unwrap();
+            assert!(log.contains("no free payload"), "{log}");
+            assert!(!events.contains("release"), "{events}");
+        }
+    }
+}

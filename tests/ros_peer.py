@@ -233,6 +233,8 @@ def main():
     ap.add_argument("--arm", type=float, default=0.14)
     ap.add_argument("--idle-exit-s", type=float, default=3.0)
     ap.add_argument("--timeout-s", type=float, default=60.0)
+    ap.add_argument("--payload-text", help="send this on /slider/payload once (e.g. 'release box')")
+    ap.add_argument("--payload-at", type=int, default=5, help="... with answer number N")
     a = ap.parse_args()
 
     dp = DomainParticipant(a.domain)
@@ -304,6 +306,8 @@ def main():
             wrench_w.write(WrenchStamped(header=hdr, wrench=w))
         else:
             thrust_w.write(Float64MultiArray(layout=layout("thrusters", 8), data=thrusts))
+        if a.payload_text is not None and answers == a.payload_at:
+            payload_w.write(String(data=a.payload_text))
         answers += 1
     print(json.dumps({"answers": answers, "malformed": malformed, "odom_seen": seen}))
     sys.stdout.flush()

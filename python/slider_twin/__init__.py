@@ -102,6 +102,14 @@ class Twin:
         """The true plant state now (world frame, body origin)."""
         return self._twin.state()
 
+    def release(self, name: str) -> bool:
+        """Opens the docking latch on the free payload ``name`` (``[[free_payloads]]``)
+        before the next tick, as the viewer's ``l`` key and a ``[[releases]]`` entry do;
+        recorded in ``inputs.csv`` and ``events.csv``. True when it was held; False when
+        it was free (nothing happens). An unknown name raises KeyError naming the
+        scenario's free payloads."""
+        return self._twin.release(name)
+
     def results(self, as_frame: bool | None = None):
         """The rows so far, ``{column: array}`` with the log's column names (a pandas
         DataFrame when pandas is installed, unless ``as_frame=False``). Numbers are

@@ -181,3 +181,38 @@ def test_sweeps_from_python_return_the_sweep_table(tmp_path, hold):
         assert table["rms_x_m"][i] == m["rms"]["x"]
         assert table["peak_theta_rad"][i] == m["peak"]["theta"]
         assert table["delta_v_mps"][i] == m["delta_v_mps"]
+
+
+def test_release_from_python_opens_the_latch_and_is_recorded(tmp_path):
+    # dock-carry: the box is captured near 30 s and locked 0.2 s later (latch_time_s of
+    # assets/platform/slider_dock.toml); released by hand at 50 s, before its scheduled
+    # release at 70 s, it leaves the Slider: the Slider's mass drops by the box's 0.7 kg.
+    from conftest import REPO
+
+    s = st.Scenario.load(str(REPO / "assets" / "contact" / "dock_carry.toml")).edit(
+        {"duration_s": 75.0}
+    )
+    t = st.Twin(s, "blf")
+    for _ in range(500):
+        t.step()
+    loaded = t.state()["mass_kg"]
+    with pytest.raises(KeyError, match="box"):
+        t.release("no_such")
+    assert t.release("box") is True
+    assert t.release("box") is False  # free now: nothing to open
+    t.step()
+    free = t.state()["mass_kg"]
+    assert abs(loaded - free - 0.7) < 1e-9, (loaded, free)
+    t.run()
+    t.write(tmp_path)
+    inputs = (tmp_path / "inputs.csv").read_text()
+    assert "release" in inputs, inputs
+    with open(tmp_path / "events.csv") as f:
+        events = list(csv.DictReader(f))
+    released = [e for e in events if e["event"] == "release"]
+    # the hand release at 50 s; the second call at 50 s and the scheduled release at
+    # 70 s find nothing held
+    assert len(released) == 1 and abs(float(released[0]["t_s"]) - 50.0) < 0.11, events
+    ignored = [float(e["t_s"]) for e in events if e["event"] == "release_ignored"]
+    assert len(ignored) == 2, events
+    assert abs(ignored[0] - 50.0) < 0.11 and abs(ignored[1] - 70.0) < 0.11, events

@@ -35,7 +35,7 @@ use slider_core::msg::{ControlInput, ControlOutput, N_GAINS, N_THRUSTERS, Vec3};
 use slider_core::scenario::Scenario;
 use slider_core::scenario::edit::KeyPath;
 use slider_sim::commanded::{Command, CommandSlot};
-use slider_sim::session::{RunSession, SessionError};
+use slider_sim::session::{ManualInput, ManualKind, RunSession, SessionError};
 use slider_sim::sim::{Pipeline, Sim, SimError};
 
 create_exception!(
@@ -620,6 +620,38 @@ impl Twin {
     #[getter]
     fn ticks(&self) -> usize {
         self.session.rows().len()
+    }
+
+    /// Opens the docking latch on the free payload `name` (`[[free_payloads]]`) before
+    /// the next tick, as the viewer's `l` key and a `[[releases]]` entry do; recorded in
+    /// the run directory's `inputs.csv` and `events.csv`. Returns whether it was held
+    /// (False: it was free, nothing happened). An unknown name raises KeyError naming the
+    /// scenario's free payloads.
+    fn release(&mut self, name: &str) -> PyResult<bool> {
+        let names: Vec<String> = self
+            .session
+            .scenario()
+            .file
+            .free_payloads
+            .iter()
+            .map(|p| p.name.clone())
+            .collect();
+        let k = names.iter().position(|n| n == name).ok_or_else(|| {
+            pyo3::exceptions::PyKeyError::new_err(format!(
+                "no free payload {name:?}; the scenario declares {names:?}"
+            ))
+        })?;
+        let tick = self.session.rows().len();
+        let t_s = tick as f64 * self.session.scenario().file.timing.control_period_s;
+        let held = self.session.sim_mut().release(k);
+        if held {
+            self.session.record_input(ManualInput {
+                tick,
+                t_s,
+                kind: ManualKind::Release(k),
+            });
+        }
+        Ok(held)
     }
 
     /// The true state now: `{"t_s", "pose_in_world" (3,), "vel_in_world" (3,),

@@ -193,7 +193,7 @@ struct Endpoints {
 /// One thing taken from the readers.
 enum Incoming {
     Command(Command),
-    Payload(usize, bool, String),
+    Payload(command::PayloadEvent, String),
     Refused(Refusal),
 }
 
@@ -215,7 +215,12 @@ impl Endpoints {
     }
 
     /// The next message of any reader (payload events first), checked.
-    fn take(&self, valve_timing: &ValveTiming, payloads: &[&str]) -> Option<Incoming> {
+    fn take(
+        &self,
+        valve_timing: &ValveTiming,
+        payloads: &[&str],
+        free_payloads: &[&str],
+    ) -> Option<Incoming> {
         let thrust_max_n = valve_timing.thrust_max_n;
         fn undecodable(topic: &'static str, reason: String) -> Incoming {
             Incoming::Refused(Refusal::Undecodable { topic, reason })
@@ -227,8 +232,8 @@ impl Endpoints {
         if let Some(m) = self.payload.take() {
             let t = self.payload.topic();
             return Some(match m {
-                Ok(m) => match command::payload(t, &m.data, payloads) {
-                    Ok((k, on)) => Incoming::Payload(k, on, m.data),
+                Ok(m) => match command::payload(t, &m.data, payloads, free_payloads) {
+                    Ok(ev) => Incoming::Payload(ev, m.data),
                     Err(e) => Incoming::Refused(e),
                 },
                 Err(e) => undecodable(t, e),
@@ -309,6 +314,8 @@ struct Bridge<'a> {
     events: String,
     valve_timing: ValveTiming,
     payload_names: Vec<String>,
+    /// `[[free_payloads]]` names, for `release NAME`.
+    free_payload_names: Vec<String>,
     in_timeout: bool,
     latencies_ms: Vec<f64>,
 }
@@ -337,18 +344,29 @@ impl Bridge<'_> {
                 self.event("refused", &r.to_string());
                 None
             }
-            Incoming::Payload(k, on, text) => {
+            Incoming::Payload(ev, text) => {
+                use command::PayloadEvent as E;
                 let (tick, t_s) = self.tick_and_t();
-                self.session.sim_mut().set_payload(k, on);
-                self.session.record_input(ManualInput {
-                    tick,
-                    t_s,
-                    kind: if on {
-                        ManualKind::Attach(k)
-                    } else {
-                        ManualKind::Detach(k)
-                    },
-                });
+                let kind = match ev {
+                    E::Attach(k) | E::Detach(k) => {
+                        let on = matches!(ev, E::Attach(_));
+                        self.session.sim_mut().set_payload(k, on);
+                        Some(if on {
+                            ManualKind::Attach(k)
+                        } else {
+                            ManualKind::Detach(k)
+                        })
+                    }
+                    // recorded when the latch was closed (an ignored one is in events.csv)
+                    E::Release(k) => self
+                        .session
+                        .sim_mut()
+                        .release(k)
+                        .then_some(ManualKind::Release(k)),
+                };
+                if let Some(kind) = kind {
+                    self.session.record_input(ManualInput { tick, t_s, kind });
+                }
                 self.stats.payload_events += 1;
                 self.event("payload", &text);
                 None
@@ -450,6 +468,12 @@ pub fn run_bridge(
             .iter()
             .map(|p| p.name.clone())
             .collect(),
+        free_payload_names: scenario
+            .file
+            .free_payloads
+            .iter()
+            .map(|p| p.name.clone())
+            .collect(),
         in_timeout: false,
         latencies_ms: Vec::new(),
     };
@@ -498,8 +522,9 @@ fn next(
     deadline: Instant,
 ) -> Option<Incoming> {
     let names: Vec<&str> = b.payload_names.iter().map(String::as_str).collect();
+    let free: Vec<&str> = b.free_payload_names.iter().map(String::as_str).collect();
     loop {
-        if let Some(m) = ep.take(&b.valve_timing, &names) {
+        if let Some(m) = ep.take(&b.valve_timing, &names, &free) {
             return Some(m);
         }
         if Instant::now() >= deadline {

@@ -265,29 +265,50 @@ pub fn wrench(topic: &'static str, msg: &WrenchStamped) -> Result<Command, Refus
     )))
 }
 
-/// A payload event: `(payload index in scenario order, attach?)`.
-pub fn payload(topic: &'static str, text: &str, names: &[&str]) -> Result<(usize, bool), Refusal> {
+/// A payload event of `/slider/payload`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PayloadEvent {
+    /// `attach NAME`: scheduled payload `k` (`[[payloads]]` order) mounted.
+    Attach(usize),
+    /// `detach NAME`: scheduled payload `k` taken off.
+    Detach(usize),
+    /// `release NAME`: the docking latch on free payload `k` (`[[free_payloads]]` order)
+    /// opened (nothing happens when it is not held; the plant logs `release_ignored`).
+    Release(usize),
+}
+
+/// A payload event: `attach NAME` / `detach NAME` of a scheduled payload (`names`), or
+/// `release NAME` of a free payload (`free_names`).
+pub fn payload(
+    topic: &'static str,
+    text: &str,
+    names: &[&str],
+    free_names: &[&str],
+) -> Result<PayloadEvent, Refusal> {
     let refuse = |why: String| Refusal::Payload {
         topic,
         text: text.to_string(),
         why,
     };
+    const FORMS: &str = "`attach NAME`, `detach NAME` or `release NAME`";
     let mut words = text.split_whitespace();
-    let attach = match words.next() {
-        Some("attach") => true,
-        Some("detach") => false,
-        _ => return Err(refuse("`attach NAME` or `detach NAME`".into())),
-    };
+    let verb = words.next();
     let (Some(name), None) = (words.next(), words.next()) else {
-        return Err(refuse("`attach NAME` or `detach NAME`".into()));
+        return Err(refuse(FORMS.into()));
     };
-    let k = names.iter().position(|n| *n == name).ok_or_else(|| {
-        refuse(format!(
-            "no payload {name:?}; the scenario declares {:?}",
-            names
-        ))
-    })?;
-    Ok((k, attach))
+    let find = |declared: &[&str], what: &str| {
+        declared.iter().position(|n| *n == name).ok_or_else(|| {
+            refuse(format!(
+                "no {what} {name:?}; the scenario declares {declared:?}"
+            ))
+        })
+    };
+    match verb {
+        Some("attach") => Ok(PayloadEvent::Attach(find(names, "payload")?)),
+        Some("detach") => Ok(PayloadEvent::Detach(find(names, "payload")?)),
+        Some("release") => Ok(PayloadEvent::Release(find(free_names, "free payload")?)),
+        _ => Err(refuse(FORMS.into())),
+    }
 }
 
 #[cfg(test)]
@@ -505,12 +526,29 @@ mod tests {
 
     #[test]
     fn payload_events_name_a_declared_payload() {
-        let names = ["box", "disk"];
-        assert_eq!(payload("p", "attach disk", &names), Ok((1, true)));
-        assert_eq!(payload("p", " detach  box ", &names), Ok((0, false)));
-        for bad in ["attach", "attach box now", "drop box", "", "attach no_such"] {
-            let e = payload("p", bad, &names).unwrap_err();
+        let (names, free) = (["box", "disk"], ["crate"]);
+        let ev = |t: &str| payload("p", t, &names, &free);
+        assert_eq!(ev("attach disk"), Ok(PayloadEvent::Attach(1)));
+        assert_eq!(ev(" detach  box "), Ok(PayloadEvent::Detach(0)));
+        assert_eq!(ev("release crate"), Ok(PayloadEvent::Release(0)));
+        // a scheduled payload is not released, a free one not attached
+        for bad in [
+            "attach",
+            "attach box now",
+            "drop box",
+            "",
+            "attach no_such",
+            "release box",
+            "attach crate",
+        ] {
+            let e = ev(bad).unwrap_err();
             assert!(matches!(e, Refusal::Payload { .. }), "{bad}: {e}");
         }
+        assert!(
+            ev("release box")
+                .unwrap_err()
+                .to_string()
+                .contains("no free payload \"box\"; the scenario declares [\"crate\"]")
+        );
     }
 }
