@@ -604,13 +604,13 @@ impl Gfx {
             };
             let mut shot = PanelRenderer::with_format(&self.gpu, &opts, &all, p.format())?;
             (shot.scopes.t0_s, shot.scopes.t1_s) = (p.scopes.t0_s, p.scopes.t1_s);
-            Some(std::mem::replace(&mut ui.panels, Some(shot)))
+            ui.panels.replace(shot)
         } else {
             None
         };
         let r = self.capture_panels_as_drawn(replay, others, t_s, clean);
         if let Some(p) = window_panels {
-            self.ui.as_mut().expect("the scene+scopes layout").panels = p;
+            self.ui.as_mut().expect("the scene+scopes layout").panels = Some(p);
         }
         r
     }
