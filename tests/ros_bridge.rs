@@ -54,6 +54,28 @@ fn bridge(scenario: &Path, out: &Path, domain: u16, clock: &str, extra: &[&str])
         .unwrap()
 }
 
+/// `slider-twin control SCENARIO --ros` on loopback with `clock` and `--publish publish`.
+fn control_node(scenario: &Path, out: &Path, domain: u16, clock: &str, publish: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_slider-twin"))
+        .arg("control")
+        .arg(scenario)
+        .args([
+            "--ros",
+            "--clock",
+            clock,
+            "--loopback",
+            "--publish",
+            publish,
+        ])
+        .args(["--domain-id", &domain.to_string()])
+        .args(["--wait-peer-s", "20", "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 fn peer(domain: u16, args: &[&str]) -> Child {
     let script = format!("{}/tests/ros_peer.py", env!("CARGO_MANIFEST_DIR"));
     Command::new("python3")
@@ -342,24 +364,7 @@ fn control_against_bridge(tmp: &Path, domain: u16, publish: &str) -> [PathBuf; 3
     let dirs = ["bridge", "control", "run"].map(|d| tmp.join(d));
     let [bridged, node, local] = &dirs;
     let b = bridge(&scen, bridged, domain, "lockstep", &[]);
-    let c = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
-        .arg("control")
-        .arg(&scen)
-        .args([
-            "--ros",
-            "--clock",
-            "lockstep",
-            "--loopback",
-            "--publish",
-            publish,
-        ])
-        .args(["--domain-id", &domain.to_string()])
-        .args(["--wait-peer-s", "20", "--out"])
-        .arg(node)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let c = control_node(&scen, node, domain, "lockstep", publish);
     let bo = bounded("bridge", b, Duration::from_secs(40));
     let co = bounded("control", c, Duration::from_secs(10));
     ok("bridge", &bo);
@@ -506,24 +511,7 @@ fn control_ros_publishing_valves_in_real_time_drives_a_real_time_bridge() {
     let (bridged, node) = (tmp.path().join("bridge"), tmp.path().join("control"));
     let domain = 67u16;
     let b = bridge(&scen, &bridged, domain, "realtime", &[]);
-    let c = Command::new(env!("CARGO_BIN_EXE_slider-twin"))
-        .arg("control")
-        .arg(&scen)
-        .args([
-            "--ros",
-            "--clock",
-            "realtime",
-            "--loopback",
-            "--publish",
-            "valves",
-        ])
-        .args(["--domain-id", &domain.to_string()])
-        .args(["--wait-peer-s", "20", "--out"])
-        .arg(&node)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let c = control_node(&scen, &node, domain, "realtime", "valves");
     let bo = bounded("bridge", b, Duration::from_secs(40));
     let co = bounded("control", c, Duration::from_secs(40));
     ok("bridge", &bo);
