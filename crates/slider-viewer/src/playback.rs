@@ -548,6 +548,25 @@ impl Playback {
         Ok(format!("{name} released by hand at t = {t_s:.2} s"))
     }
 
+    /// The live run a push with these numbers may act on: refused in a replay, after the
+    /// run's end, or with a number that is not finite.
+    fn live_for_push(
+        &mut self,
+        impulse_n_s: [f64; 2],
+        point_m: [f64; 2],
+    ) -> Result<&mut Live, Refused> {
+        let Some(l) = self.live.as_mut() else {
+            return Err(Refused::PushInReplay);
+        };
+        if l.session.ended() {
+            return Err(Refused::Ended);
+        }
+        if !impulse_n_s.iter().chain(&point_m).all(|v| v.is_finite()) {
+            return Err(Refused::NotFinite);
+        }
+        Ok(l)
+    }
+
     /// Live runs: an impulse (N s, world frame) at a point of free payload `k` (m, world
     /// frame, where the payload is at the simulation's present), before the next tick.
     pub fn push_free_payload(
@@ -556,19 +575,7 @@ impl Playback {
         impulse_n_s: [f64; 2],
         point_in_world_m: [f64; 2],
     ) -> Result<String, Refused> {
-        let Some(l) = self.live.as_mut() else {
-            return Err(Refused::PushInReplay);
-        };
-        if l.session.ended() {
-            return Err(Refused::Ended);
-        }
-        if !impulse_n_s
-            .iter()
-            .chain(&point_in_world_m)
-            .all(|v| v.is_finite())
-        {
-            return Err(Refused::NotFinite);
-        }
+        let l = self.live_for_push(impulse_n_s, point_in_world_m)?;
         if !l
             .session
             .sim_mut()
@@ -617,19 +624,7 @@ impl Playback {
         impulse_n_s: [f64; 2],
         point_in_body_m: [f64; 2],
     ) -> Result<String, Refused> {
-        let Some(l) = self.live.as_mut() else {
-            return Err(Refused::PushInReplay);
-        };
-        if l.session.ended() {
-            return Err(Refused::Ended);
-        }
-        if !impulse_n_s
-            .iter()
-            .chain(&point_in_body_m)
-            .all(|v| v.is_finite())
-        {
-            return Err(Refused::NotFinite);
-        }
+        let l = self.live_for_push(impulse_n_s, point_in_body_m)?;
         let st = l.session.sim_mut().plant_state().pose_in_world;
         let point_in_world_m = body_to_world([st.x, st.y, st.z], point_in_body_m);
         l.session.sim_mut().push(impulse_n_s, point_in_world_m);
