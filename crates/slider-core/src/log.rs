@@ -340,10 +340,10 @@ fn push_header(out: &mut Vec<u8>) {
 /// with an exponent: `1` for 1.0, `-0` for -0.0, `0.0000001` for 1e-7, `1` followed by
 /// 300 zeros for 1e300; `NaN`, `inf`, `-inf` for the non-finite values).
 ///
-/// The digits come from `ryu` (shortest, the closest to `x` among the shortest); only
-/// their layout is done here, and the one case where ryu and `{}` choose differently, an
-/// exact tie between two shortest candidates, which ryu breaks to even and `{}` upwards
-/// (`2^-25`: `{}` writes `...695313`, ryu `...695312`), is corrected
+/// The digits come from `zmij` (Schubfach: shortest, the closest to `x` among the
+/// shortest); only their layout is done here, and the one case where zmij and `{}` choose
+/// differently, an exact tie between two shortest candidates, which zmij breaks to even and
+/// `{}` upwards (`2^-25`: `{}` writes `...695313`, zmij `...695312`), is corrected
 /// (`exact_tie_rounded_down`).
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
@@ -364,46 +364,55 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
         out.push(b'0');
         return;
     }
-    let mut buf = ryu::Buffer::new();
+    let mut buf = zmij::Buffer::new();
     let s = buf.format_finite(x).as_bytes();
-    // ryu writes `ddd.ddd`, `0.000ddd`, `ddd0.0` or `d.ddde[-]xx`: collect the
-    // significant digits and the position of the decimal point.
+    // The common case, `ddd.ddd` with no exponent: already the layout of `{}` (zmij's
+    // fraction has no trailing zeros), unless it is an exact tie, which needs the last
+    // digit's unit `10^-len` to be `2^(e + 1)` of `x = m 2^e`, `m` odd
+    // (`exact_tie_rounded_down`), or an integer, written `ddd.0`.
+    if let Some(dot) = s.iter().position(|b| *b == b'.')
+        && !s.contains(&b'e')
+    {
+        let frac = &s[dot + 1..];
+        if frac == b"0" {
+            out.extend_from_slice(&s[..dot]);
+            return;
+        }
+        if -(frac.len() as i32) != odd_mantissa(x).1 + 1 {
+            out.extend_from_slice(s);
+            return;
+        }
+    }
+    // zmij writes `ddd.ddd`, `0.000ddd`, `ddd0.0`, `de-xx` or `d.ddde+xx` (at most 24
+    // bytes): the integer and fraction digits, and the exponent.
     let (mantissa, exp) = match s.iter().position(|b| *b == b'e') {
         Some(i) => (&s[..i], parse_exp(&s[i + 1..])),
         None => (s, 0),
     };
-    // value = 0.<all mantissa digits> x 10^(digits before the dot + exp); leading zeros
-    // dropped from the digits move the point left by one each
-    let mut digits = [0u8; 32];
-    let mut n = 0usize;
-    let mut int_digits = 0i32;
-    let mut leading_zeros = 0i32;
-    let mut seen_dot = false;
-    for b in mantissa {
-        if *b == b'.' {
-            seen_dot = true;
-            continue;
-        }
-        if !seen_dot {
-            int_digits += 1;
-        }
-        if n == 0 && *b == b'0' {
-            leading_zeros += 1;
-        } else {
-            digits[n] = *b;
-            n += 1;
-        }
+    let (int_part, frac_part) = match mantissa.iter().position(|b| *b == b'.') {
+        Some(i) => (&mantissa[..i], &mantissa[i + 1..]),
+        None => (mantissa, &mantissa[mantissa.len()..]),
+    };
+    // value = 0.<significant digits> x 10^point: the digits without leading and trailing
+    // zeros (only `0.000ddd` has leading ones; each moves the point left by one)
+    let mut all = [0u8; 32];
+    let total = int_part.len() + frac_part.len();
+    all[..int_part.len()].copy_from_slice(int_part);
+    all[int_part.len()..total].copy_from_slice(frac_part);
+    let lead = all[..total].iter().take_while(|b| **b == b'0').count();
+    let mut end = total;
+    while end > lead && all[end - 1] == b'0' {
+        end -= 1;
     }
-    while n > 0 && digits[n - 1] == b'0' {
-        n -= 1;
-    }
-    let point = int_digits - leading_zeros + exp;
-    if exact_tie_rounded_down(x, &digits[..n], point) {
-        // `{}` takes the upper of two equally near shortest candidates; ryu the even one.
+    let point = int_part.len() as i32 - lead as i32 + exp;
+    let digits = &mut all[lead..end];
+    let n = digits.len();
+    if exact_tie_rounded_down(x, digits, point) {
+        // `{}` takes the upper of two equally near shortest candidates; zmij the even one.
         // The even one ends in 2, 4, 6 or 8 here, so adding one carries nowhere.
         digits[n - 1] += 1;
     }
-    let digits = &digits[..n];
+    let digits = &*digits;
     if point <= 0 {
         out.extend_from_slice(b"0.");
         out.resize(out.len() + (-point) as usize, b'0');
@@ -421,9 +430,9 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
 
 /// Whether finite `x > 0` lies exactly halfway between two shortest candidates `D` and
 /// `D + 1` (in units of the last digit) and `digits` (with the decimal point at `point`,
-/// value `0.digits x 10^point`) is the lower one `D`: ryu breaks such ties to even,
+/// value `0.digits x 10^point`) is the lower one `D`: zmij breaks such ties to even,
 /// `core::fmt` upwards (`2^-25` is `2.98023223876953125e-8`: `{}` writes
-/// `...695313`, ryu `...695312`).
+/// `...695313`, zmij `...695312`).
 ///
 /// With `x = m 2^e`, `m` odd, `x = (D + 1/2) 10^k` holds iff `k = e + 1` and
 /// `2D + 1 = m 5^-k`: an exact test in integers, needed only when the last digit's unit
@@ -431,19 +440,9 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
 /// and a shortest candidate must lie within half an ulp of `x`, at most `2^(e - 1)`; so
 /// `5^k <= 1/2`. (`exact_ties_round_up_like_display` also tries `k` from 0 to 22.)
 fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
-    // ryu's shortest digits of an f64 are 1 to 17, so D < 10^17
+    // the shortest digits of an f64 are 1 to 17, so D < 10^17
     let n = digits.len();
-    let bits = x.to_bits();
-    let biased = ((bits >> 52) & 0x7ff) as i32;
-    let frac = bits & ((1u64 << 52) - 1);
-    let (mut m, mut e) = if biased == 0 {
-        (frac, -1074)
-    } else {
-        (frac | (1u64 << 52), biased - 1075)
-    };
-    let tz = m.trailing_zeros();
-    m >>= tz;
-    e += tz as i32;
+    let (m, e) = odd_mantissa(x);
     let k = e + 1;
     if point - n as i32 != k {
         return false;
@@ -458,6 +457,20 @@ fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
         .iter()
         .fold(0u128, |a, c| a * 10 + u128::from(c - b'0'));
     odd == 2 * d + 1
+}
+
+/// `(m, e)` with `x = m 2^e` and `m` odd, for finite `x > 0`.
+fn odd_mantissa(x: f64) -> (u64, i32) {
+    let bits = x.to_bits();
+    let biased = ((bits >> 52) & 0x7ff) as i32;
+    let frac = bits & ((1u64 << 52) - 1);
+    let (m, e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1u64 << 52), biased - 1075)
+    };
+    let tz = m.trailing_zeros();
+    (m >> tz, e + tz as i32)
 }
 
 fn parse_exp(s: &[u8]) -> i32 {
@@ -1704,13 +1717,13 @@ mod writer_tests {
                 b.clear();
                 push_f64(&mut b, x);
                 let shown = format!("{x}");
-                // count the ties ryu alone breaks the other way (its digits differ from
+                // count the ties zmij alone breaks the other way (its digits differ from
                 // those of `{:e}`)
                 let sig = |t: &str| -> String {
                     let t = t.split('e').next().unwrap();
                     t.chars().filter(char::is_ascii_digit).collect::<String>()
                 };
-                if sig(ryu::Buffer::new().format(x)).trim_start_matches('0')
+                if sig(zmij::Buffer::new().format(x)).trim_start_matches('0')
                     != sig(&format!("{x:e}")).trim_start_matches('0')
                 {
                     ties += 1;
@@ -1718,7 +1731,7 @@ mod writer_tests {
                 assert_eq!(std::str::from_utf8(&b).unwrap(), shown, "m = {m}, k = {k}");
             }
         }
-        assert!(ties > 100, "{ties} ties where ryu differs");
+        assert!(ties > 100, "{ties} ties where zmij differs");
     }
 
     fn any_f64() -> impl Strategy<Value = f64> {
