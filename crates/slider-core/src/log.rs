@@ -349,7 +349,7 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     if !x.is_finite() {
         out.extend_from_slice(if x.is_nan() {
             b"NaN"
-        } else if x > 0.0 {
+        } else if x == f64::INFINITY {
             b"inf"
         } else {
             b"-inf"
@@ -400,10 +400,11 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
     all[..int_part.len()].copy_from_slice(int_part);
     all[int_part.len()..total].copy_from_slice(frac_part);
     let lead = all[..total].iter().take_while(|b| **b == b'0').count();
-    let mut end = total;
-    while end > lead && all[end - 1] == b'0' {
-        end -= 1;
-    }
+    let end = lead
+        + all[lead..total]
+            .iter()
+            .rposition(|b| *b != b'0')
+            .map_or(0, |i| i + 1);
     let point = int_part.len() as i32 - lead as i32 + exp;
     let digits = &mut all[lead..end];
     let n = digits.len();
@@ -438,7 +439,11 @@ pub fn push_f64(out: &mut Vec<u8>, x: f64) {
 /// `2D + 1 = m 5^-k`: an exact test in integers, needed only when the last digit's unit
 /// is `10^k`. Only `k < 0` can tie: both candidates lie `10^k / 2 = 5^k 2^e` from `x`,
 /// and a shortest candidate must lie within half an ulp of `x`, at most `2^(e - 1)`; so
-/// `5^k <= 1/2`. (`exact_ties_round_up_like_display` also tries `k` from 0 to 22.)
+/// `5^k <= 1/2`. In fact the last unit is never `10^(e + 1)` with `k >= 0`: a multiple
+/// of `10^k` is one of `2^(e + 1)`, at least `2^e` from the odd multiple `x` of `2^e`,
+/// farther than half an ulp. Nor with `-k > 24`: the digits from `x >= 2^e` down to
+/// `10^(e + 1)` would be more than 17. (`exact_ties_round_up_like_display` tries `k` from
+/// -27 to 22; `2^-25`, `m = 1`, `k = -24`, ties.)
 fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
     // the shortest digits of an f64 are 1 to 17, so D < 10^17
     let n = digits.len();
@@ -447,12 +452,15 @@ fn exact_tie_rounded_down(x: f64, digits: &[u8], point: i32) -> bool {
     if point - n as i32 != k {
         return false;
     }
-    // 2D + 1 < 2 10^17, and 2D + 1 = m 5^-k >= 5^-k, so a tie needs 5^-k < 2 10^17, that
-    // is -k <= 24 (5^25 = 2.98e17); -k = 24 happens: 2^-25 is m = 1, k = -24
-    if k >= 0 || -k > 24 {
+    // Reached only with -24 <= k < 0 (below); the checked arithmetic answers false instead
+    // of overflowing for any other k, so no guard is needed.
+    let Some(odd) = u32::try_from(-k)
+        .ok()
+        .and_then(|p| 5u128.checked_pow(p))
+        .and_then(|p| p.checked_mul(u128::from(m)))
+    else {
         return false;
-    }
-    let odd = u128::from(m) * 5u128.pow((-k) as u32);
+    };
     let d = digits
         .iter()
         .fold(0u128, |a, c| a * 10 + u128::from(c - b'0'));
@@ -467,7 +475,7 @@ fn odd_mantissa(x: f64) -> (u64, i32) {
     let (m, e) = if biased == 0 {
         (frac, -1074)
     } else {
-        (frac | (1u64 << 52), biased - 1075)
+        (frac + (1u64 << 52), biased - 1075)
     };
     let tz = m.trailing_zeros();
     (m >> tz, e + tz as i32)
