@@ -23,6 +23,11 @@ use slider_twin::plant::Plant;
 use slider_twin::scenario::Scenario;
 use slider_twin::session::RunSession;
 
+/// The allocator of the `slider-twin` binary (src/main.rs), so that the run measured here
+/// is the run the command makes.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn tracking() -> Scenario {
     Scenario::load(Path::new("assets/scenarios/tracking.toml")).unwrap()
 }

@@ -26,6 +26,11 @@ use slider_twin::scenario::Scenario;
 use slider_twin::session::{Interrupt, ObserverError, Progress, RunOutcome, RunSession, Stop};
 use slider_twin::sim::check;
 
+/// mimalloc rather than the system allocator: rapier allocates solver buffers every physics
+/// step (README, "Speed").
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "slider-twin",
