@@ -1275,6 +1275,34 @@ mod reader_tests {
     }
 
     #[test]
+    fn an_empty_optional_last_cell_is_not_a_cut() {
+        // A log whose columns come in another order (a converted recording, say) with a
+        // gain or the mass last: an empty cell there is a valid "unset", so a complete last
+        // line without `\n` is kept whole.
+        for last in ["gain6", "mass_kg"] {
+            let mut cols: Vec<&str> = COLUMNS.iter().copied().filter(|c| *c != last).collect();
+            cols.push(last);
+            let mut text = cols.join(",") + "\n";
+            for k in 0..2 {
+                let row: Vec<String> = cols
+                    .iter()
+                    .map(|c| match *c {
+                        "t_s" => format!("{}", k as f64 / 10.0),
+                        "payloads" => "box".into(),
+                        "gain4" | "gain5" | "gain6" | "mass_kg" => String::new(),
+                        _ => "0.5".into(),
+                    })
+                    .collect();
+                text += &row.join(",");
+                text.push('\n');
+            }
+            let read = read_csv(text.trim_end_matches('\n'), "t.csv").unwrap();
+            assert_eq!(read.records.len(), 2, "last column {last}");
+            assert!(read.warnings.is_empty(), "last column {last}");
+        }
+    }
+
+    #[test]
     fn a_complete_last_line_without_newline_is_kept() {
         let full = log(2);
         let read = read_csv(full.trim_end(), "t.csv").unwrap();
@@ -1839,6 +1867,29 @@ mod writer_tests {
         let back = read_csv(&text, "b.csv").unwrap().records;
         assert_eq!(back.len(), 300);
         assert_eq!(back[299].t_s, 2.99);
+    }
+
+    #[test]
+    fn a_write_error_at_finish_is_reported() {
+        // /dev/full takes the header and the rows into the writer's buffer and refuses
+        // them when they are flushed: finish must say so rather than drop the error
+        let mut w = LogWriter::create(Path::new("/dev/full")).unwrap();
+        w.write_row(&finite_rows(1)[0]).unwrap();
+        let e = w.finish().unwrap_err();
+        assert!(e.to_string().contains("/dev/full"), "{e}");
+    }
+
+    #[test]
+    fn rows_reach_the_file_once_the_flush_interval_has_passed() {
+        // /dev/full refuses whatever is flushed: a row written within LOG_FLUSH_INTERVAL of
+        // the last flush stays in the buffer (Ok), the first row after it is flushed with
+        // it (the error)
+        let rows = finite_rows(2);
+        let mut w = LogWriter::create(Path::new("/dev/full")).unwrap();
+        w.write_row(&rows[0]).unwrap();
+        std::thread::sleep(LOG_FLUSH_INTERVAL + std::time::Duration::from_millis(50));
+        let e = w.write_row(&rows[1]).unwrap_err();
+        assert!(e.to_string().contains("/dev/full"), "{e}");
     }
 
     #[test]
