@@ -1255,7 +1255,7 @@ impl Gi {
                     self.add(cp, d, u_plus);
                     break;
                 }
-                self.u[kdrop] = 0.0;
+                // (drop_at shifts the multipliers over the dropped one)
                 self.drop_at(kdrop);
                 s_p = self.slack(p, cp, rhs);
             }
@@ -1830,6 +1830,159 @@ mod tests {
         assert!((above.box_violation(&fast.hard) - 0.2).abs() < 1e-12);
         let below = Gi::new(&fast.hard, &[0.0, 0.7, 0.35, -0.3, 0.0, 0.0, 0.2, 0.75]);
         assert!((below.box_violation(&fast.hard) - 0.3).abs() < 1e-12);
+    }
+
+    /// Constraint `c`'s normal `n_c` (`n_c^T x >= b_c`, equalities `= rhs`).
+    fn normal_of(p: &GiProblem, c: usize) -> [f64; N] {
+        let mut n = [0.0; N];
+        if c < LO {
+            n = p.rows[c];
+        } else if c < HI {
+            n[c - LO] = 1.0;
+        } else {
+            n[c - HI] = -1.0;
+        }
+        n
+    }
+
+    /// A finished run checked against the optimality conditions of its own problem, not
+    /// through `polish` or the KKT gate of `FastSolver`, which would hide a wrong inner
+    /// step by answering exactly anyway: every active constraint holds with equality, no
+    /// bound is violated, the bound multipliers are not negative, `x = x0 + G^-1 N_A u`
+    /// (stationarity, `G^-1 = J0 J0^T`), and the factorisation `J^T n_c = [R col; 0]` of
+    /// every active constraint.
+    fn assert_optimal_run(gi: &Gi, p: &GiProblem, rhs: &[f64; M_EQ], x0: &[f64; N], what: &str) {
+        let tol = 1e-9;
+        for k in 0..gi.q {
+            let c = gi.act[k];
+            assert!(gi.active[c], "{what}: act[{k}] = {c} not flagged active");
+            assert!(
+                gi.slack(p, c, rhs).abs() <= tol,
+                "{what}: active {c} slack {}",
+                gi.slack(p, c, rhs)
+            );
+            if c >= LO {
+                assert!(gi.u[k] >= -tol, "{what}: bound {c} multiplier {}", gi.u[k]);
+            }
+            let d = gi.d_of(p, c);
+            for i in 0..N {
+                let want = if i <= k { gi.r[i][k] } else { 0.0 };
+                assert!(
+                    (d[i] - want).abs() <= tol,
+                    "{what}: J^T n_{c}[{i}] = {} vs {want}",
+                    d[i]
+                );
+            }
+        }
+        assert_eq!(
+            gi.active.iter().filter(|a| **a).count(),
+            gi.q,
+            "{what}: active flags"
+        );
+        for c in LO..N_CON {
+            assert!(
+                gi.slack(p, c, rhs) >= -1e-12 * p.tmax - tol,
+                "{what}: bound {c} violated"
+            );
+        }
+        let mut nu = [0.0; N];
+        for k in 0..gi.q {
+            let n = normal_of(p, gi.act[k]);
+            for i in 0..N {
+                nu[i] += gi.u[k] * n[i];
+            }
+        }
+        // (relative: G^-1 of the soft problem has entries up to ~1/mu)
+        let scale = (0..N).fold(1.0_f64, |m, i| m.max((gi.x[i] - x0[i]).abs()));
+        for i in 0..N {
+            let ginv_nu: f64 = (0..N)
+                .map(|j| (0..N).map(|k| p.j0[i][k] * p.j0[j][k]).sum::<f64>() * nu[j])
+                .sum();
+            assert!(
+                (gi.x[i] - x0[i] - ginv_nu).abs() <= 1e-8 * scale,
+                "{what}: stationarity row {i}: x - x0 = {} vs G^-1 N u = {ginv_nu}",
+                gi.x[i] - x0[i]
+            );
+        }
+    }
+
+    #[test]
+    fn goldfarb_idnani_runs_meet_their_optimality_conditions() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut n_hard, mut n_soft, mut most_active, mut n_drops) = (0, 0, 0, 0);
+        // unit weights (the paper's), then random ones over two decades: weights that
+        // differ make runs drop bounds they added
+        for config in 0..8 {
+            let p = Platform::ltu_slider();
+            let mut cfg = AllocationConfig::default();
+            if config > 0 {
+                cfg.thrust_weights =
+                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
+                cfg.wrench_weights =
+                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
+            }
+            let core = Core::new(&p, &cfg).unwrap();
+            let fast = FastSolver::new(&core).unwrap();
+            let mut reference = Allocator::new(&p, &cfg).unwrap();
+            for case in 0..150 {
+                let what = format!("weights {config}, case {case}");
+                // W T of a T in the box (feasible), or of one pushed beyond it (mostly not)
+                let beyond = case % 2 == 1;
+                let t: [f64; N] = std::array::from_fn(|_| {
+                    rng.random_range(0.0..1.0) * core.tmax * if beyond { 2.5 } else { 1.0 }
+                });
+                let w = core.wrench(&t);
+                let Some((w, _)) = core.precondition(&Vec3::new(w[0], w[1], w[2])) else {
+                    panic!("{what}: {w:?} refused")
+                };
+                let want = reference.allocate(&Vec3::new(w[0], w[1], w[2]));
+                let mut gi = Gi::new(&fast.hard, &[0.0; N]);
+                match gi.run(&fast.hard, &w) {
+                    GiOutcome::Optimal => {
+                        n_hard += 1;
+                        assert!(
+                            !want.saturated,
+                            "{what}: hard optimum of a saturated command"
+                        );
+                        assert_optimal_run(&gi, &fast.hard, &w, &[0.0; N], &what);
+                        for l in 0..N {
+                            assert!(
+                                (gi.x[l] - want.thrust_n[l]).abs() <= 1e-9,
+                                "{what}: T{}",
+                                l + 1
+                            );
+                        }
+                        most_active = most_active.max(gi.q);
+                        // each step adds or drops one bound
+                        n_drops += (gi.steps - (gi.q - M_EQ)) / 2;
+                    }
+                    GiOutcome::Infeasible => {
+                        assert!(want.saturated, "{what}: infeasible but met");
+                        let x0v = fast.soft_x0_per_w * nalgebra::Vector3::new(w[0], w[1], w[2]);
+                        let x0: [f64; N] = std::array::from_fn(|l| x0v[l]);
+                        let mut soft = Gi::new(&fast.soft, &x0);
+                        assert_eq!(soft.run(&fast.soft, &w), GiOutcome::Optimal, "soft, {what}");
+                        n_soft += 1;
+                        n_drops += (soft.steps - soft.q) / 2;
+                        assert_optimal_run(&soft, &fast.soft, &w, &x0, &format!("soft, {what}"));
+                        for l in 0..N {
+                            assert!(
+                                (soft.x[l] - want.thrust_n[l]).abs() <= 1e-9,
+                                "soft, {what}: T{}",
+                                l + 1
+                            );
+                        }
+                    }
+                    other => panic!("{what}: {other:?}"),
+                }
+            }
+        }
+        // both problems, runs that end with bounds active beyond the 3 equalities, and runs
+        // that dropped a bound on the way
+        assert!(n_hard > 300 && n_soft > 200, "{n_hard} hard, {n_soft} soft");
+        assert!(most_active > M_EQ + 2, "at most {most_active} active");
+        assert!(n_drops > 20, "{n_drops} drops");
     }
 
     #[test]
