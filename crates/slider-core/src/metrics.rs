@@ -505,6 +505,69 @@ mod tests {
         assert_eq!(json["peak"]["x"], 0.04);
     }
 
+    /// Settling and duration at their edges, by hand: an error exactly on its
+    /// steady-state bound is inside it (`|e| <= rho`), a run whose last tick is outside has
+    /// not settled, and the duration is ticks x period.
+    #[test]
+    fn settling_and_duration_at_the_edges() {
+        let b = [1.0; 6];
+        let none = [0.0; 8];
+        // x: 0.5, 0.25 (= rho, inside), 0.0; y: 0.0, 0.0, 0.5 (outside at the last tick)
+        let rows = vec![
+            row(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], b, none, 5.0, 0.1),
+            row(0.25, [0.25, 0.0, 0.0, 0.0, 0.0, 0.0], b, none, 5.0, 0.1),
+            row(0.5, [0.0, 0.5, 0.0, 0.0, 0.0, 0.0], b, none, 5.0, 0.1),
+        ];
+        let m = compute("t", "blf", &rows, 0.25, 0.0, [0.25, 0.25, 0.25]);
+        assert_eq!(m.settle_time_s.x, Some(0.25));
+        assert_eq!(m.settle_time_s.y, None);
+        assert_eq!(m.settle_time_s.theta, Some(0.0));
+        assert_eq!(m.duration_s, 0.75);
+        assert_eq!(m.ticks, 3);
+    }
+
+    /// `metrics.json` with a `contacts` object: every metric as `to_json` writes it, then
+    /// `contacts` as the last key; without one, exactly `to_json`.
+    #[test]
+    fn contacts_come_last_in_metrics_json() {
+        let b = [1.0; 6];
+        let rows = vec![row(
+            0.0,
+            [0.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+            b,
+            [0.0; 8],
+            5.0,
+            0.1,
+        )];
+        let m = compute("t", "blf", &rows, 0.25, 0.0, [0.25, 0.25, 0.25]);
+        assert_eq!(m.to_json_with(None), m.to_json());
+        let c = crate::contact::ContactMetrics {
+            contacts: 3,
+            captures: 1,
+            edge_hits: 2,
+            ..Default::default()
+        };
+        let text = m.to_json_with(Some(&c));
+        assert!(text.ends_with("\n"));
+        let with: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text).unwrap();
+        let plain: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(&m.to_json()).unwrap();
+        // the text of to_json up to its closing brace, then `contacts`
+        let head = m.to_json();
+        let head = head.trim_end().strip_suffix('}').unwrap().trim_end();
+        assert!(text.starts_with(head), "{text}");
+        assert!(
+            text[head.len()..].starts_with(",\n  \"contacts\": {"),
+            "{text}"
+        );
+        assert_eq!(with["contacts"]["contacts"], 3);
+        assert_eq!(with["contacts"]["edge_hits"], 2);
+        assert_eq!(with.len(), plain.len() + 1);
+        for (k, v) in &plain {
+            assert_eq!(&with[k], v, "{k}");
+        }
+    }
+
     /// The numbers of a line of a printed table, after its label (`skip` words).
     fn numbers(line: &str, skip: usize) -> Vec<f64> {
         line.split_whitespace()
