@@ -406,11 +406,7 @@ impl Core {
     /// `max over lo_l <= T_l <= hi_l of c T_l`: thruster `l`'s term of the support of the
     /// zonotope `W [lo, hi]` along a direction with `c = w_l^T y`.
     fn support_term(&self, l: usize, c: f64) -> f64 {
-        if self.lo[l] == 0.0 {
-            self.hi[l] * c.max(0.0)
-        } else {
-            (c * self.lo[l]).max(c * self.hi[l])
-        }
+        (c * self.lo[l]).max(c * self.hi[l])
     }
 
     /// Validates and installs new per-thruster bounds (see [`Allocator::set_thrust_limits`]).
@@ -891,11 +887,7 @@ impl ClarabelAllocator {
         let mut hi = [false; N];
         let core = &self.core;
         for l in 0..N {
-            let mid = if core.lo[l] == 0.0 {
-                0.5 * core.hi[l]
-            } else {
-                0.5 * (core.lo[l] + core.hi[l])
-            };
+            let mid = 0.5 * (core.lo[l] + core.hi[l]);
             hi[l] = sol.z[hi0 + l] > sol.s[hi0 + l] && t[l] > mid;
             lo[l] = sol.z[lo0 + l] > sol.s[lo0 + l] && t[l] <= mid;
         }
@@ -1983,6 +1975,39 @@ mod tests {
         assert!(n_hard > 300 && n_soft > 200, "{n_hard} hard, {n_soft} soft");
         assert!(most_active > M_EQ + 2, "at most {most_active} active");
         assert!(n_drops > 20, "{n_drops} drops");
+    }
+
+    /// Pre-conditioning at its edges: a command exactly `MAX_COMMAND_OVER_CAPACITY` times
+    /// the capacity is left alone (the next float above is scaled), and an axis the layout
+    /// cannot move at all (capacity 0: every thruster through the origin, no torque) does
+    /// not take part, so a torque demand there does not scale the force away.
+    #[test]
+    fn preconditioning_at_its_edges() {
+        let (p, cfg) = ltu();
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        let cap_x = a.wrench_capacity_in_body().x;
+        assert!((cap_x - 1.4).abs() < 1e-12, "T3 and T5 push +x: {cap_x}");
+        let at = MAX_COMMAND_OVER_CAPACITY * cap_x;
+        a.allocate(&Vec3::new(at, 0.0, 0.0));
+        assert_eq!(a.stats().preconditioned, 0, "exactly at the limit");
+        a.allocate(&Vec3::new(at.next_up(), 0.0, 0.0));
+        assert_eq!(a.stats().preconditioned, 1, "just above it");
+
+        let mut centred = Platform::ltu_slider();
+        for t in &mut centred.thrusters {
+            t.position_in_body_m = [0.0, 0.0];
+        }
+        let mut a = Allocator::new(&centred, &cfg).unwrap();
+        assert_eq!(a.wrench_capacity_in_body().z, 0.0);
+        let cmd = a.allocate(&Vec3::new(0.5, 0.0, 0.1));
+        assert_eq!(a.stats().preconditioned, 0);
+        // the force is met (T3 = T5 = 0.25 N, less the soft problem's effort term of
+        // relative weight 1e-6), the torque cannot be: saturated
+        assert!(cmd.saturated);
+        assert!(
+            (cmd.wrench_achieved_in_body.x - 0.5).abs() < 1e-6,
+            "{cmd:?}"
+        );
     }
 
     #[test]
