@@ -2010,6 +2010,85 @@ mod tests {
         );
     }
 
+    /// The KKT gates alone, by hand, at the answer of `pure_fx_uses_the_two_rear_thrusters`
+    /// (f_x = 0.7 N: T3 = T5 = 0.35 N, lambda = (0.35, 0, 0): the +x columns are (1, 0,
+    /// +-0.14), so `T_F = W_F^T lambda` needs lambda_z = 0, and the +y and -y thrusters at
+    /// zero need lambda_y = 0) and near it. The solvers' answers never fail these checks
+    /// in the other tests, so only here can a check that passes everything be seen.
+    #[test]
+    fn kkt_checks_by_hand() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let w = [0.7, 0.0, 0.0];
+        let mut t = [0.0; N];
+        (t[2], t[4]) = (0.35, 0.35);
+        let lambda = [0.35, 0.0, 0.0];
+        assert!(core.kkt_hard(&t, &lambda, &w));
+        // a residual of 1e-10 N is within 0.1 x 1e-9 x 1.4 N; 1e-9 N is not
+        let mut near = t;
+        near[2] += 1e-10;
+        assert!(core.kkt_hard(&near, &lambda, &w));
+        near[2] = 0.35 + 1e-9;
+        assert!(!core.kkt_hard(&near, &lambda, &w));
+        // stationary thrusts for the wrong command
+        assert!(!core.kkt_hard(&t, &lambda, &[0.8, 0.0, 0.0]));
+        // a multiplier that asks the +y thrusters for 0.1 N
+        assert!(!core.kkt_hard(&t, &[0.35, 0.1, 0.0], &w));
+        // stationary within tolerance but outside the box
+        let mut out = t;
+        out[0] = -1e-12;
+        assert!(!core.kkt_hard(&out, &lambda, &w));
+
+        // The soft problem's gradient `a + G T` with `a = -W^T Q w`: at `W T = w` it is
+        // `mu R T` (the `W^T Q` terms cancel), and its scale `|a|_inf + |G|_max T_max` is
+        // 0.7 + (1 + 0.14^2 + mu) 0.7 (the largest entry of `G` is a diagonal one,
+        // `|w_l|^2 + mu`).
+        let (g, scale) = core.soft_gradient(&t, &w);
+        for l in 0..N {
+            assert!(
+                (g[l] - core.mu * t[l]).abs() < 1e-15,
+                "g{} = {}",
+                l + 1,
+                g[l]
+            );
+        }
+        let want = 0.7 + (1.0 + 0.14 * 0.14 + core.mu) * 0.7;
+        assert!((scale - want).abs() < 1e-12, "scale {scale} vs {want}");
+        // so the equality answer is not the soft one: T3's gradient mu 0.35, about 3.6e-7, is far
+        // beyond 1e-9 x scale
+        assert!(!core.kkt_soft(&t, &w));
+        // f_x = 2 N is beyond the 1.4 N of T3 + T5: both at T_max is the soft answer, one
+        // of them short of it is not (its gradient pulls it up), nor is T1 switched on
+        let mut sat = [0.0; N];
+        (sat[2], sat[4]) = (0.7, 0.7);
+        let w2 = [2.0, 0.0, 0.0];
+        assert!(core.kkt_soft(&sat, &w2));
+        let mut short = sat;
+        short[2] = 0.6;
+        assert!(!core.kkt_soft(&short, &w2));
+        let mut on = sat;
+        on[0] = 0.1;
+        assert!(!core.kkt_soft(&on, &w2));
+    }
+
+    /// Into the box: clamped per thruster; `None` for a non-finite entry or a wrong length.
+    #[test]
+    fn clamp_box_by_hand() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let x = [-1.0, 2.0, 0.3, 0.0, 0.7, -0.0, 1e-300, 0.7000001];
+        assert_eq!(
+            core.clamp_box(&x),
+            Some([0.0, 0.7, 0.3, 0.0, 0.7, -0.0, 1e-300, 0.7])
+        );
+        let mut bad = x;
+        bad[5] = f64::NAN;
+        assert_eq!(core.clamp_box(&bad), None);
+        bad[5] = f64::INFINITY;
+        assert_eq!(core.clamp_box(&bad), None);
+        assert_eq!(core.clamp_box(&x[..7]), None);
+    }
+
     #[test]
     fn non_finite_is_all_off_and_counted() {
         let (p, cfg) = ltu();
