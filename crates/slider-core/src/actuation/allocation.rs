@@ -2032,8 +2032,11 @@ mod tests {
         assert!(!core.kkt_hard(&near, &lambda, &w));
         // stationary thrusts for the wrong command
         assert!(!core.kkt_hard(&t, &lambda, &[0.8, 0.0, 0.0]));
-        // a multiplier that asks the +y thrusters for 0.1 N
+        // a multiplier that asks the +y thrusters for 0.1 N, or T3 and T5 for 1e-9 N more
+        // than they give (the thrust tolerance is 1e-9 x 0.7 N)
         assert!(!core.kkt_hard(&t, &[0.35, 0.1, 0.0], &w));
+        assert!(!core.kkt_hard(&t, &[0.35 + 1e-9, 0.0, 0.0], &w));
+        assert!(core.kkt_hard(&t, &[0.35 + 5e-10, 0.0, 0.0], &w));
         // stationary within tolerance but outside the box
         let mut out = t;
         out[0] = -1e-12;
