@@ -592,18 +592,40 @@ impl Core {
         for _ in 0..POLISH_MAX_ROUNDS {
             let (raw, lambda) = self.solve_on_set(&lo, &hi, c, w)?;
             let mut changed = false;
+            // The equality problem frees first: a bound thruster whose multiplier pulls it
+            // off its bound is freed before any free thruster joins a bound (joins can leave
+            // fewer than three free columns, where the closed form has no answer).
+            if !soft {
+                let tol = KKT_TOL_REL * tmax;
+                for l in 0..N {
+                    let s = self.col_dot(l, &lambda) / self.r[l];
+                    if !self.fixed(l)
+                        && ((lo[l] && s > self.lo[l] + tol) || (hi[l] && s < self.hi[l] - tol))
+                    {
+                        (lo[l], hi[l], changed) = (false, false, true);
+                    }
+                }
+                if changed {
+                    continue;
+                }
+            }
+            // Then the free thruster farthest outside the box joins its bound, one a round
+            // (joining every one outside at once can also leave too few free columns).
+            let mut worst = (tol_b, usize::MAX);
             for l in 0..N {
                 if !lo[l] && !hi[l] {
-                    if raw[l] < self.lo[l] - tol_b {
-                        lo[l] = true;
-                        changed = true;
-                    } else if raw[l] > self.hi[l] + tol_b {
-                        hi[l] = true;
-                        changed = true;
+                    let out = (self.lo[l] - raw[l]).max(raw[l] - self.hi[l]);
+                    if out > worst.0 {
+                        worst = (out, l);
                     }
                 }
             }
-            if changed {
+            if let Some(l) = (worst.1 < N).then_some(worst.1) {
+                if raw[l] < self.lo[l] {
+                    lo[l] = true;
+                } else {
+                    hi[l] = true;
+                }
                 continue;
             }
             let mut t = [0.0; N];
@@ -618,19 +640,9 @@ impl Core {
                         (lo[l], hi[l], changed) = (false, false, true);
                     }
                 }
-            } else {
-                let tol = KKT_TOL_REL * tmax;
-                for l in 0..N {
-                    let s = self.col_dot(l, &lambda) / self.r[l];
-                    if !self.fixed(l)
-                        && ((lo[l] && s > self.lo[l] + tol) || (hi[l] && s < self.hi[l] - tol))
-                    {
-                        (lo[l], hi[l], changed) = (false, false, true);
-                    }
+                if changed {
+                    continue;
                 }
-            }
-            if changed {
-                continue;
             }
             let ok = if soft {
                 self.kkt_soft(&t, w)
@@ -1795,6 +1807,25 @@ mod tests {
                 );
             }
         }
+        // T5 wrongly at zero, T2, T3, T6 free: the closed form on that set is T3 = 0.7,
+        // T2 = T6 = -0.35 N (they cancel T3's torque), with lambda = (1.05, 0, -2.5); T5's
+        // multiplier 1.05 + 0.14 x 2.5 = 1.4 > 0 frees it (so do T4's and T8's, 0.35),
+        // before T2 and T6 may join zero, which would leave T3 alone: no closed form
+        let mut lo = [true; N];
+        for l in [1, 2, 5] {
+            lo[l] = false;
+        }
+        let t = core
+            .polish(lo, [false; N], false, &w)
+            .expect("an exact answer");
+        for l in 0..N {
+            assert!(
+                (t[l] - want[l]).abs() < 1e-12,
+                "hard, T{} = {}",
+                l + 1,
+                t[l]
+            );
+        }
         (want[2], want[4]) = (0.7, 0.7);
         let w = [2.0, 0.0, 0.0];
         for (lo, hi) in [([true; N], [false; N]), ([false; N], [false; N])] {
@@ -1808,6 +1839,83 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `polish` from the exact active set with one thruster wrong (a bound one freed, or a
+    /// free one put on a bound), on random problems of both kinds under eight weightings.
+    /// Any answer it gives is the optimum (the allocator's, checked against clarabel in the
+    /// stage tests); the soft problem always gets back to it; the equality problem, whose
+    /// closed form needs three free columns, mostly does (its frees before its joins and
+    /// one join a round: `polish_corrects_wrong_guesses` has the cases by hand). The
+    /// solvers hand `polish` the exact set, so only here do its corrections run.
+    #[test]
+    fn polish_recovers_from_one_wrong_thruster() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let (mut soft_flips, mut hard_flips, mut hard_recovered) = (0, 0, 0);
+        for config in 0..8 {
+            let p = Platform::ltu_slider();
+            let mut cfg = AllocationConfig::default();
+            if config > 0 {
+                cfg.thrust_weights =
+                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
+                cfg.wrench_weights =
+                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
+            }
+            let core = Core::new(&p, &cfg).unwrap();
+            let mut reference = Allocator::new(&p, &cfg).unwrap();
+            for case in 0..60 {
+                let beyond = case % 2 == 1;
+                let t: [f64; N] = std::array::from_fn(|_| {
+                    rng.random_range(0.0..1.0) * core.tmax * if beyond { 2.5 } else { 1.0 }
+                });
+                let w = core.wrench(&t);
+                let want = reference.allocate(&Vec3::new(w[0], w[1], w[2]));
+                let soft = want.saturated;
+                let at_lo = want.thrust_n.map(|v| v <= 1e-12 * core.tmax);
+                let at_hi = want.thrust_n.map(|v| v >= core.tmax * (1.0 - 1e-12));
+                for l in 0..N {
+                    let (mut lo, mut hi) = (at_lo, at_hi);
+                    if lo[l] || hi[l] {
+                        (lo[l], hi[l]) = (false, false);
+                    } else if want.thrust_n[l] < 0.5 * core.tmax {
+                        lo[l] = true;
+                    } else {
+                        hi[l] = true;
+                    }
+                    let what = format!("weights {config}, case {case}, thruster {}", l + 1);
+                    let got = core.polish(lo, hi, soft, &w);
+                    if soft {
+                        soft_flips += 1;
+                        assert!(got.is_some(), "{what}: soft, gave up");
+                    } else {
+                        hard_flips += 1;
+                        hard_recovered += usize::from(got.is_some());
+                    }
+                    if let Some(got) = got {
+                        for k in 0..N {
+                            assert!(
+                                (got[k] - want.thrust_n[k]).abs() <= 1e-9,
+                                "{what}: T{} = {} vs {}",
+                                k + 1,
+                                got[k],
+                                want.thrust_n[k]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            soft_flips > 1000 && hard_flips > 1000,
+            "{soft_flips} soft, {hard_flips} hard"
+        );
+        // (on this seed 2503 of 2664; 158 of the 161 others start from a set with fewer
+        // than three free columns, which has no closed form)
+        assert!(
+            hard_recovered > hard_flips / 2,
+            "{hard_recovered} of {hard_flips}"
+        );
     }
 
     /// The largest distance outside `[0, T_max]` of an iterate, by hand.
