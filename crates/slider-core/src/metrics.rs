@@ -512,9 +512,10 @@ mod tests {
     fn settling_and_duration_at_the_edges() {
         let b = [1.0; 6];
         let none = [0.0; 8];
+        let one = [0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         // x: 0.5, 0.25 (= rho, inside), 0.0; y: 0.0, 0.0, 0.5 (outside at the last tick)
         let rows = vec![
-            row(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], b, none, 5.0, 0.1),
+            row(0.0, [0.5, 0.0, 0.0, 0.0, 0.0, 0.0], b, one, 5.0, 0.1),
             row(0.25, [0.25, 0.0, 0.0, 0.0, 0.0, 0.0], b, none, 5.0, 0.1),
             row(0.5, [0.0, 0.5, 0.0, 0.0, 0.0, 0.0], b, none, 5.0, 0.1),
         ];
@@ -524,6 +525,9 @@ mod tests {
         assert_eq!(m.settle_time_s.theta, Some(0.0));
         assert_eq!(m.duration_s, 0.75);
         assert_eq!(m.ticks, 3);
+        // one tick of 0.7 N for 0.25 s on 5 kg (a period other than 1 s, so that
+        // thrust x period and thrust / period differ)
+        assert!((m.delta_v_mps - 0.035).abs() < 1e-15, "{}", m.delta_v_mps);
     }
 
     /// `metrics.json` with a `contacts` object: every metric as `to_json` writes it, then
