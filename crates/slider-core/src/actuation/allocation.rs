@@ -2200,6 +2200,33 @@ mod tests {
         assert_eq!(core.clamp_box(&x[..7]), None);
     }
 
+    /// The reference allocator's own counters and reset: a command beyond 100x capacity
+    /// is pre-conditioned (counted once per command), and `reset` clears the counters and
+    /// restores the nominal limits after a fault.
+    #[test]
+    fn clarabel_counts_preconditioning_and_resets() {
+        let (p, cfg) = ltu();
+        let mut c = ClarabelAllocator::new(&p, &cfg).unwrap();
+        c.allocate(&Vec3::new(1000.0, 0.0, 0.0));
+        c.allocate(&Vec3::new(0.0, -1000.0, 0.0));
+        c.allocate(&Vec3::new(0.7, 0.0, 0.0));
+        let s = c.stats();
+        assert_eq!((s.solves, s.preconditioned, s.clarabel), (3, 2, 3));
+        let mut limits = [(0.0, 0.7); N];
+        limits[2] = (0.0, 0.0);
+        c.set_thrust_limits(&limits).unwrap();
+        assert_eq!(c.thrust_limits()[2], (0.0, 0.0));
+        c.reset();
+        assert_eq!(c.stats(), AllocStats::default());
+        assert_eq!(c.thrust_limits(), [(0.0, 0.7); N]);
+        // and the nominal box is in use again: f_x = 0.7 N is T3 = T5 = 0.35 N
+        let t = c.allocate(&Vec3::new(0.7, 0.0, 0.0)).thrust_n;
+        assert!(
+            (t[2] - 0.35).abs() < 1e-9 && (t[4] - 0.35).abs() < 1e-9,
+            "{t:?}"
+        );
+    }
+
     #[test]
     fn non_finite_is_all_off_and_counted() {
         let (p, cfg) = ltu();
