@@ -914,8 +914,6 @@ impl ClarabelAllocator {
 
     /// Both phases on an already pre-conditioned (finite) wrench.
     fn solve(&mut self, w: &[f64; M_EQ]) -> ThrustCmd {
-        let core = &self.core;
-        let mut failures = 0_u32;
         self.b_hard[..M_EQ].copy_from_slice(w);
         let hard_status = match self.hard.update_b(&self.b_hard) {
             Ok(()) => {
@@ -924,25 +922,13 @@ impl ClarabelAllocator {
             }
             Err(_) => SolverStatus::NumericalError,
         };
-        match hard_status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                if hard_status != SolverStatus::Solved {
-                    failures += 1;
-                }
-                if let Some(t) = core.clamp_box(&self.hard.solution.x) {
-                    let t = self.polished(t, false, w);
-                    return self.core.command(t, false, AllocPath::Clarabel, failures);
-                }
-                failures += u32::from(hard_status == SolverStatus::Solved);
-            }
-            // The expected sign of saturation: not a failure.
-            SolverStatus::PrimalInfeasible => {}
-            _ => failures += 1,
+        let answer = self.core.clamp_box(&self.hard.solution.x);
+        let (answer, mut failures) = phase_outcome(hard_status, answer, true);
+        if let Some(t) = answer {
+            let t = self.polished(t, false, w);
+            return self.core.command(t, false, AllocPath::Clarabel, failures);
         }
-        let hard_infeasible = matches!(
-            hard_status,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
-        );
+        let core = &self.core;
         for l in 0..N {
             self.q_soft[l] = -(0..M_EQ)
                 .map(|i| core.rows[i][l] * core.q[i] * w[i])
@@ -955,25 +941,49 @@ impl ClarabelAllocator {
             }
             Err(_) => SolverStatus::NumericalError,
         };
-        match soft_status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                failures += u32::from(soft_status != SolverStatus::Solved);
-                match core.clamp_box(&self.soft.solution.x) {
-                    Some(t) => {
-                        let t = self.polished(t, true, w);
-                        let core = &self.core;
-                        // After a failed (not infeasible) equality solve, call it saturated
-                        // only if the best achievable wrench really misses the command.
-                        let saturated =
-                            hard_infeasible || core.residual_inf(&t, w) > 1e-6 * core.cap_scale;
-                        core.command(t, saturated, AllocPath::Clarabel, failures)
-                    }
-                    None => core.all_off(failures + 1),
-                }
+        let answer = self.core.clamp_box(&self.soft.solution.x);
+        let (answer, soft_failures) = phase_outcome(soft_status, answer, false);
+        failures += soft_failures;
+        match answer {
+            Some(t) => {
+                let t = self.polished(t, true, w);
+                let core = &self.core;
+                let saturated =
+                    soft_answer_saturated(hard_status, core.residual_inf(&t, w), core.cap_scale);
+                core.command(t, saturated, AllocPath::Clarabel, failures)
             }
-            _ => core.all_off(failures + 1),
+            None => self.core.all_off(failures),
         }
     }
+}
+
+/// What one clarabel phase gives the allocation: its answer (clamped into the box, `None`
+/// when not finite) if the status allows using it, and the failures it counts, at most one:
+/// `Solved` with a finite answer counts none; `AlmostSolved` is used and counted; an
+/// unusable answer or any other status is counted, except `PrimalInfeasible` of the
+/// equality phase (`infeasible_expected`), the expected sign of saturation.
+fn phase_outcome(
+    status: SolverStatus,
+    answer: Option<[f64; N]>,
+    infeasible_expected: bool,
+) -> (Option<[f64; N]>, u32) {
+    match status {
+        SolverStatus::Solved => (answer, u32::from(answer.is_none())),
+        SolverStatus::AlmostSolved => (answer, 1),
+        SolverStatus::PrimalInfeasible if infeasible_expected => (None, 0),
+        _ => (None, 1),
+    }
+}
+
+/// Whether the soft phase's answer counts as saturated: always after an equality phase
+/// that found (or almost found) the command infeasible; after an equality phase that
+/// failed otherwise, only if the answer misses the command by more than `1e-6` of the
+/// largest axis capacity (`residual_inf_n`: `max_i |(W T)_i - w_i|`).
+fn soft_answer_saturated(hard_status: SolverStatus, residual_inf_n: f64, cap_scale: f64) -> bool {
+    matches!(
+        hard_status,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+    ) || residual_inf_n > 1e-6 * cap_scale
 }
 
 // ---------------------------------------------------------------------------------------
@@ -2225,6 +2235,42 @@ mod tests {
             (t[2] - 0.35).abs() < 1e-9 && (t[4] - 0.35).abs() < 1e-9,
             "{t:?}"
         );
+    }
+
+    /// The reading of clarabel's statuses, by hand, for every status: which answers are
+    /// used and how many failures each phase counts.
+    #[test]
+    fn clarabel_statuses_by_hand() {
+        use SolverStatus as S;
+        let t = Some([0.1; N]);
+        assert_eq!(phase_outcome(S::Solved, t, true), (t, 0));
+        assert_eq!(phase_outcome(S::Solved, t, false), (t, 0));
+        assert_eq!(phase_outcome(S::Solved, None, true), (None, 1));
+        assert_eq!(phase_outcome(S::AlmostSolved, t, true), (t, 1));
+        assert_eq!(phase_outcome(S::AlmostSolved, None, false), (None, 1));
+        assert_eq!(phase_outcome(S::PrimalInfeasible, t, true), (None, 0));
+        assert_eq!(phase_outcome(S::PrimalInfeasible, t, false), (None, 1));
+        for s in [
+            S::Unsolved,
+            S::DualInfeasible,
+            S::AlmostPrimalInfeasible,
+            S::AlmostDualInfeasible,
+            S::MaxIterations,
+            S::MaxTime,
+            S::NumericalError,
+            S::InsufficientProgress,
+            S::CallbackTerminated,
+        ] {
+            assert_eq!(phase_outcome(s, t, true), (None, 1), "{s:?}");
+            assert_eq!(phase_outcome(s, t, false), (None, 1), "{s:?}");
+        }
+        // saturation of the soft answer: cap_scale 1.4 N, so the residual threshold is
+        // 1.4e-6 N
+        assert!(soft_answer_saturated(S::PrimalInfeasible, 0.0, 1.4));
+        assert!(soft_answer_saturated(S::AlmostPrimalInfeasible, 0.0, 1.4));
+        assert!(!soft_answer_saturated(S::NumericalError, 0.0, 1.4));
+        assert!(!soft_answer_saturated(S::MaxIterations, 1.3e-6, 1.4));
+        assert!(soft_answer_saturated(S::MaxIterations, 1.5e-6, 1.4));
     }
 
     #[test]
