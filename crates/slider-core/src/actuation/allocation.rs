@@ -1734,6 +1734,28 @@ mod tests {
         }
     }
 
+    /// `directions` by hand with unit weights (`J = I` before any constraint): `d2` is the
+    /// part of `|d|^2` outside the active columns, `dd` all of it, `z = J2 d2`, and with
+    /// one active column of `R = [r00]` the dual direction is `d0 / r00`.
+    #[test]
+    fn directions_by_hand() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        let mut gi = Gi::new(&fast.hard, &[0.0; N]);
+        let d = [3.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0, 12.0];
+        let (z, r, d2, dd) = gi.directions(&d);
+        assert_eq!((d2, dd), (169.0, 169.0));
+        assert_eq!(z, d);
+        assert_eq!(r, [0.0; N]);
+        gi.q = 1;
+        gi.r[0][0] = 2.0;
+        let (z, r, d2, dd) = gi.directions(&d);
+        assert_eq!((d2, dd), (160.0, 169.0));
+        assert_eq!(z, [0.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0, 12.0]);
+        assert_eq!(r[0], 1.5);
+    }
+
     #[test]
     fn infeasible_equality_run_leaves_a_farkas_certificate() {
         // f_x = 2 N > 1.4 N: the command is 0.6 N beyond the plane f_x = 1.4.
