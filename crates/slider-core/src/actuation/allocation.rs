@@ -2011,6 +2011,24 @@ mod tests {
             gi.q,
             "{what}: active flags"
         );
+        // the answer read off the run: active bounds exactly on their bound, the rest x
+        let (lo_set, hi_set) = gi.bound_sets();
+        let t = gi.thrusts(p);
+        for l in 0..N {
+            assert_eq!(
+                (lo_set[l], hi_set[l]),
+                (gi.active[LO + l], gi.active[HI + l]),
+                "{what}"
+            );
+            let want = if lo_set[l] {
+                p.lo[l]
+            } else if hi_set[l] {
+                p.hi[l]
+            } else {
+                gi.x[l].clamp(p.lo[l], p.hi[l])
+            };
+            assert_eq!(t[l], want, "{what}: thrust {l}");
+        }
         for c in LO..N_CON {
             assert!(
                 gi.slack(p, c, rhs) >= -1e-12 * p.tmax - tol,
