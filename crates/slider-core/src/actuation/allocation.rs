@@ -2313,6 +2313,23 @@ mod tests {
         assert!(soft_answer_saturated(S::MaxIterations, 1.5e-6, 1.4));
     }
 
+    /// A layout in general position (eight different directions and lever arms) has a
+    /// facet normal for each of its C(8, 2) = 28 pairs of columns, both signs: 56, the
+    /// most `MAX_FACETS` must hold. (The Slider's symmetric layout has far fewer.)
+    #[test]
+    fn a_general_layout_has_every_facet() {
+        let mut p = Platform::ltu_slider();
+        for (l, t) in p.thrusters.iter_mut().enumerate() {
+            let k = l as f64;
+            t.direction_deg = 17.0 + 41.0 * k + 3.0 * k * k;
+            t.position_in_body_m = [0.1 + 0.013 * k, -0.2 + 0.029 * k * k];
+        }
+        let core = Core::new(&p, &AllocationConfig::default()).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        assert_eq!(fast.n_facets, 56);
+        assert_eq!(MAX_FACETS, 56);
+    }
+
     #[test]
     fn non_finite_is_all_off_and_counted() {
         let (p, cfg) = ltu();
