@@ -1303,6 +1303,22 @@ mod reader_tests {
     }
 
     #[test]
+    fn payload_cells_read_as_names() {
+        // `none` and an empty cell are no payload; `a+b` is two
+        let full = log(3);
+        let mut lines: Vec<String> = full.lines().map(str::to_string).collect();
+        lines[1] = lines[1].replacen(",box,", ",none,", 1);
+        lines[2] = lines[2].replacen(",box,", ",,", 1);
+        lines[3] = lines[3].replacen(",box,", ",a+b,", 1);
+        let read = read_csv(&(lines.join("\n") + "\n"), "t.csv").unwrap();
+        let names: Vec<Vec<String>> = read.records.iter().map(|r| r.payloads.clone()).collect();
+        assert_eq!(
+            names,
+            vec![vec![], vec![], vec!["a".to_string(), "b".to_string()]]
+        );
+    }
+
+    #[test]
     fn a_complete_last_line_without_newline_is_kept() {
         let full = log(2);
         let read = read_csv(full.trim_end(), "t.csv").unwrap();
