@@ -2330,6 +2330,44 @@ mod tests {
         assert_eq!(MAX_FACETS, 56);
     }
 
+    /// The allocator through the pipeline's trait (what `Pipeline` holds): the nominal
+    /// limits are `[0, T_max]`, new limits take effect (a stuck-off T3 leaves T5 alone
+    /// for +x, so f_x = 0.7 N is met by T5 at T_max), and the default allocator uses the
+    /// active-set path.
+    #[test]
+    fn the_allocator_through_its_trait() {
+        let (p, cfg) = ltu();
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        assert!(a.uses_active_set());
+        let dyn_a: &mut dyn ThrustAllocator = &mut a;
+        assert_eq!(dyn_a.nominal_thrust_limits(), [(0.0, 0.7); N]);
+        let mut limits = [(0.0, 0.7); N];
+        limits[2] = (0.0, 0.0);
+        dyn_a.set_thrust_limits(&limits).unwrap();
+        let cmd = dyn_a.allocate(&Vec3::new(0.7, 0.0, 0.0));
+        assert_eq!(cmd.thrust_n[2], 0.0);
+        assert!((cmd.thrust_n[4] - 0.7).abs() < 1e-9, "{cmd:?}");
+        assert_eq!(a.thrust_limits(), limits);
+    }
+
+    /// `max_torque_nm`: a demand exactly at the cap is not clamped (nor saturated: 0.2 N m
+    /// is within the 0.392 N m four thrusters give), one beyond it is clamped to it.
+    #[test]
+    fn the_torque_cap_at_its_edge() {
+        let (p, mut cfg) = ltu();
+        cfg.max_torque_nm = Some(0.2);
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        let at = a.allocate(&Vec3::new(0.0, 0.0, 0.2));
+        assert!(!at.saturated, "{at:?}");
+        assert!((at.wrench_achieved_in_body.z - 0.2).abs() < 1e-9);
+        let beyond = a.allocate(&Vec3::new(0.0, 0.0, 0.3));
+        assert!(beyond.saturated);
+        assert!(
+            (beyond.wrench_achieved_in_body.z - 0.2).abs() < 1e-9,
+            "{beyond:?}"
+        );
+    }
+
     #[test]
     fn non_finite_is_all_off_and_counted() {
         let (p, cfg) = ltu();
