@@ -1858,6 +1858,23 @@ mod tests {
                 t[l]
             );
         }
+        // T3 wrongly at T_max, T2, T5, T6 free: T5 = 0, T2 = T6 = -0.35 N, lambda = (-0.35,
+        // 0, -2.5); T3's multiplier -0.35 - 0.35 = -0.7 < 0.7 frees it from its upper bound
+        let mut lo = [true; N];
+        let mut hi = [false; N];
+        for l in [1, 4, 5] {
+            lo[l] = false;
+        }
+        (lo[2], hi[2]) = (false, true);
+        let t = core.polish(lo, hi, false, &w).expect("an exact answer");
+        for l in 0..N {
+            assert!(
+                (t[l] - want[l]).abs() < 1e-12,
+                "hard from T3 high, T{} = {}",
+                l + 1,
+                t[l]
+            );
+        }
         (want[2], want[4]) = (0.7, 0.7);
         let w = [2.0, 0.0, 0.0];
         for (lo, hi) in [([true; N], [false; N]), ([false; N], [false; N])] {
