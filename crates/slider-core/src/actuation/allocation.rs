@@ -1899,26 +1899,16 @@ mod tests {
     /// solvers hand `polish` the exact set, so only here do its corrections run.
     #[test]
     fn polish_recovers_from_one_wrong_thruster() {
-        use rand::{RngExt, SeedableRng};
+        use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
         let (mut soft_flips, mut hard_flips, mut hard_recovered) = (0, 0, 0);
         for config in 0..8 {
             let p = Platform::ltu_slider();
-            let mut cfg = AllocationConfig::default();
-            if config > 0 {
-                cfg.thrust_weights =
-                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
-                cfg.wrench_weights =
-                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
-            }
+            let cfg = weighting(config, &mut rng);
             let core = Core::new(&p, &cfg).unwrap();
             let mut reference = Allocator::new(&p, &cfg).unwrap();
             for case in 0..60 {
-                let beyond = case % 2 == 1;
-                let t: [f64; N] = std::array::from_fn(|_| {
-                    rng.random_range(0.0..1.0) * core.tmax * if beyond { 2.5 } else { 1.0 }
-                });
-                let w = core.wrench(&t);
+                let w = random_command(&core, &mut rng, case % 2 == 1);
                 let want = reference.allocate(&Vec3::new(w[0], w[1], w[2]));
                 let soft = want.saturated;
                 let at_lo = want.thrust_n.map(|v| v <= 1e-12 * core.tmax);
@@ -1979,6 +1969,27 @@ mod tests {
         assert!((above.box_violation(&fast.hard) - 0.2).abs() < 1e-12);
         let below = Gi::new(&fast.hard, &[0.0, 0.7, 0.35, -0.3, 0.0, 0.0, 0.2, 0.75]);
         assert!((below.box_violation(&fast.hard) - 0.3).abs() < 1e-12);
+    }
+
+    /// The paper's unit weights for `config` 0, else thrust and wrench weights drawn over
+    /// two decades (weights that differ make the active-set runs drop bounds they added).
+    fn weighting(config: usize, rng: &mut rand_chacha::ChaCha8Rng) -> AllocationConfig {
+        use rand::RngExt;
+        let mut cfg = AllocationConfig::default();
+        if config > 0 {
+            cfg.thrust_weights = std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
+            cfg.wrench_weights = std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
+        }
+        cfg
+    }
+
+    /// `W T` of a random `T` in the box, or (`beyond`) of one up to 2.5 times beyond it
+    /// (mostly out of reach).
+    fn random_command(core: &Core, rng: &mut rand_chacha::ChaCha8Rng, beyond: bool) -> [f64; M_EQ] {
+        use rand::RngExt;
+        let scale = if beyond { 2.5 } else { 1.0 };
+        let t: [f64; N] = std::array::from_fn(|_| rng.random_range(0.0..1.0) * core.tmax * scale);
+        core.wrench(&t)
     }
 
     /// Constraint `c`'s normal `n_c` (`n_c^T x >= b_c`, equalities `= rhs`).
@@ -2075,31 +2086,21 @@ mod tests {
 
     #[test]
     fn goldfarb_idnani_runs_meet_their_optimality_conditions() {
-        use rand::{RngExt, SeedableRng};
+        use rand::SeedableRng;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let (mut n_hard, mut n_soft, mut most_active, mut n_drops) = (0, 0, 0, 0);
         // unit weights (the paper's), then random ones over two decades: weights that
         // differ make runs drop bounds they added
         for config in 0..8 {
             let p = Platform::ltu_slider();
-            let mut cfg = AllocationConfig::default();
-            if config > 0 {
-                cfg.thrust_weights =
-                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
-                cfg.wrench_weights =
-                    std::array::from_fn(|_| 10f64.powf(rng.random_range(-1.0..1.0)));
-            }
+            let cfg = weighting(config, &mut rng);
             let core = Core::new(&p, &cfg).unwrap();
             let fast = FastSolver::new(&core).unwrap();
             let mut reference = Allocator::new(&p, &cfg).unwrap();
             for case in 0..150 {
                 let what = format!("weights {config}, case {case}");
                 // W T of a T in the box (feasible), or of one pushed beyond it (mostly not)
-                let beyond = case % 2 == 1;
-                let t: [f64; N] = std::array::from_fn(|_| {
-                    rng.random_range(0.0..1.0) * core.tmax * if beyond { 2.5 } else { 1.0 }
-                });
-                let w = core.wrench(&t);
+                let w = random_command(&core, &mut rng, case % 2 == 1);
                 let Some((w, _)) = core.precondition(&Vec3::new(w[0], w[1], w[2])) else {
                     panic!("{what}: {w:?} refused")
                 };
