@@ -620,7 +620,8 @@ impl Core {
                     }
                 }
             }
-            if let Some(l) = (worst.1 < N).then_some(worst.1) {
+            let l = worst.1;
+            if l < N {
                 if raw[l] < self.lo[l] {
                     lo[l] = true;
                 } else {
