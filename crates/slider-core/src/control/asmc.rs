@@ -139,17 +139,14 @@ impl Asmc {
     pub fn config(&self) -> &AsmcConfig {
         &self.cfg
     }
-    /// Ticks whose input was not usable (non-finite error or `dt`, `dt < 0`) since the
-    /// last reset; each got a zero wrench.
-    pub fn invalid_input_count(&self) -> u64 {
-        self.invalid_inputs
-    }
 }
 
 impl Controller for Asmc {
     fn name(&self) -> &'static str {
         "asmc"
     }
+    /// Ticks whose input was not usable (non-finite error or `dt`, `dt < 0`) since the
+    /// last reset; each got a zero wrench.
     fn invalid_input_count(&self) -> u64 {
         self.invalid_inputs
     }

@@ -388,11 +388,6 @@ impl Blf {
     pub fn config(&self) -> &BlfConfig {
         &self.cfg
     }
-    /// Ticks whose input was not usable (non-finite, bound `<= 0`, `dt < 0`) since the
-    /// last reset; each got a zero wrench.
-    pub fn invalid_input_count(&self) -> u64 {
-        self.invalid_inputs
-    }
 }
 
 impl Controller for Blf {
@@ -407,6 +402,8 @@ impl Controller for Blf {
     fn allocation_feedback(&mut self, saturated: bool) {
         self.saturated = saturated;
     }
+    /// Ticks whose input was not usable (non-finite, bound `<= 0`, `dt < 0`) since the
+    /// last reset; each got a zero wrench.
     fn invalid_input_count(&self) -> u64 {
         self.invalid_inputs
     }

@@ -104,16 +104,13 @@ impl Pd {
     pub fn gains(&self) -> (Vec3, Vec3) {
         (self.kp, self.kd)
     }
-    /// Ticks whose error was not finite (each got a zero wrench).
-    pub fn invalid_input_count(&self) -> u64 {
-        self.invalid_inputs
-    }
 }
 
 impl Controller for Pd {
     fn name(&self) -> &'static str {
         "pd"
     }
+    /// Ticks whose error was not finite (each got a zero wrench).
     fn invalid_input_count(&self) -> u64 {
         self.invalid_inputs
     }

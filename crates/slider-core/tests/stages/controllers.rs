@@ -283,6 +283,38 @@ fn blf_adaptation_off_is_the_non_adaptive_part_of_eq_15() {
     assert!((tau_on[0] - expected[0]).abs() > 1e-3);
 }
 
+/// Eq. (7)'s `z = 1 / (b^2 - e^2)` is below 1 wherever a bound is wider than 1 (3 m, a
+/// heading bound of 2 rad, a rate bound of 1.5 m/s): the terms' lower cap (1e-100) must not
+/// lift it. Values from the definition, by hand: 1/8.99, 1/3.96, 1/2.21.
+#[test]
+fn blf_barrier_terms_below_one_for_wide_bounds() {
+    let b = BoundsNow {
+        b: Vec3::new(3.0, 0.5, 2.0),
+        b_dot: Vec3::zeros(),
+        bd: Vec3::new(1.5, 0.4, 0.6),
+        bd_dot: Vec3::zeros(),
+    };
+    let error = TrackingError {
+        e: Vec3::new(0.1, 0.0, -0.2),
+        ed: Vec3::new(0.2, 0.0, 0.0),
+    };
+    let t = slider_core::control::blf::blf_terms(&blf_cfg(0.01, 0.01), &error, &b).unwrap();
+    assert_rel(t.z_a.x, 1.0 / 8.99, 1e-14, "z_a,x");
+    assert_rel(t.z_a.z, 1.0 / 3.96, 1e-14, "z_a,theta");
+    assert_rel(t.z_b.x, 1.0 / 2.21, 1e-14, "z_b,x");
+    // and the narrow ones above 1: 1/0.25, 1/0.36
+    assert_rel(t.z_a.y, 4.0, 1e-14, "z_a,y");
+    assert_rel(t.z_b.z, 1.0 / 0.36, 1e-14, "z_b,theta");
+}
+
+/// Where `leak dt` underflows to 0 the hold step's gain `(1 - exp(-leak dt)) / leak` is its
+/// limit `dt` (and not `0 / leak`): `K' = K + forcing dt` = 1 + 1e200 x 1e-200 = 2.
+#[test]
+fn zoh_step_where_leak_times_dt_underflows() {
+    let next = slider_core::control::blf::zoh_leaky_step(1.0, 1e200, 1e-200, 1e-200);
+    assert_rel(next, 2.0, 1e-15, "K after the step");
+}
+
 #[test]
 fn blf_zoh_composes_exactly_for_a_held_state() {
     // With a constant state the forcing ||s|| chi_j is constant, and the exact ZOH step
@@ -314,6 +346,71 @@ fn blf_reset_restores_initial_gains() {
     assert_ne!(blf.gains(), [0.1; 6]);
     blf.reset();
     assert_eq!(blf.gains(), [0.1; 6]);
+}
+
+/// `reset` through the trait (what the run session calls) puts each controller back where
+/// a fresh one starts: no invalid input counted, and the same output on the next two ticks
+/// (the second one uses the gains the first integrated). The BLF with the saturation remedy
+/// must also forget the saturation reported just before the reset, or its first tick after
+/// it would not integrate.
+#[test]
+fn every_controller_resets_through_its_trait() {
+    let b = bounds(B, BD);
+    let good = input(E, ED, b, 0.1);
+    let bad = input([f64::NAN, 0.0, 0.0], [0.0; 3], b, 0.1);
+    let fresh: [(&str, fn() -> Box<dyn Controller>); 4] = [
+        ("blf", || Box::new(Blf::new(blf_cfg(0.01, 0.01)))),
+        ("blf freeze_on_saturation", || {
+            Box::new(Blf::new(BlfConfig {
+                remedy: Remedy::FreezeOnSaturation,
+                ..blf_cfg(0.01, 0.01)
+            }))
+        }),
+        ("asmc", || Box::new(Asmc::new(asmc_cfg(0.01)))),
+        ("pd", || {
+            Box::new(slider_core::control::pd::Pd::new(
+                &slider_core::control::pd::PdConfig::default(),
+                &slider_core::platform::Platform::ltu_slider(),
+            ))
+        }),
+    ];
+    for (name, make) in fresh {
+        let mut used = make();
+        let first = used.update(&good);
+        for _ in 0..3 {
+            used.update(&good);
+        }
+        used.update(&bad);
+        used.allocation_feedback(true);
+        assert_eq!(used.invalid_input_count(), 1, "{name}");
+        if name != "pd" {
+            // the adaptive gains moved, so a missing reset would show
+            assert_ne!(used.update(&good).gains, first.gains, "{name}");
+        }
+        used.reset();
+        assert_eq!(used.invalid_input_count(), 0, "{name}");
+        let mut new = make();
+        for tick in 0..2 {
+            assert_eq!(
+                used.update(&good),
+                new.update(&good),
+                "{name}, tick {tick} after reset"
+            );
+        }
+    }
+}
+
+/// A scenario that leaves `adaptation` out gets the paper's law (Eq. 16 on).
+#[test]
+fn blf_adaptation_defaults_to_the_papers_law() {
+    let cfg: BlfConfig = toml::from_str(
+        "phi = [1.2, 1.2, 1.5]\nlambda = [2, 2, 0.3]\nk0 = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]\n\
+         eta = [0.1, 0.1, 0.1, 0.1, 0.1, 0.1]\neps = 0.01\nbarrier_margin = 0.01",
+    )
+    .unwrap();
+    assert!(cfg.adaptation);
+    assert_eq!(cfg.remedy, Remedy::None);
+    assert_eq!(cfg, blf_cfg(0.01, 0.01));
 }
 
 // ---------------------------------------------------------------------------------------
