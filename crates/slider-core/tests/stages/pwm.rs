@@ -106,6 +106,22 @@ fn drop_policy_removes_short_pulses() {
     assert_eq!(p.on_steps_for(0.21), 15); // 0.03 s
 }
 
+/// The comparisons with the minimum on-time allow `1e-12` of the period (1e-13 s here) for
+/// the rounding of `duty * period`, and no more: a pulse 1e-14 s short of 0.02 s is kept
+/// as it is, one 1e-12 s short is dropped, and the same at half the minimum for `Nearest`.
+#[test]
+fn the_rounding_slack_is_1e_12_of_the_period() {
+    // T = t_on / period * T_max
+    let thrust = |t_on: f64| t_on / 0.1 * TMAX;
+    let drop = pwm(0.1, 0.02, MinOnPolicy::Drop);
+    let kept = drop.on_time_s(thrust(0.02 - 1e-14));
+    assert!((kept - (0.02 - 1e-14)).abs() < 1e-16, "kept {kept:e}");
+    assert_eq!(drop.on_time_s(thrust(0.02 - 1e-12)), 0.0);
+    let nearest = pwm(0.1, 0.02, MinOnPolicy::Nearest);
+    assert_eq!(nearest.on_time_s(thrust(0.01 - 1e-14)), 0.02);
+    assert_eq!(nearest.on_time_s(thrust(0.01 - 1e-12)), 0.0);
+}
+
 #[test]
 fn stretch_policy_lengthens_short_pulses() {
     let p = pwm(0.1, 0.02, MinOnPolicy::Stretch);
