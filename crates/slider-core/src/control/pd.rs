@@ -178,6 +178,18 @@ mod tests {
         // At the steady-state bound: about half of the 1.4 N / 0.392 N m of one axis.
         assert!((kp.x * 0.07 / 1.4 - 0.5094).abs() < 1e-4);
         assert!((kp.z * 0.4 / 0.392 - 0.4457).abs() < 1e-4);
+        // Under- and over-damped: Kd = 2 zeta wn m = 2 x 0.5 x 1.5 x 4.528 = 6.792 N s/m,
+        // 2 x 2 x 1.5 x 4.528 = 27.168 N s/m, 2 x 0.7 x 2 x 0.1092 = 0.30576 N m s/rad;
+        // Kp does not depend on zeta.
+        let cfg = PdConfig {
+            damping_ratio: [0.5, 2.0, 0.7],
+            ..PdConfig::default()
+        };
+        let (kp2, kd) = cfg.gains(4.528, 0.1092);
+        assert_eq!(kp2, kp);
+        assert!((kd.x - 6.792).abs() < 1e-12, "{}", kd.x);
+        assert!((kd.y - 27.168).abs() < 1e-12, "{}", kd.y);
+        assert!((kd.z - 0.30576).abs() < 1e-12, "{}", kd.z);
     }
 
     #[test]
