@@ -358,7 +358,8 @@ fn every_controller_resets_through_its_trait() {
     let b = bounds(B, BD);
     let good = input(E, ED, b, 0.1);
     let bad = input([f64::NAN, 0.0, 0.0], [0.0; 3], b, 0.1);
-    let fresh: [(&str, fn() -> Box<dyn Controller>); 4] = [
+    type Fresh = fn() -> Box<dyn Controller>;
+    let fresh: [(&str, Fresh); 4] = [
         ("blf", || Box::new(Blf::new(blf_cfg(0.01, 0.01)))),
         ("blf freeze_on_saturation", || {
             Box::new(Blf::new(BlfConfig {
