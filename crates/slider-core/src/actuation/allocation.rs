@@ -1891,6 +1891,170 @@ mod tests {
         }
     }
 
+    /// Which side of its box thruster `l` is on in a guess: `Some(false)` at its lower bound,
+    /// `Some(true)` at its upper one, `None` free.
+    type Side = Option<bool>;
+
+    /// A command on the line `w0 + a w_l` (`w_l` column `l` of `W`) where `f`, affine in
+    /// the command for a fixed guess, equals `target` to 1e-14 (a secant and one correction).
+    fn placed(
+        core: &Core,
+        w0: &[f64; M_EQ],
+        l: usize,
+        f: &dyn Fn(&[f64; M_EQ]) -> Option<f64>,
+        target: f64,
+    ) -> Option<[f64; M_EQ]> {
+        let along = |a: f64| [0, 1, 2].map(|i| w0[i] + a * core.rows[i][l]);
+        let f0 = f(w0)?;
+        let slope = (f(&along(1e-3))? - f0) / 1e-3;
+        if slope.abs() < 1e-3 {
+            return None;
+        }
+        let mut a = (target - f0) / slope;
+        a -= (f(&along(a))? - target) / slope;
+        let w = along(a);
+        ((f(&w)? - target).abs() < 1e-14).then_some(w)
+    }
+
+    /// A guess (`lo`, `hi`) and a command for which thruster `l`, on side `side`, has the
+    /// quantity polish compares with a tolerance at `target`: its multiplier
+    /// `w_l^T lambda / R_l` (hard, bound), its closed-form value (hard, free) or its gradient
+    /// (soft, bound), while every other thruster is at least 1e-6 from its own edge: free
+    /// ones inside the box, bound ones with a multiplier or gradient that keeps them bound,
+    /// and (hard) at least three free columns besides `l`. Searched from the exact answers
+    /// to seeded random commands.
+    fn edge_case(
+        core: &Core,
+        reference: &mut Allocator,
+        soft: bool,
+        side: Side,
+        target: &dyn Fn(&[f64; M_EQ]) -> f64,
+    ) -> ([bool; N], [bool; N], [f64; M_EQ], usize) {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
+        let c = if soft { core.mu } else { 0.0 };
+        let margin = 1e-6;
+        for _ in 0..2000 {
+            let w0 = random_command(core, &mut rng, soft);
+            let want = reference.allocate(&Vec3::new(w0[0], w0[1], w0[2]));
+            if want.saturated != soft {
+                continue;
+            }
+            let lo0 = want.thrust_n.map(|v| v <= 1e-12 * core.tmax);
+            let hi0 = want.thrust_n.map(|v| v >= core.tmax * (1.0 - 1e-12));
+            for l in 0..N {
+                if (side == Some(false) && !lo0[l])
+                    || (side == Some(true) && !hi0[l])
+                    || (side.is_none() && (lo0[l] || hi0[l]))
+                {
+                    continue;
+                }
+                let (lo, hi) = (lo0, hi0);
+                // the quantity of thruster k on this guess, at command w
+                let quantity = |k: usize, w: &[f64; M_EQ]| -> Option<f64> {
+                    let (raw, lambda) = core.solve_on_set(&lo, &hi, c, w)?;
+                    Some(if !lo[k] && !hi[k] {
+                        raw[k]
+                    } else if soft {
+                        let t: [f64; N] =
+                            std::array::from_fn(|j| raw[j].clamp(core.lo[j], core.hi[j]));
+                        core.soft_gradient(&t, w).0[k]
+                    } else {
+                        core.col_dot(k, &lambda) / core.r[k]
+                    })
+                };
+                let Some(w) = placed(core, &w0, l, &|w| quantity(l, w), target(&w0)) else {
+                    continue;
+                };
+                let free = (0..N).filter(|&k| k != l && !lo[k] && !hi[k]).count();
+                let clear = (0..N).filter(|&k| k != l).all(|k| {
+                    let Some(q) = quantity(k, &w) else {
+                        return false;
+                    };
+                    if !lo[k] && !hi[k] {
+                        q >= core.lo[k] + margin && q <= core.hi[k] - margin
+                    } else if soft {
+                        // at lo the gradient must be >= 0, at hi <= 0
+                        if lo[k] { q >= margin } else { q <= -margin }
+                    } else if lo[k] {
+                        q <= core.lo[k] - margin
+                    } else {
+                        q >= core.hi[k] + margin
+                    }
+                });
+                if clear && (soft || free >= 3) {
+                    return (lo, hi, w, l);
+                }
+            }
+        }
+        panic!("no command puts a thruster there (soft {soft}, side {side:?})")
+    }
+
+    /// `polish`'s tolerances at their edges, each from both sides where a mutant moves it
+    /// (`edge_case` places one thruster's quantity there, everything else well clear). The
+    /// equality problem: a bound thruster's multiplier within `1e-9 T_max` (7e-10 N) of its
+    /// bound, on either side, stays bound; at 1e-9 N beyond it, it is freed. A free
+    /// thruster whose closed-form value is 1.07e-12 N below zero, beyond `1e-12 T_max`
+    /// (7e-13 N), joins its bound, so the answer solves `W T = w` to rounding, not to
+    /// 1e-12. The soft problem: a bound thruster whose gradient is 0.7 of `1e-9` times the
+    /// gradient's scale (about 1.4) on the wrong side stays bound.
+    #[test]
+    fn polish_tolerances_at_their_edges() {
+        // a layout without antiparallel pairs (in the LTU one, a pair's multipliers and
+        // values are tied: one at its edge puts the other at its own)
+        let (mut p, cfg) = ltu();
+        general_layout(&mut p);
+        let core = Core::new(&p, &cfg).unwrap();
+        let mut reference = Allocator::new(&p, &cfg).unwrap();
+        let (tmax, tol) = (core.tmax, KKT_TOL_REL * core.tmax);
+        let hard = |core: &Core, reference: &mut Allocator, side: Side, target: f64| {
+            let (lo, hi, w, l) = edge_case(core, reference, false, side, &|_| target);
+            let got = core.polish(lo, hi, false, &w);
+            (got, l, w)
+        };
+        // multipliers just inside the tolerance, above and below the lower bound: kept there
+        for target in [0.43 * tol, -0.43 * tol] {
+            let (got, l, _) = hard(&core, &mut reference, Some(false), target);
+            let t = got.unwrap_or_else(|| panic!("no answer at multiplier {target:e}"));
+            assert_eq!(t[l], 0.0, "multiplier {target:e}: T{} = {:e}", l + 1, t[l]);
+        }
+        // and at the upper bound, just above it
+        let (got, l, _) = hard(&core, &mut reference, Some(true), tmax + 0.43 * tol);
+        let t = got.expect("an answer with the multiplier just above T_max");
+        assert_eq!(t[l], core.hi[l]);
+        // beyond the tolerance (1e-9 N = 1.43 tol): freed, on both sides
+        let (got, l, _) = hard(&core, &mut reference, Some(false), 1e-9);
+        let t = got.expect("an answer with the multiplier 1e-9 N above zero");
+        assert!(t[l] > 0.0 && t[l] < 1e-8, "T{} = {:e}", l + 1, t[l]);
+        let (got, l, _) = hard(&core, &mut reference, Some(true), tmax - 1e-9);
+        let t = got.expect("an answer with the multiplier 1e-9 N below T_max");
+        assert!(
+            t[l] < core.hi[l] && t[l] > core.hi[l] - 1e-8,
+            "T{} = {:e}",
+            l + 1,
+            t[l]
+        );
+        // a free thruster 1.07e-12 N below zero joins it: the residual is rounding only
+        let (got, l, w) = hard(&core, &mut reference, None, -1.07e-12);
+        let t = got.expect("an answer with a free thruster just below zero");
+        assert_eq!(t[l], 0.0);
+        let residual = core.residual_inf(&t, &w);
+        assert!(residual <= 1e-14, "|W T - w| = {residual:e}");
+        // soft: the gradient's tolerance is relative to its scale
+        let target = |w: &[f64; M_EQ]| {
+            let scale = core.soft_gradient(&[0.0; N], w).1;
+            -0.7 * KKT_TOL_REL * scale
+        };
+        let (lo, hi, w, l) = edge_case(&core, &mut reference, true, Some(false), &target);
+        let scale = core.soft_gradient(&[0.0; N], &w).1;
+        assert!(
+            scale > 1.2,
+            "scale {scale}: the mutants 1e-9 / scale and 1e-9 scale must differ"
+        );
+        let t = core.polish(lo, hi, true, &w).expect("a soft answer");
+        assert_eq!(t[l], 0.0, "soft, T{} = {:e}", l + 1, t[l]);
+    }
+
     /// `polish` from the exact active set with one thruster wrong (a bound one freed, or a
     /// free one put on a bound), on random problems of both kinds under eight weightings.
     /// Any answer it gives is the optimum (the allocator's, checked against clarabel in the
@@ -2338,15 +2502,20 @@ mod tests {
     #[test]
     fn a_general_layout_has_every_facet() {
         let mut p = Platform::ltu_slider();
+        general_layout(&mut p);
+        let core = Core::new(&p, &AllocationConfig::default()).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        assert_eq!(fast.n_facets, 56);
+        assert_eq!(MAX_FACETS, 56);
+    }
+
+    /// Eight thrusters in general position: no two parallel, no three concurrent.
+    fn general_layout(p: &mut Platform) {
         for (l, t) in p.thrusters.iter_mut().enumerate() {
             let k = l as f64;
             t.direction_deg = 17.0 + 41.0 * k + 3.0 * k * k;
             t.position_in_body_m = [0.1 + 0.013 * k, -0.2 + 0.029 * k * k];
         }
-        let core = Core::new(&p, &AllocationConfig::default()).unwrap();
-        let fast = FastSolver::new(&core).unwrap();
-        assert_eq!(fast.n_facets, 56);
-        assert_eq!(MAX_FACETS, 56);
     }
 
     /// The allocator through the pipeline's trait (what `Pipeline` holds): the nominal
