@@ -1786,6 +1786,36 @@ mod writer_tests {
         assert!(ties > 100, "{ties} ties where zmij differs");
     }
 
+    /// Ties below 1, written `0.ddd` (the slow path, with one to four leading zeros):
+    /// `x = m 2^e` for odd `m` has `-e` fraction digits, the last a 5, and where its
+    /// shortest form has one digit fewer it is a tie between two neighbours
+    /// (`0.50000762939453125 = 65537 2^-17` is `...5312` by zmij, `...5313` by `{}`). From
+    /// 0.5, 0.0625, 0.001 and 0.0001 on.
+    #[test]
+    fn exact_ties_below_one_round_up_like_display() {
+        let mut b = Vec::new();
+        let mut ties = 0;
+        for (e, m0) in [(-17, 65537u64), (-18, 16385), (-20, 1049), (-21, 211)] {
+            let before = ties;
+            for j in 0..1000 {
+                let m = m0 + 2 * j;
+                let x = m as f64 * 2f64.powi(e);
+                assert!(x < 1.0 && x > 1e-5);
+                b.clear();
+                push_f64(&mut b, x);
+                let shown = format!("{x}");
+                assert_eq!(std::str::from_utf8(&b).unwrap(), shown, "m = {m}, e = {e}");
+                ties += usize::from(zmij::Buffer::new().format(x) != shown);
+            }
+            // (Python's repr, another shortest-digits implementation, finds hundreds of
+            // ties in each of these ranges)
+            assert!(ties - before >= 50, "e = {e}: {} ties", ties - before);
+        }
+        b.clear();
+        push_f64(&mut b, 0.500_007_629_394_531_25);
+        assert_eq!(b, b"0.5000076293945313");
+    }
+
     fn any_f64() -> impl Strategy<Value = f64> {
         prop_oneof![
             // any bit pattern: subnormals, huge, tiny, NaN, infinities
