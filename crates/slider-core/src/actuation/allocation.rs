@@ -883,27 +883,25 @@ impl ClarabelAllocator {
     }
 
     /// clarabel's (clamped) answer `t`, polished when that is on and succeeds: the active
-    /// set is read off clarabel's solution (a bound is active where its dual exceeds its
-    /// slack) and `Core::polish` re-solves it exactly, accepting only a KKT-checked answer.
+    /// set is read off clarabel's solution ([`active_set_guess`]) and `Core::polish`
+    /// re-solves it exactly, accepting only a KKT-checked answer.
     fn polished(&mut self, t: [f64; N], soft: bool, w: &[f64; M_EQ]) -> [f64; N] {
         if !self.polish {
             return t;
         }
-        // Cone rows: hard [eq 3, upper 8, lower 8], soft [upper 8, lower 8].
-        let (sol, hi0) = if soft {
-            (&self.soft.solution, 0)
+        let (lo, hi) = if soft {
+            active_set_guess(
+                &self.soft.solution.z,
+                &self.soft.solution.s,
+                SOFT_BOUND_ROWS,
+            )
         } else {
-            (&self.hard.solution, M_EQ)
+            active_set_guess(
+                &self.hard.solution.z,
+                &self.hard.solution.s,
+                HARD_BOUND_ROWS,
+            )
         };
-        let lo0 = hi0 + N;
-        let mut lo = [false; N];
-        let mut hi = [false; N];
-        let core = &self.core;
-        for l in 0..N {
-            let mid = 0.5 * (core.lo[l] + core.hi[l]);
-            hi[l] = sol.z[hi0 + l] > sol.s[hi0 + l] && t[l] > mid;
-            lo[l] = sol.z[lo0 + l] > sol.s[lo0 + l] && t[l] <= mid;
-        }
         match self.core.polish(lo, hi, soft, w) {
             Some(p) => {
                 self.stats.polished += 1;
@@ -956,6 +954,27 @@ impl ClarabelAllocator {
             None => self.core.all_off(failures),
         }
     }
+}
+
+/// Where the bound rows of clarabel's cones start, upper then lower (eight each): hard
+/// problem `[equality 3, upper 8, lower 8]`, soft problem `[upper 8, lower 8]`.
+const HARD_BOUND_ROWS: (usize, usize) = (M_EQ, M_EQ + N);
+const SOFT_BOUND_ROWS: (usize, usize) = (0, N);
+
+/// The active set `(lo, hi)` read off a conic solution with duals `z` and slacks `s`: a
+/// bound is active where the dual of its row exceeds the row's slack (upper bounds in rows
+/// `rows.0 ..`, lower ones in `rows.1 ..`). At a converged interior point complementarity
+/// (`z s ~ 0` per row) lets at most one bound of a thruster with `lo < hi` pass, since
+/// their slacks add up to `hi - lo`; where both do (a fixed thruster, or an answer that
+/// did not converge) `Core::polish` pins the fixed one and checks the rest.
+fn active_set_guess(z: &[f64], s: &[f64], rows: (usize, usize)) -> ([bool; N], [bool; N]) {
+    let mut lo = [false; N];
+    let mut hi = [false; N];
+    for l in 0..N {
+        hi[l] = z[rows.0 + l] > s[rows.0 + l];
+        lo[l] = z[rows.1 + l] > s[rows.1 + l];
+    }
+    (lo, hi)
 }
 
 /// What one clarabel phase gives the allocation: its answer (clamped into the box, `None`
@@ -2457,6 +2476,42 @@ mod tests {
         assert!(
             (t[2] - 0.35).abs() < 1e-9 && (t[4] - 0.35).abs() < 1e-9,
             "{t:?}"
+        );
+    }
+
+    /// The active set read off duals and slacks, by hand: a bound is active where its
+    /// row's dual exceeds its slack (not where they are equal), in the bound rows of each
+    /// problem's cones, which hold 3 + 16 and 16 rows.
+    #[test]
+    fn active_set_guess_by_hand() {
+        let (p, cfg) = ltu();
+        let c = ClarabelAllocator::new(&p, &cfg).unwrap();
+        assert_eq!(c.hard.solution.z.len(), HARD_BOUND_ROWS.1 + N);
+        assert_eq!(HARD_BOUND_ROWS, (M_EQ, M_EQ + N));
+        assert_eq!(c.soft.solution.z.len(), SOFT_BOUND_ROWS.1 + N);
+        assert_eq!(SOFT_BOUND_ROWS, (0, N));
+        // hard rows: equality 0..3, upper 3..11, lower 11..19
+        let mut z = [0.0; M_EQ + 2 * N];
+        let mut s = [0.1; M_EQ + 2 * N];
+        // the equality rows' duals are not bounds
+        z[..M_EQ].fill(5.0);
+        // T1 at T_max, T2 at zero
+        (z[3], s[3]) = (0.3, 1e-9);
+        (z[12], s[12]) = (0.2, 1e-10);
+        // T3: dual equal to slack on both rows, so free
+        (z[5], s[5], z[13], s[13]) = (0.1, 0.1, 0.1, 0.1);
+        // T8 fixed: both rows pass
+        (z[10], s[10], z[18], s[18]) = (1.0, 0.0, 1.0, 0.0);
+        let want_hi = [true, false, false, false, false, false, false, true];
+        let want_lo = [false, true, false, false, false, false, false, true];
+        assert_eq!(
+            active_set_guess(&z, &s, HARD_BOUND_ROWS),
+            (want_lo, want_hi)
+        );
+        // the same bound rows without the equality rows, as the soft problem has them
+        assert_eq!(
+            active_set_guess(&z[M_EQ..], &s[M_EQ..], SOFT_BOUND_ROWS),
+            (want_lo, want_hi)
         );
     }
 
