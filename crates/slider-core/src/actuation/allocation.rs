@@ -2479,6 +2479,25 @@ mod tests {
         );
     }
 
+    /// A clarabel phase that stops early (a termination callback here; a numerical failure
+    /// in use) counts one failure, and the two phases' failures add up: with the soft
+    /// phase stopped, an out-of-reach command (f_x = 3 N of the 1.4 N the box gives) gets
+    /// every thruster off and one failure (its equality phase is infeasible, as expected:
+    /// none); a reachable one never gets to the soft phase; with both stopped, two.
+    #[test]
+    fn clarabel_phase_failures_add_up() {
+        let (p, cfg) = ltu();
+        let mut c = ClarabelAllocator::new(&p, &cfg).unwrap();
+        c.soft.set_termination_callback(|_| true);
+        let cmd = c.allocate(&Vec3::new(3.0, 0.0, 0.0));
+        assert_eq!((cmd.solver_failures, cmd.thrust_n), (1, [0.0; N]));
+        let cmd = c.allocate(&Vec3::new(0.7, 0.0, 0.0));
+        assert_eq!(cmd.solver_failures, 0);
+        c.hard.set_termination_callback(|_| true);
+        let cmd = c.allocate(&Vec3::new(0.7, 0.0, 0.0));
+        assert_eq!((cmd.solver_failures, cmd.thrust_n), (2, [0.0; N]));
+    }
+
     /// The active set read off duals and slacks, by hand: a bound is active where its
     /// row's dual exceeds its slack (not where they are equal), in the bound rows of each
     /// problem's cones, which hold 3 + 16 and 16 rows.
