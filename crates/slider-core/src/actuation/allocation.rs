@@ -1791,6 +1791,29 @@ mod tests {
         assert!(core.infeasibility_margin(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]) < 0.0);
     }
 
+    /// A run may take [`ACTIVE_SET_MAX_STEPS`] add/drop steps in all and no more: the run
+    /// for f_x = 0.7 N (which adds the bounds of the thrusters the least-norm answer drives
+    /// negative) finishes when it starts with just enough steps left, and stops at the cap
+    /// with one step fewer.
+    #[test]
+    fn the_step_cap_allows_exactly_its_steps() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        let w = [0.7, 0.0, 0.0];
+        let mut fresh = Gi::new(&fast.hard, &[0.0; N]);
+        assert_eq!(fresh.run(&fast.hard, &w), GiOutcome::Optimal);
+        let needed = fresh.steps;
+        assert!(needed >= 2, "{needed} steps");
+        let mut just = Gi::new(&fast.hard, &[0.0; N]);
+        just.steps = ACTIVE_SET_MAX_STEPS - needed;
+        assert_eq!(just.run(&fast.hard, &w), GiOutcome::Optimal);
+        assert_eq!(just.x, fresh.x);
+        let mut short = Gi::new(&fast.hard, &[0.0; N]);
+        short.steps = ACTIVE_SET_MAX_STEPS - needed + 1;
+        assert_eq!(short.run(&fast.hard, &w), GiOutcome::StepCap);
+    }
+
     /// Eq. (17)'s zonotope by hand: along `y`, the nominal box supports `T_max sum_l
     /// max(0, w_l^T y)`; the margin is `(y^T w - support) / |y|`, independent of `|y|`.
     #[test]
