@@ -1061,6 +1061,13 @@ const HI: usize = M_EQ + N;
 /// Squared-norm ratio below which a constraint normal counts as dependent on the active ones.
 const DEPENDENT_RATIO: f64 = 1e-24;
 
+/// Whether a constraint's normal is dependent on the active ones: `d2`, the squared norm of
+/// its part outside their span, is at most [`DEPENDENT_RATIO`] times `dd`, its whole
+/// squared norm (an angle below 1e-12 rad), or not a number.
+fn dependent(d2: f64, dd: f64) -> bool {
+    d2 <= DEPENDENT_RATIO * dd || d2.is_nan()
+}
+
 impl Gi {
     fn new(p: &GiProblem, x0: &[f64; N]) -> Self {
         Self {
@@ -1208,7 +1215,7 @@ impl Gi {
         for c in 0..p.n_eq {
             let d = self.d_of(p, c);
             let (z, r, d2, dd) = self.directions(&d);
-            if d2 <= DEPENDENT_RATIO * dd || d2.is_nan() {
+            if dependent(d2, dd) {
                 return GiOutcome::Degenerate;
             }
             let t = -self.slack(p, c, rhs) / d2;
@@ -1259,10 +1266,10 @@ impl Gi {
                     }
                 }
                 // Full (primal) step: makes the violated bound active.
-                let t2 = if d2 > DEPENDENT_RATIO * dd {
-                    -s_p / d2
-                } else {
+                let t2 = if dependent(d2, dd) {
                     f64::INFINITY
+                } else {
+                    -s_p / d2
                 };
                 let t = t1.min(t2);
                 if t == f64::INFINITY {
@@ -1789,6 +1796,14 @@ mod tests {
         assert!(m > 0.0 && m <= 0.6 + 1e-12, "margin {m}");
         // A feasible command has no positive margin along any direction.
         assert!(core.infeasibility_margin(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]) < 0.0);
+    }
+
+    /// The dependency test by hand: `d2 <= 1e-24 dd`, equality included, or NaN.
+    #[test]
+    fn dependent_by_hand() {
+        assert!(dependent(1e-24, 1.0) && dependent(3e-24, 4.0) && dependent(0.0, 0.0));
+        assert!(!dependent(5e-24, 4.0) && !dependent(1e-23, 1.0) && !dependent(1e-300, 0.0));
+        assert!(dependent(f64::NAN, 1.0));
     }
 
     /// A run may take [`ACTIVE_SET_MAX_STEPS`] add/drop steps in all and no more: the run
