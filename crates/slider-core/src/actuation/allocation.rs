@@ -1798,6 +1798,26 @@ mod tests {
         assert!(core.infeasibility_margin(&[1.0, 0.0, 0.0], &[1.0, 0.0, 0.0]) < 0.0);
     }
 
+    /// When the active-set path gives up (here its equality rows are poisoned with a NaN,
+    /// so its run is degenerate), clarabel answers, on its own path, and each give-up is
+    /// counted once: f_x = 0.7 N is still T3 = T5 = 0.35 N.
+    #[test]
+    fn a_rejected_active_set_answer_falls_back_to_clarabel_and_is_counted() {
+        let (p, cfg) = ltu();
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        a.fast.as_mut().unwrap().hard.rows[0][0] = f64::NAN;
+        for k in 1..=3 {
+            let cmd = a.allocate(&Vec3::new(0.7, 0.0, 0.0));
+            assert_eq!(cmd.path, AllocPath::Clarabel);
+            assert_eq!(a.stats().active_set_rejected, k);
+            let t = cmd.thrust_n;
+            assert!(
+                (t[2] - 0.35).abs() < 1e-9 && (t[4] - 0.35).abs() < 1e-9,
+                "{t:?}"
+            );
+        }
+    }
+
     /// The dependency test by hand: `d2 <= 1e-24 dd`, equality included, or NaN.
     #[test]
     fn dependent_by_hand() {
