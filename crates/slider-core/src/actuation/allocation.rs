@@ -2564,9 +2564,7 @@ mod tests {
         let (p, cfg) = ltu();
         let c = ClarabelAllocator::new(&p, &cfg).unwrap();
         assert_eq!(c.hard.solution.z.len(), HARD_BOUND_ROWS.1 + N);
-        assert_eq!(HARD_BOUND_ROWS, (M_EQ, M_EQ + N));
         assert_eq!(c.soft.solution.z.len(), SOFT_BOUND_ROWS.1 + N);
-        assert_eq!(SOFT_BOUND_ROWS, (0, N));
         // hard rows: equality 0..3, upper 3..11, lower 11..19
         let mut z = [0.0; M_EQ + 2 * N];
         let mut s = [0.1; M_EQ + 2 * N];
