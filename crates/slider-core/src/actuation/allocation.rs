@@ -581,7 +581,7 @@ impl Core {
         w: &[f64; M_EQ],
     ) -> Option<[f64; N]> {
         let tmax = self.tmax;
-        let tol_b = 1e-12 * tmax;
+        let tol_b = box_tol(tmax);
         let c = if soft { self.mu } else { 0.0 };
         // A fixed thruster is a constant: always at its (single) bound, never freed.
         for l in 0..N {
@@ -1058,6 +1058,13 @@ struct Gi {
 const LO: usize = M_EQ;
 const HI: usize = M_EQ + N;
 
+/// How far outside `[lo, hi]` a thrust may lie before it counts as beyond its bound, for a
+/// largest thrust `tmax`: `1e-12 tmax`, in `Gi::run` (which bound to add) and in
+/// `Core::polish` (which free thruster joins its bound).
+fn box_tol(tmax: f64) -> f64 {
+    1e-12 * tmax
+}
+
 /// Squared-norm ratio below which a constraint normal counts as dependent on the active ones.
 const DEPENDENT_RATIO: f64 = 1e-24;
 
@@ -1209,7 +1216,9 @@ impl Gi {
         }
     }
 
-    /// Runs the method from the unconstrained minimum `x0` (already in `self.x`).
+    /// Runs the method from the unconstrained minimum `x0` (already in `self.x`). On
+    /// `Optimal` no bound is violated by more than `1e-12 T_max` (the threshold for adding
+    /// one), so the answer needs no box check.
     fn run(&mut self, p: &GiProblem, rhs: &[f64; M_EQ]) -> GiOutcome {
         // Equalities: full steps, multipliers unrestricted.
         for c in 0..p.n_eq {
@@ -1227,7 +1236,7 @@ impl Gi {
             }
             self.add(c, d, t);
         }
-        let tol_viol = 1e-12 * p.tmax;
+        let tol_viol = box_tol(p.tmax);
         loop {
             // Most violated bound (ties: lowest id, so the run is deterministic).
             let mut worst = -tol_viol;
@@ -1328,6 +1337,7 @@ impl Gi {
     }
 
     /// Largest distance of `x` outside the box.
+    #[cfg(test)]
     fn box_violation(&self, p: &GiProblem) -> f64 {
         (0..N).fold(0.0_f64, |m, l| {
             m.max(p.lo[l] - self.x[l]).max(self.x[l] - p.hi[l])
@@ -1443,7 +1453,6 @@ impl FastSolver {
 
     /// The checked active-set answer, or `None` to hand over to clarabel.
     fn solve(&self, core: &Core, w: &[f64; M_EQ]) -> Option<ThrustCmd> {
-        let tmax = core.tmax;
         // Clearly outside the zonotope (beyond one of its facets by more than the
         // tolerance): the equality problem is infeasible, that facet's normal proves it.
         let mut best = (f64::NEG_INFINITY, 0);
@@ -1459,10 +1468,8 @@ impl FastSolver {
         }
         let mut gi = Gi::new(&self.hard, &[0.0; N]);
         match gi.run(&self.hard, w) {
+            // (an optimal run has every bound within 1e-12 T_max: see `Gi::run`)
             GiOutcome::Optimal => {
-                if gi.box_violation(&self.hard) > KKT_TOL_REL * tmax {
-                    return None;
-                }
                 let (lo, hi) = gi.bound_sets();
                 let t = match core.polish(lo, hi, false, w) {
                     Some(t) => t,
@@ -1484,29 +1491,19 @@ impl FastSolver {
     /// The soft problem, once the equality problem was found infeasible (`farkas`: the
     /// certificate the equality run ended with).
     fn solve_soft(&self, core: &Core, w: &[f64; M_EQ], farkas: &[f64; M_EQ]) -> Option<ThrustCmd> {
-        let tmax = core.tmax;
         let x0v = self.soft_x0_per_w * nalgebra::Vector3::new(w[0], w[1], w[2]);
         let mut x0 = [0.0; N];
         for l in 0..N {
             x0[l] = x0v[l];
         }
         let mut gi = Gi::new(&self.soft, &x0);
-        if gi.run(&self.soft, w) != GiOutcome::Optimal
-            || gi.box_violation(&self.soft) > KKT_TOL_REL * tmax
-        {
+        if gi.run(&self.soft, w) != GiOutcome::Optimal {
             return None;
         }
+        // The soft problem's closed form exists for any set (`mu > 0`), so the exact answer
+        // is polish's from the run's bounds, or none.
         let (lo, hi) = gi.bound_sets();
-        let t = match core.polish(lo, hi, true, w) {
-            Some(t) => t,
-            None => {
-                let t = gi.thrusts(&self.soft);
-                if !core.kkt_soft(&t, w) {
-                    return None;
-                }
-                t
-            }
-        };
+        let t = core.polish(lo, hi, true, w)?;
         // Accept only a command proven to be outside, or within KKT_TOL_REL c of the edge,
         // by the equality run's dual direction or by the answer's own residual direction.
         let margin = core
@@ -1824,6 +1821,44 @@ mod tests {
         assert!(dependent(1e-24, 1.0) && dependent(3e-24, 4.0) && dependent(0.0, 0.0));
         assert!(!dependent(5e-24, 4.0) && !dependent(1e-23, 1.0) && !dependent(1e-300, 0.0));
         assert!(dependent(f64::NAN, 1.0));
+    }
+
+    /// f_x = 0.7 N is met by T3 = T5 = 0.35 N alone: two free columns, where `polish` has
+    /// no closed form, so the active-set path checks and keeps its run's own answer (no
+    /// fallback to clarabel).
+    #[test]
+    fn an_answer_with_two_free_thrusters_stays_on_the_active_set_path() {
+        let (p, cfg) = ltu();
+        let mut a = Allocator::new(&p, &cfg).unwrap();
+        let core = Core::new(&p, &cfg).unwrap();
+        let (mut lo, hi) = ([true; N], [false; N]);
+        (lo[2], lo[4]) = (false, false);
+        assert_eq!(core.polish(lo, hi, false, &[0.7, 0.0, 0.0]), None);
+        let cmd = a.allocate(&Vec3::new(0.7, 0.0, 0.0));
+        assert_eq!(cmd.path, AllocPath::ActiveSet);
+        assert_eq!(a.stats().active_set_rejected, 0);
+        let mut want = [0.0; N];
+        (want[2], want[4]) = (0.35, 0.35);
+        for l in 0..N {
+            assert!(
+                (cmd.thrust_n[l] - want[l]).abs() < 1e-12,
+                "{:?}",
+                cmd.thrust_n
+            );
+        }
+    }
+
+    /// The run adds the most violated bound first, the lowest id on a tie: for f_x = 0.7 N
+    /// the least-norm answer has T1 = T7 = -0.175 N (by symmetry), and T1's bound comes
+    /// first.
+    #[test]
+    fn the_run_adds_the_most_violated_bound_lowest_id_first() {
+        let (p, cfg) = ltu();
+        let core = Core::new(&p, &cfg).unwrap();
+        let fast = FastSolver::new(&core).unwrap();
+        let mut gi = Gi::new(&fast.hard, &[0.0; N]);
+        assert_eq!(gi.run(&fast.hard, &[0.7, 0.0, 0.0]), GiOutcome::Optimal);
+        assert_eq!(gi.act[M_EQ], LO);
     }
 
     /// A run may take [`ACTIVE_SET_MAX_STEPS`] add/drop steps in all and no more: the run
@@ -2299,12 +2334,12 @@ mod tests {
             };
             assert_eq!(t[l], want, "{what}: thrust {l}");
         }
-        for c in LO..N_CON {
-            assert!(
-                gi.slack(p, c, rhs) >= -1e-12 * p.tmax - tol,
-                "{what}: bound {c} violated"
-            );
-        }
+        // every bound within 1e-12 T_max (plus rounding), which the fast path relies on
+        let violation = gi.box_violation(p);
+        assert!(
+            violation <= 1e-12 * p.tmax + 1e-14,
+            "{what}: box violated by {violation:e}"
+        );
         let mut nu = [0.0; N];
         for k in 0..gi.q {
             let n = normal_of(p, gi.act[k]);
