@@ -1823,17 +1823,16 @@ mod tests {
         assert!(dependent(f64::NAN, 1.0));
     }
 
-    /// f_x = 0.7 N is met by T3 = T5 = 0.35 N alone: two free columns, where `polish` has
-    /// no closed form, so the active-set path checks and keeps its run's own answer (no
-    /// fallback to clarabel).
+    /// With every thruster but T3 and T5 stuck off (limits `[0, 0]`), f_x = 0.7 N is
+    /// T3 = T5 = 0.35 N: two free columns, where `polish` has no closed form, so the
+    /// active-set path checks and keeps its run's own answer (no fallback to clarabel).
     #[test]
     fn an_answer_with_two_free_thrusters_stays_on_the_active_set_path() {
         let (p, cfg) = ltu();
         let mut a = Allocator::new(&p, &cfg).unwrap();
-        let core = Core::new(&p, &cfg).unwrap();
-        let (mut lo, hi) = ([true; N], [false; N]);
-        (lo[2], lo[4]) = (false, false);
-        assert_eq!(core.polish(lo, hi, false, &[0.7, 0.0, 0.0]), None);
+        let mut limits = [(0.0, 0.0); N];
+        (limits[2], limits[4]) = ((0.0, 0.7), (0.0, 0.7));
+        a.set_thrust_limits(&limits).unwrap();
         let cmd = a.allocate(&Vec3::new(0.7, 0.0, 0.0));
         assert_eq!(cmd.path, AllocPath::ActiveSet);
         assert_eq!(a.stats().active_set_rejected, 0);
