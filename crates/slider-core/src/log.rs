@@ -1812,7 +1812,7 @@ mod writer_tests {
             assert!(ties - before >= 50, "e = {e}: {} ties", ties - before);
         }
         b.clear();
-        push_f64(&mut b, 0.500_007_629_394_531_25);
+        push_f64(&mut b, 65537.0 * 2f64.powi(-17)); // 0.50000762939453125 exactly
         assert_eq!(b, b"0.5000076293945313");
     }
 
