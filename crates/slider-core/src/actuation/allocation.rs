@@ -2658,6 +2658,8 @@ mod tests {
         assert!(!soft_answer_saturated(S::NumericalError, 0.0, 1.4));
         assert!(!soft_answer_saturated(S::MaxIterations, 1.3e-6, 1.4));
         assert!(soft_answer_saturated(S::MaxIterations, 1.5e-6, 1.4));
+        // "more than": a miss of exactly 1e-6 of the capacity is not saturated
+        assert!(!soft_answer_saturated(S::MaxIterations, 1e-6 * 1.4, 1.4));
     }
 
     /// A layout in general position (eight different directions and lever arms) has a
