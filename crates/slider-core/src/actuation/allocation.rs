@@ -995,6 +995,14 @@ fn phase_outcome(
     }
 }
 
+/// Whether a command whose largest infeasibility margin is `margin` (wrench units, see
+/// `Core::infeasibility_margin`) is outside the zonotope or on its edge: beyond the
+/// supporting plane, or less than `KKT_TOL_REL c` short of it (`c` the largest axis
+/// capacity), where the equality and soft problems give the same answer to `O(mu)`.
+fn outside_or_on_edge(margin: f64, cap_scale: f64) -> bool {
+    margin > -KKT_TOL_REL * cap_scale
+}
+
 /// Whether the soft phase's answer counts as saturated: always after an equality phase
 /// that found (or almost found) the command infeasible; after an equality phase that
 /// failed otherwise, only if the answer misses the command by more than `1e-6` of the
@@ -1509,7 +1517,7 @@ impl FastSolver {
         let margin = core
             .infeasibility_margin(farkas, w)
             .max(core.infeasibility_margin(&core.residual_direction(&t, w), w));
-        if margin <= -KKT_TOL_REL * core.cap_scale {
+        if !outside_or_on_edge(margin, core.cap_scale) {
             return None;
         }
         Some(core.command(t, true, AllocPath::ActiveSet, 0))
@@ -2622,6 +2630,15 @@ mod tests {
             active_set_guess(&z[M_EQ..], &s[M_EQ..], SOFT_BOUND_ROWS),
             (want_lo, want_hi)
         );
+    }
+
+    /// The soft answer's acceptance by hand: a command counts as outside or on the edge up
+    /// to (not including) `1e-9 c` short of the supporting plane, `c` = 1.4 N here.
+    #[test]
+    fn outside_or_on_edge_by_hand() {
+        assert!(outside_or_on_edge(0.0, 1.4) && outside_or_on_edge(-0.7e-9 * 1.4, 1.4));
+        assert!(!outside_or_on_edge(-1e-9 * 1.4, 1.4) && !outside_or_on_edge(-1.3e-9 * 1.4, 1.4));
+        assert!(!outside_or_on_edge(f64::NEG_INFINITY, 1.4));
     }
 
     /// The reading of clarabel's statuses, by hand, for every status: which answers are
