@@ -712,7 +712,8 @@ struct Tally {
     accepted_ran: u64,
     accepted_too_slow: u64,
     ticks: u64,
-    /// Accepted runs whose shortened run went past a payload event (attach or detach).
+    /// Accepted runs whose shortened run went past a payload event (an attach after 0 s, or
+    /// a detach).
     events_reached: u64,
     /// Refusals by the key they name (or the kind of error).
     why: BTreeMap<String, u64>,
@@ -836,7 +837,8 @@ fn check_inner(text: &str, path: &Path, tally: &mut Tally) -> Result<(), TestCas
     if s.file
         .events
         .iter()
-        .any(|e| e.attach_s < ran_s || e.detach_s.is_some_and(|d| d < ran_s))
+        // an attach at 0 s is the start configuration, not an event the run went through
+        .any(|e| (e.attach_s > 0.0 && e.attach_s < ran_s) || e.detach_s.is_some_and(|d| d < ran_s))
     {
         tally.events_reached += 1;
     }
