@@ -175,3 +175,72 @@ fn the_test_build_and_the_python_build_enable_the_same_features() {
         differ.join("\n")
     );
 }
+
+/// The per-crate optimisation levels of one profile in the root manifest.
+fn opt_levels(manifest: &toml::Table, profile: &str) -> BTreeMap<String, i64> {
+    manifest["profile"][profile]["package"]
+        .as_table()
+        .unwrap_or_else(|| panic!("[profile.{profile}.package] is missing"))
+        .iter()
+        .map(|(name, t)| {
+            let level = t["opt-level"]
+                .as_integer()
+                .unwrap_or_else(|| panic!("[profile.{profile}.package.{name}] has no opt-level"));
+            (name.clone(), level)
+        })
+        .collect()
+}
+
+#[test]
+fn the_test_build_and_the_release_build_optimise_the_same_crates() {
+    // Dependencies are compiled unoptimised except the ones on a measured hot path (3)
+    // and the front ends' own code (1). The two profiles keep one list, each name is a package of the lock file (a renamed or
+    // dropped crate would silently fall back to opt-level 0), and the crates the
+    // benchmarks time are on it.
+    let root = env!("CARGO_MANIFEST_DIR");
+    let manifest: toml::Table = std::fs::read_to_string(format!("{root}/Cargo.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let dev = opt_levels(&manifest, "dev");
+    let release = opt_levels(&manifest, "release");
+    assert_eq!(
+        dev, release,
+        "[profile.dev.package] and [profile.release.package] differ"
+    );
+    assert_eq!(dev["*"], 0);
+    let lock: toml::Table = std::fs::read_to_string(format!("{root}/Cargo.lock"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let locked: std::collections::BTreeSet<&str> = lock["package"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    for (name, level) in &dev {
+        if name != "*" {
+            assert!(
+                locked.contains(name.as_str()),
+                "{name} is not in Cargo.lock"
+            );
+            assert_eq!(*level, 3, "{name}");
+        }
+    }
+    for hot in [
+        "rapier2d-f64",
+        "parry2d-f64",
+        "nalgebra",
+        "clarabel",
+        "zmij",
+        "mimalloc",
+        "rand_chacha",
+        "png",
+        "fdeflate",
+        "epaint",
+        "rayon",
+    ] {
+        assert_eq!(dev.get(hot), Some(&3), "{hot} is not fully optimised");
+    }
+}
