@@ -116,6 +116,8 @@ impl Cluster {
             .unwrap();
         std::fs::create_dir_all(dir.join("state")).unwrap();
         std::fs::create_dir_all(dir.join("spool")).unwrap();
+        // The scheduler's passes every second and batch jobs started without delay: with
+        // Slurm's defaults (60 s and 30 s passes) the test waited 42 s, mostly for them.
         let conf = format!(
             "ClusterName=slidertwin\n\
              SlurmctldHost={host}\n\
@@ -132,6 +134,7 @@ impl Cluster {
              SelectTypeParameters=CR_Core\n\
              ReturnToService=2\n\
              SchedulerType=sched/backfill\n\
+             SchedulerParameters=bf_interval=1,sched_interval=1,batch_sched_delay=0\n\
              AccountingStorageType=accounting_storage/none\n\
              JobCompType=jobcomp/none\n\
              MpiDefault=none\n\
