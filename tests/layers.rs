@@ -194,9 +194,9 @@ fn opt_levels(manifest: &toml::Table, profile: &str) -> BTreeMap<String, i64> {
 #[test]
 fn the_test_build_and_the_release_build_optimise_the_same_crates() {
     // Dependencies are compiled unoptimised except the ones on a measured hot path (3);
-    // the front ends' own code is unoptimised too (0). The two profiles keep one list, each name is a
-    // package of the lock file (a renamed or dropped crate would silently fall back to
-    // opt-level 0), and the crates the benchmarks time are on it.
+    // the front ends' own code is unoptimised too (0). The two profiles keep one list,
+    // each name is a package of the lock file (a renamed or dropped crate would silently
+    // fall back to the default), and the crates the benchmarks time are on it.
     let root = env!("CARGO_MANIFEST_DIR");
     let manifest: toml::Table = std::fs::read_to_string(format!("{root}/Cargo.toml"))
         .unwrap()
