@@ -11,7 +11,7 @@
 //! truncation) and wholly random CSVs with the documented columns.
 //!
 //! CI runs `fuzz_log_short`; the long run:
-//! `FUZZ_CASES=1000000 cargo test --release --test fuzz_log -- --ignored --nocapture`
+//! `FUZZ_CASES=1000000 cargo test --release --test integration fuzz_log:: -- --ignored --nocapture`
 //! (`FUZZ_SEED`, `FUZZ_THREADS` as for `fuzz_scenario`).
 
 use std::path::Path;
@@ -659,7 +659,7 @@ fn fuzz_log_short() {
 }
 
 #[test]
-#[ignore = "long: FUZZ_CASES=1000000 cargo test --release --test fuzz_log -- --ignored --nocapture"]
+#[ignore = "long: FUZZ_CASES=1000000 cargo test --release --test integration fuzz_log:: -- --ignored --nocapture"]
 fn fuzz_log_long() {
     let threads = env_u64(
         "FUZZ_THREADS",

@@ -10,11 +10,11 @@
 //! inserted, truncation).
 //!
 //! CI runs `fuzz_scenario_short` (seeded, a few thousand inputs). The long run:
-//! `FUZZ_CASES=1000000 cargo test --release --test fuzz_scenario -- --ignored --nocapture`
+//! `FUZZ_CASES=1000000 cargo test --release --test integration fuzz_scenario:: -- --ignored --nocapture`
 //! (`FUZZ_SEED` picks another seed, `FUZZ_THREADS` the number of runners, all cores by
 //! default).
 
-mod common;
+use crate::common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -962,7 +962,7 @@ fn fuzz_scenario_short() {
 }
 
 #[test]
-#[ignore = "long: FUZZ_CASES=1000000 cargo test --release --test fuzz_scenario -- --ignored --nocapture"]
+#[ignore = "long: FUZZ_CASES=1000000 cargo test --release --test integration fuzz_scenario:: -- --ignored --nocapture"]
 fn fuzz_scenario_long() {
     let threads = env_u64(
         "FUZZ_THREADS",

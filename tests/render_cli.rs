@@ -4,7 +4,7 @@
 //! --render`, and clear refusals. A missing ffmpeg or ffprobe fails the MP4 test
 //! (`system_tools`).
 
-mod system_tools;
+use crate::system_tools;
 
 use std::path::Path;
 use std::process::Command;

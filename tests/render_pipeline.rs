@@ -9,10 +9,6 @@ use slider_twin::render::replay::Replay;
 
 #[test]
 fn pipelined_frames_equal_synchronous_frames() {
-    let xdg = std::env::temp_dir().join("slider-twin-xdg-pipe");
-    std::fs::create_dir_all(&xdg).unwrap();
-    // SAFETY: set before any thread of this test binary reads the environment.
-    unsafe { std::env::set_var("XDG_RUNTIME_DIR", &xdg) };
     let tmp = tempfile::tempdir().unwrap();
     let mut s =
         slider_twin::scenario::Scenario::load(Path::new("assets/scenarios/tracking.toml")).unwrap();

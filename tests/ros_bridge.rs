@@ -9,7 +9,7 @@
 //! Without python3 or its module the tests fail naming what to install, unless
 //! `SLIDER_TWIN_ALLOW_MISSING_TOOLS=1`.
 
-mod system_tools;
+use crate::system_tools;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};

@@ -16,7 +16,7 @@
 //! lock file (`/tmp/slider-twin-slurm.lock`) keeps two test processes from starting two
 //! clusters at once.
 
-mod system_tools;
+use crate::system_tools;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

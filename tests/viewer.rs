@@ -10,7 +10,7 @@
 //! printed skip (`system_tools`). They run one at a time (a lock), each on its own
 //! display that Xvfb chooses (`-displayfd`).
 
-mod system_tools;
+use crate::system_tools;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -394,9 +394,6 @@ fn replay_screenshots_show_the_slider_where_the_log_says_and_the_offscreen_pixel
         },
         ..RenderOptions::default()
     };
-    // SAFETY: every test of this binary holds DISPLAY_LOCK, so no other thread reads the
-    // environment meanwhile. (Silences Mesa's warning about a missing runtime directory.)
-    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
     let mut off = Offscreen::new(&GpuRequest::from_env().unwrap(), opts).unwrap();
     let reference = off
         .render_image(&replay.scene, &replay.frame_at(last.t_s).unwrap())
@@ -655,7 +652,7 @@ fn frame_rate_at_1280x720_on_the_software_adapter() {
         assert!(line.contains(samples), "--msaa {msaa}: {line}");
         lines.push(format!("--msaa {msaa}: {line}"));
     }
-    // Seen with `cargo test --test viewer -- --nocapture`.
+    // Seen with `cargo test --test integration viewer:: -- --nocapture`.
     for l in lines {
         println!("{l}");
     }
@@ -861,8 +858,6 @@ fn runs_are_refused_in_the_scene_layout_and_a_missing_one_is_named() {
 fn offscreen_panel_frame(replays: &[&Replay], t_s: f64, fw: u32, fh: u32) -> image::RgbaImage {
     use slider_twin::render::offscreen::create_gpu;
     use slider_twin::render::panels::PanelRenderer;
-    // SAFETY: every test of this binary holds DISPLAY_LOCK (see above).
-    unsafe { std::env::set_var("XDG_RUNTIME_DIR", runtime_dir()) };
     let gpu = create_gpu(&GpuRequest::from_env().unwrap()).unwrap();
     let opts = RenderOptions {
         width: fw,

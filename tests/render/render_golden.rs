@@ -23,7 +23,7 @@
 //! delta-V is checked against the fixture's `metrics.json`.
 //!
 //! To accept a deliberate change of the pictures, regenerate the references with
-//! `UPDATE_GOLDEN=1 cargo test --test render render_golden::` (which then fails: it compared
+//! `UPDATE_GOLDEN=1 cargo test --test integration render_golden::` (which then fails: it compared
 //! nothing), look at them, and run the test again without the variable.
 
 use crate::render_common;
@@ -151,7 +151,7 @@ fn golden_disk_bound_violated() {
 /// numbers behind `GOLDEN_PIXEL_TOL`, `GOLDEN_MAX_PIXELS_OVER` and `GOLDEN_MEAN_TOL`
 /// (tests/golden/README.md).
 #[test]
-#[ignore = "measurement: cargo test --test render render_golden:: -- --ignored --nocapture"]
+#[ignore = "measurement: cargo test --test integration render_golden:: -- --ignored --nocapture"]
 fn measure_golden_differences() {
     for (label, backend) in [
         ("GL run 1", wgpu::Backends::GL),

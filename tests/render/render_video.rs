@@ -3,7 +3,7 @@
 //! or ffprobe fails the test, see `system_tools`), and the error when ffmpeg is not on PATH.
 //!
 //! `measure_fps` (ignored) prints frames per second at 1280x720 with 4x MSAA:
-//! `cargo test --release --test render -- --ignored --nocapture measure_fps`.
+//! `cargo test --release --test integration -- --ignored --nocapture measure_fps`.
 
 use crate::render_common;
 use crate::system_tools;
