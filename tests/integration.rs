@@ -2,7 +2,8 @@
 //! stack (wgpu, egui, rapier, Parquet, DDS) instead of sixteen, and the tests that wait
 //! on other processes (Xvfb, Slurm's daemons, a DDS peer) overlap with the rest on the
 //! test threads instead of running one binary after another. Each module is one of the
-//! former test binaries; run one with `cargo test --test integration MODULE::`.
+//! former test binaries; run one with `cargo test --test integration MODULE::` (the filter
+//! is a substring: `cli::` runs `render_cli::` and `recordings_cli::` too).
 //!
 //! `render`: the renderer: layer caching, golden frames with their pixel facts, pixels of
 //! frames drawn from hand-made logs, the shaders, and the video writers.
