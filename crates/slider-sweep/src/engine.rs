@@ -208,15 +208,17 @@ fn status_kib(key: &str) -> Option<u64> {
         .and_then(|v| v.trim().parse().ok())
 }
 
-/// CPU time of this process so far (user + system, s), on Linux.
+/// CPU time of this process so far (user + system, every thread, s), from
+/// `CLOCK_PROCESS_CPUTIME_ID` (nanoseconds; `/proc/self/stat` counts in 10 ms ticks, which
+/// made a pilot of a few milliseconds look like several cores).
 fn cpu_seconds() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // fields after the command name (which is in parentheses and may hold spaces)
-    let after = s.rsplit_once(')')?.1;
-    let f: Vec<&str> = after.split_whitespace().collect();
-    let (utime, stime): (f64, f64) = (f.get(11)?.parse().ok()?, f.get(12)?.parse().ok()?);
-    // USER_HZ is 100 on every Linux architecture the twin builds for
-    Some((utime + stime) / 100.0)
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the call only writes it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    (rc == 0).then_some(ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
 }
 
 /// What a shard asks the engine for, and the pilot measurement it came from.
@@ -247,7 +249,7 @@ pub struct Resources {
 /// Why the resources could not be measured.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "cannot measure a shard's memory and CPU time: /proc/self/status and /proc/self/stat are needed (Linux)"
+    "cannot measure a shard's memory and CPU time: /proc/self/status and the process CPU clock are needed (Linux)"
 )]
 pub struct MeasureError;
 
@@ -258,11 +260,13 @@ impl Resources {
         let threads = threads.max(1);
         let rss_before_kib = rss_kib().ok_or(MeasureError)?;
         let hwm_before = peak_rss_kib().ok_or(MeasureError)?;
-        let cpu0 = cpu_seconds().ok_or(MeasureError)?;
+        // the wall-clock window holds the CPU-time window, so a one-thread case has
+        // cpu <= wall and asks for one core
         let t0 = Instant::now();
+        let cpu0 = cpu_seconds().ok_or(MeasureError)?;
         let _row = run_case(sweep, 0, &default_runner);
-        let pilot_wall_s = t0.elapsed().as_secs_f64();
         let pilot_cpu_s = (cpu_seconds().ok_or(MeasureError)? - cpu0).max(0.0);
+        let pilot_wall_s = t0.elapsed().as_secs_f64();
         let peak_growth_kib = peak_rss_kib()
             .ok_or(MeasureError)?
             .saturating_sub(hwm_before);
@@ -568,6 +572,33 @@ mod tests {
 
     fn shard(vars: &[(&str, &str)]) -> Result<Option<(usize, usize, &'static str)>, EnvShardError> {
         shard_from_env(env(vars)).map(|o| o.map(|e| (e.shard.index, e.shard.count, e.engine)))
+    }
+
+    #[test]
+    fn the_cpu_clock_resolves_less_than_a_scheduler_tick_and_stays_under_the_wall_clock() {
+        // Spin on this thread until the process CPU clock moves: with /proc/self/stat's
+        // 10 ms ticks the first step seen is a whole tick (or more), which made a pilot of
+        // a few milliseconds ask for several cores. One thread cannot use more CPU time
+        // than the wall time that holds it.
+        let wall = Instant::now();
+        let c0 = cpu_seconds().unwrap();
+        let mut c1 = c0;
+        while c1 == c0 {
+            c1 = cpu_seconds().unwrap();
+        }
+        let step = c1 - c0;
+        assert!(
+            step > 0.0 && step < 2e-3,
+            "first step of the CPU clock: {step} s"
+        );
+        let target = c1 + 0.02;
+        while cpu_seconds().unwrap() < target {}
+        let used = cpu_seconds().unwrap() - c0;
+        let elapsed = wall.elapsed().as_secs_f64();
+        assert!(
+            used >= 0.02 && used <= elapsed,
+            "{used} s CPU in {elapsed} s wall"
+        );
     }
 
     #[test]
