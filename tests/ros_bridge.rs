@@ -276,8 +276,24 @@ fn realtime_closed_loop_with_a_python_pd_holds_the_bounds() {
     assert_inside_bounds(&out);
     let s = json(&out.join("bridge.json"));
     assert_eq!(s["clock"], "realtime");
-    assert_eq!(s["commanded_ticks"], 40, "{s}");
-    assert_eq!(s["timeout_ticks"], 0, "{s}");
+    // Every tick ran on the peer's command, except that tick 0 may have none: its pose
+    // is the first message, and on a loaded machine the peer's reader can still be
+    // discovering the bridge's writer when it goes out (the bridge's 0.5 s settle is a
+    // wait, not a handshake), so the answer comes after tick 0's period. Seen once in a
+    // whole test run (39 commanded, 1 timeout); a timeout on any later tick fails.
+    let events = std::fs::read_to_string(out.join("bridge_events.csv")).unwrap();
+    let timeout_ticks: Vec<&str> = events
+        .lines()
+        .filter(|l| l.contains(",timeout,"))
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert!(
+        timeout_ticks.is_empty() || timeout_ticks == ["0"],
+        "timeouts at ticks {timeout_ticks:?}:\n{events}"
+    );
+    let first_missed = i64::from(timeout_ticks == ["0"]);
+    assert_eq!(s["timeout_ticks"], first_missed, "{s}");
+    assert_eq!(s["commanded_ticks"], 40 - first_missed, "{s}");
     // the Slider was driven: thrust was delivered
     let rows = log_rows(&out);
     let total: f64 = rows

@@ -575,12 +575,11 @@ mod tests {
     }
 
     #[test]
-    fn the_cpu_clock_resolves_less_than_a_scheduler_tick_and_stays_under_the_wall_clock() {
-        // Spin on this thread until the process CPU clock moves: with /proc/self/stat's
-        // 10 ms ticks the first step seen is a whole tick (or more), which made a pilot of
-        // a few milliseconds ask for several cores. One thread cannot use more CPU time
-        // than the wall time that holds it.
-        let wall = Instant::now();
+    fn the_cpu_clock_resolves_less_than_a_scheduler_tick() {
+        // Spin until the process CPU clock moves: with /proc/self/stat's 10 ms ticks the
+        // first step seen is a whole tick (or more), which made a pilot of a few
+        // milliseconds ask for several cores. (The other tests' threads count in this
+        // process's clock too, so only the step is checked, not CPU against wall time.)
         let c0 = cpu_seconds().unwrap();
         let mut c1 = c0;
         while c1 == c0 {
@@ -590,14 +589,6 @@ mod tests {
         assert!(
             step > 0.0 && step < 2e-3,
             "first step of the CPU clock: {step} s"
-        );
-        let target = c1 + 0.02;
-        while cpu_seconds().unwrap() < target {}
-        let used = cpu_seconds().unwrap() - c0;
-        let elapsed = wall.elapsed().as_secs_f64();
-        assert!(
-            used >= 0.02 && used <= elapsed,
-            "{used} s CPU in {elapsed} s wall"
         );
     }
 
