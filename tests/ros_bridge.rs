@@ -276,12 +276,14 @@ fn realtime_closed_loop_with_a_python_pd_holds_the_bounds() {
     assert_inside_bounds(&out);
     let s = json(&out.join("bridge.json"));
     assert_eq!(s["clock"], "realtime");
-    // Every tick ran on the peer's command, except that tick 0 may have none: its pose
-    // is the first message, and on a loaded machine the peer's reader can still be
-    // discovering the bridge's writer when it goes out (the bridge's 0.5 s settle is a
-    // wait, not a handshake), so the answer comes after tick 0's period. A run with 39
-    // commanded ticks and 1 timeout was seen once in a whole test run (its events were
-    // not kept); a timeout on any later tick fails.
+    // Every tick ran on the peer's command, except that tick 0 may have none. The peer
+    // answers only once it has a reference; the bridge starts when the peer's odometry
+    // reader is matched and then waits 0.5 s for the rest of the peer's endpoints (a
+    // wait, not a handshake: a controller need not read the reference). On a loaded
+    // machine the peer's reference reader can still be unmatched then, so tick 0's
+    // reference never reaches it. A run with 39 commanded ticks and 1 timeout was seen
+    // once in a whole test run (its events were not kept); a timeout on any later tick
+    // fails.
     let events = std::fs::read_to_string(out.join("bridge_events.csv")).unwrap();
     let timeout_ticks: Vec<&str> = events
         .lines()

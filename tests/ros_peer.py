@@ -266,6 +266,16 @@ def main():
         last_seen = time.monotonic()
         o = got[-1]
         seen += len(got)
+        # The reference goes out before the pose, but on another writer: it can be taken
+        # a moment after the odometry. Wait for it a while (a twentieth of a second)
+        # rather than skip the tick.
+        until = last_seen + 0.05
+        while ref is None and time.monotonic() < until:
+            for r in ref_r.take(N=10):
+                if isinstance(r, PoseStamped):
+                    ref = r
+            if ref is None:
+                time.sleep(0.0002)
         if ref is None:
             continue
         if a.mode == "silent" and answers >= a.answers:
